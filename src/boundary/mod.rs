@@ -1,0 +1,4 @@
+//! Boundary points E_D: the outer contour of the surface, from masks, depth discontinuities or clouds.
+
+pub mod cloud;
+pub mod range;

@@ -1,0 +1,115 @@
+//! Pinhole intrinsics in Open3D's `PinholeCameraIntrinsic` JSON format, OpenCV pixel convention.
+//!
+//! `{"width": W, "height": H, "intrinsic_matrix": [fx, 0, 0, 0, fy, 0, cx, cy, 1]}` (column-major).
+//! Pixel centres are at integer coordinates; x right, y down, z forward.
+
+use crate::error::{DrapeError, Result};
+use serde::{Deserialize, Serialize};
+use std::path::Path;
+
+/// A pinhole camera: image size in pixels, focal lengths and principal point in pixels.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Intrinsics {
+    /// Image width in pixels.
+    pub width: usize,
+    /// Image height in pixels.
+    pub height: usize,
+    /// Focal length along x, pixels.
+    pub fx: f64,
+    /// Focal length along y, pixels.
+    pub fy: f64,
+    /// Principal point x, pixels.
+    pub cx: f64,
+    /// Principal point y, pixels.
+    pub cy: f64,
+}
+
+#[derive(Serialize, Deserialize)]
+struct Open3dIntrinsics {
+    width: i64,
+    height: i64,
+    intrinsic_matrix: Vec<f64>,
+}
+
+impl Intrinsics {
+    /// Reads and validates an Open3D intrinsics file.
+    pub fn load(path: &Path) -> Result<Intrinsics> {
+        let text = std::fs::read_to_string(path).map_err(|e| DrapeError::io(path, e))?;
+        Self::parse(&text).map_err(|m| DrapeError::format(path, None, m))
+    }
+
+    /// Parses Open3D intrinsics JSON; the error is a message for the user.
+    pub fn parse(text: &str) -> std::result::Result<Intrinsics, String> {
+        let raw: Open3dIntrinsics =
+            serde_json::from_str(text).map_err(|e| format!("not Open3D intrinsics JSON: {e}"))?;
+        if raw.width <= 0 || raw.height <= 0 || raw.width > 1 << 16 || raw.height > 1 << 16 {
+            return Err(format!("image size {}x{} out of range", raw.width, raw.height));
+        }
+        let m = &raw.intrinsic_matrix;
+        if m.len() != 9 {
+            return Err(format!("intrinsic_matrix has {} entries, expected 9", m.len()));
+        }
+        if m.iter().any(|x| !x.is_finite()) {
+            return Err("intrinsic_matrix holds a non-finite number".into());
+        }
+        let k = Intrinsics {
+            width: raw.width as usize,
+            height: raw.height as usize,
+            fx: m[0],
+            fy: m[4],
+            cx: m[6],
+            cy: m[7],
+        };
+        if k.fx <= 0.0 || k.fy <= 0.0 {
+            return Err(format!("focal lengths must be positive (fx {}, fy {})", k.fx, k.fy));
+        }
+        Ok(k)
+    }
+
+    /// Open3D JSON for these intrinsics.
+    pub fn to_json(&self) -> String {
+        let raw = Open3dIntrinsics {
+            width: self.width as i64,
+            height: self.height as i64,
+            intrinsic_matrix: vec![self.fx, 0.0, 0.0, 0.0, self.fy, 0.0, self.cx, self.cy, 1.0],
+        };
+        serde_json::to_string_pretty(&raw).expect("serialising plain numbers cannot fail")
+    }
+
+    /// Back-projects pixel `(u, v)` (column, row) at depth `z` to a camera-frame point.
+    #[inline]
+    pub fn back_project(&self, u: f64, v: f64, z: f64) -> [f64; 3] {
+        [(u - self.cx) * z / self.fx, (v - self.cy) * z / self.fy, z]
+    }
+
+    /// Projects a camera-frame point to pixel coordinates `(u, v)`; `None` behind the camera.
+    #[inline]
+    pub fn project(&self, p: [f64; 3]) -> Option<[f64; 2]> {
+        if p[2] <= 0.0 {
+            return None;
+        }
+        Some([self.fx * p[0] / p[2] + self.cx, self.fy * p[1] / p[2] + self.cy])
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn round_trip_and_projection() {
+        let k = Intrinsics { width: 640, height: 480, fx: 525.0, fy: 520.0, cx: 319.5, cy: 239.5 };
+        let k2 = Intrinsics::parse(&k.to_json()).unwrap();
+        assert_eq!(k, k2);
+        let p = k.back_project(100.0, 50.0, 1.5);
+        let uv = k.project(p).unwrap();
+        assert!((uv[0] - 100.0).abs() < 1e-9 && (uv[1] - 50.0).abs() < 1e-9);
+    }
+
+    #[test]
+    fn rejects_bad_matrix() {
+        assert!(Intrinsics::parse(r#"{"width":640,"height":480,"intrinsic_matrix":[1,2]}"#).is_err());
+        assert!(Intrinsics::parse(r#"{"width":0,"height":480,"intrinsic_matrix":[1,0,0,0,1,0,0,0,1]}"#).is_err());
+        assert!(Intrinsics::parse("not json").is_err());
+    }
+}

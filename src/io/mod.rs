@@ -1,0 +1,10 @@
+//! Reading sequences and writing results: depth PNGs, masks, PLY clouds, OBJ meshes, atomic writes.
+
+pub mod atomic;
+pub mod depth;
+pub mod intrinsics;
+pub mod mask;
+pub mod natural_sort;
+pub mod obj;
+pub mod ply;
+pub mod sequence;

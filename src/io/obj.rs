@@ -1,0 +1,96 @@
+//! Wavefront OBJ for grid meshes: R*C `v` lines row-major, one `vt` per vertex, triangle faces.
+//!
+//! The header comment `# drape grid ROWS COLS` lets [`read_grid`] restore the grid's shape.
+
+use crate::error::{DrapeError, Result};
+use crate::grid::Grid;
+use std::fmt::Write as _;
+use std::path::Path;
+
+/// The OBJ text of a grid mesh.
+pub fn grid_to_obj(grid: &Grid) -> String {
+    let mut s = String::with_capacity(grid.len() * 64);
+    let _ = writeln!(s, "# drape grid {} {}", grid.rows, grid.cols);
+    for p in &grid.positions {
+        let _ = writeln!(s, "v {:.7} {:.7} {:.7}", p[0], p[1], p[2]);
+    }
+    for t in grid.uvs() {
+        let _ = writeln!(s, "vt {:.6} {:.6}", t[0], t[1]);
+    }
+    for f in grid.faces() {
+        let (a, b, c) = (f[0] + 1, f[1] + 1, f[2] + 1);
+        let _ = writeln!(s, "f {a}/{a} {b}/{b} {c}/{c}");
+    }
+    s
+}
+
+/// Writes a grid as OBJ, atomically.
+pub fn write_grid(path: &Path, grid: &Grid) -> Result<()> {
+    if !grid.is_finite() {
+        return Err(DrapeError::format(path, None, "refusing to write a mesh with non-finite coordinates"));
+    }
+    crate::io::atomic::write_atomic(path, grid_to_obj(grid).as_bytes())
+}
+
+/// Reads a grid written by [`write_grid`] (needs the `# drape grid R C` header).
+pub fn read_grid(path: &Path) -> Result<Grid> {
+    let text = std::fs::read_to_string(path).map_err(|e| DrapeError::io(path, e))?;
+    parse_grid(&text).map_err(|m| DrapeError::format(path, None, m))
+}
+
+fn parse_grid(text: &str) -> std::result::Result<Grid, String> {
+    let mut shape = None;
+    let mut positions = Vec::new();
+    for (n, line) in text.lines().enumerate() {
+        let mut it = line.split_whitespace();
+        match it.next() {
+            Some("#") => {
+                let w: Vec<&str> = it.collect();
+                if w.len() == 4 && w[0] == "drape" && w[1] == "grid" {
+                    let r = w[2].parse::<usize>().map_err(|_| format!("line {}: bad row count", n + 1))?;
+                    let c = w[3].parse::<usize>().map_err(|_| format!("line {}: bad column count", n + 1))?;
+                    shape = Some((r, c));
+                }
+            }
+            Some("v") => {
+                let mut p = [0.0; 3];
+                for x in p.iter_mut() {
+                    *x = it
+                        .next()
+                        .and_then(|t| t.parse::<f64>().ok())
+                        .filter(|x| x.is_finite())
+                        .ok_or_else(|| format!("line {}: bad vertex", n + 1))?;
+                }
+                positions.push(p);
+            }
+            _ => {}
+        }
+    }
+    let (rows, cols) = shape.ok_or("no '# drape grid R C' header: not a drape grid mesh")?;
+    if rows * cols != positions.len() {
+        return Err(format!("header says {rows}x{cols} but the file has {} vertices", positions.len()));
+    }
+    Ok(Grid { rows, cols, positions })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn obj_round_trip() {
+        let mut g = Grid::zeros(3, 4);
+        for (i, p) in g.positions.iter_mut().enumerate() {
+            *p = [i as f64 * 0.25, -(i as f64), 1.0 + i as f64 * 1e-3];
+        }
+        let text = grid_to_obj(&g);
+        assert_eq!(text.lines().filter(|l| l.starts_with("f ")).count(), 2 * 2 * 3);
+        let back = parse_grid(&text).unwrap();
+        assert_eq!(back.rows, 3);
+        for (a, b) in g.positions.iter().zip(&back.positions) {
+            for k in 0..3 {
+                assert!((a[k] - b[k]).abs() < 1e-6);
+            }
+        }
+    }
+}
