@@ -7,12 +7,15 @@
 #![deny(missing_docs)]
 
 pub mod boundary;
+pub mod cost;
 pub mod error;
 pub mod eval;
+pub mod fit;
 pub mod frame;
 pub mod geometry;
 pub mod grid;
 pub mod io;
+pub mod solver;
 pub mod synth;
 
 pub use error::{DrapeError, Result};

@@ -1,0 +1,57 @@
+//! Data terms: global attraction of the inner vertices to D \ E_D (eq. 3) and boundary
+//! attraction of the border vertices to E_D (eq. 4).
+//!
+//! The residual of vertex m is `m - d*` with `d*` its closest data point, so its squared norm is
+//! `min_d |d - m|^2`. Away from the (measure-zero) places where the closest point switches, the
+//! Jacobian of `m - d*(m)` is exactly the identity. X84 outliers contribute nothing.
+
+use super::{Correspondences, ResidualSink, Term};
+use crate::cost::correspondences::Matches;
+
+/// Which data term.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Attraction {
+    /// e_g: inner vertices to non-boundary data points.
+    Global,
+    /// e_b: border vertices to boundary data points.
+    Boundary,
+}
+
+/// A data term with its weight.
+#[derive(Debug, Clone, Copy)]
+pub struct AttractionTerm {
+    /// Which of the two data terms.
+    pub kind: Attraction,
+    /// Its weight (1 for the global term, lambda_b for the boundary term).
+    pub weight: f64,
+}
+
+impl AttractionTerm {
+    fn matches<'a>(&self, c: &'a Correspondences) -> &'a Matches {
+        match self.kind {
+            Attraction::Global => &c.global,
+            Attraction::Boundary => &c.boundary,
+        }
+    }
+}
+
+impl Term for AttractionTerm {
+    fn name(&self) -> &'static str {
+        match self.kind {
+            Attraction::Global => "global",
+            Attraction::Boundary => "boundary",
+        }
+    }
+
+    fn evaluate(&self, x: &[[f64; 3]], c: &Correspondences, sink: &mut dyn ResidualSink) {
+        let m = self.matches(c);
+        for k in 0..m.vertices.len() {
+            if !m.inlier[k] {
+                continue;
+            }
+            let v = m.vertices[k];
+            let (p, d) = (x[v], m.target[k]);
+            sink.linear(self.weight, &[v], &[1.0], [p[0] - d[0], p[1] - d[1], p[2] - d[2]]);
+        }
+    }
+}

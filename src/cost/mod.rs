@@ -1,0 +1,144 @@
+//! The cost of eq. (1), `e = e_g + lb*e_b + ls*e_s + lt*e_t + lx*e_x`: one type per term behind
+//! the [`Term`] trait.
+//!
+//! A term writes its weighted residual blocks with their Jacobians to a [`ResidualSink`]: the
+//! solver's sink accumulates the normal equations in place, a cost sink only sums, and the
+//! tests' dense sink builds J for finite-difference checks. Closest points and the X84 outcome
+//! live in [`Correspondences`], refreshed once per evaluation point before the terms run.
+//!
+//! Units: every residual is a length, so the cost is in (data units)^2 and the weights are pure
+//! numbers: the same sequence in metres and in millimetres gives the same mesh up to the scale.
+
+pub mod attraction;
+pub mod bending;
+pub mod correspondences;
+pub mod inextensibility;
+pub mod temporal;
+pub mod x84;
+
+pub use correspondences::{Correspondences, DataIndex};
+
+/// Receives residual blocks and their Jacobians.
+pub trait ResidualSink {
+    /// A 3-vector residual `r = sum_k coeffs[k] * x[vertices[k]] + const`, whose Jacobian with
+    /// respect to vertex `vertices[k]` is `coeffs[k] * I3`; contributes `weight * |r|^2`.
+    fn linear(&mut self, weight: f64, vertices: &[usize], coeffs: &[f64], r: [f64; 3]);
+    /// A scalar residual `r` of two vertices with gradients `grads[0]`, `grads[1]` (each a
+    /// 3-vector); contributes `weight * r^2`.
+    fn scalar(&mut self, weight: f64, vertices: [usize; 2], grads: [[f64; 3]; 2], r: f64);
+}
+
+/// One energy term of the cost.
+pub trait Term: Send + Sync {
+    /// The term's name as used in reports (`"global"`, `"boundary"`, `"bending"`, ...).
+    fn name(&self) -> &'static str;
+    /// Writes the term's weighted residuals at positions `x` (shape (R*C, 3)) to `sink`.
+    fn evaluate(&self, x: &[[f64; 3]], correspondences: &Correspondences, sink: &mut dyn ResidualSink);
+}
+
+/// A sink that only sums the cost.
+#[derive(Debug, Default, Clone, Copy)]
+pub struct CostSink {
+    /// Sum of `weight * r^2` so far.
+    pub cost: f64,
+}
+
+impl ResidualSink for CostSink {
+    fn linear(&mut self, weight: f64, _: &[usize], _: &[f64], r: [f64; 3]) {
+        self.cost += weight * (r[0] * r[0] + r[1] * r[1] + r[2] * r[2]);
+    }
+    fn scalar(&mut self, weight: f64, _: [usize; 2], _: [[f64; 3]; 2], r: f64) {
+        self.cost += weight * r * r;
+    }
+}
+
+/// Weights of eq. (1). The global attraction term has weight 1 by definition.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct Weights {
+    /// lambda_b, boundary attraction.
+    pub boundary: f64,
+    /// lambda_s, bending (spatial smoothness).
+    pub bending: f64,
+    /// lambda_t, temporal smoothness (not used on the first frame).
+    pub temporal: f64,
+    /// lambda_x, inextensibility.
+    pub inextensibility: f64,
+}
+
+impl Default for Weights {
+    fn default() -> Self {
+        Weights { boundary: 1.5, bending: 1.0, temporal: 0.01, inextensibility: 1.0 }
+    }
+}
+
+impl Weights {
+    /// Checks every weight is finite and non-negative.
+    pub fn validate(&self) -> crate::Result<()> {
+        for (field, w) in [
+            ("boundary-weight", self.boundary),
+            ("bending-weight", self.bending),
+            ("temporal-weight", self.temporal),
+            ("inextensibility-weight", self.inextensibility),
+        ] {
+            if !(w.is_finite() && w >= 0.0) {
+                return Err(crate::DrapeError::InvalidOption {
+                    field,
+                    message: format!("must be a finite number >= 0, got {w}"),
+                });
+            }
+        }
+        Ok(())
+    }
+}
+
+/// The cost function: a list of terms, each already weighted.
+pub struct Cost {
+    /// The terms, evaluated in order.
+    pub terms: Vec<Box<dyn Term>>,
+}
+
+impl Cost {
+    /// Evaluates every term into `sink`; returns each term's weighted cost, in term order.
+    pub fn evaluate_into(
+        &self,
+        x: &[[f64; 3]],
+        correspondences: &Correspondences,
+        sink: &mut dyn ResidualSink,
+        per_term: &mut Vec<f64>,
+    ) {
+        per_term.clear();
+        for term in &self.terms {
+            let mut tee = TeeSink { inner: &mut *sink, cost: 0.0 };
+            term.evaluate(x, correspondences, &mut tee);
+            per_term.push(tee.cost);
+        }
+    }
+
+    /// Names of the terms, in order.
+    pub fn names(&self) -> Vec<&'static str> {
+        self.terms.iter().map(|t| t.name()).collect()
+    }
+}
+
+/// Forwards to an inner sink while summing the cost of what passes through.
+struct TeeSink<'a> {
+    inner: &'a mut dyn ResidualSink,
+    cost: f64,
+}
+
+impl ResidualSink for TeeSink<'_> {
+    fn linear(&mut self, weight: f64, vertices: &[usize], coeffs: &[f64], r: [f64; 3]) {
+        self.cost += weight * (r[0] * r[0] + r[1] * r[1] + r[2] * r[2]);
+        self.inner.linear(weight, vertices, coeffs, r);
+    }
+    fn scalar(&mut self, weight: f64, vertices: [usize; 2], grads: [[f64; 3]; 2], r: f64) {
+        self.cost += weight * r * r;
+        self.inner.scalar(weight, vertices, grads, r);
+    }
+}
+
+#[cfg(test)]
+pub(crate) mod testing;
+
+#[cfg(test)]
+mod tests;

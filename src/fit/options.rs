@@ -1,0 +1,44 @@
+//! Options of a capture: grid size, weights, solver settings.
+
+use crate::cost::Weights;
+use crate::error::{DrapeError, Result};
+use crate::solver::lm::LmOptions;
+use serde::{Deserialize, Serialize};
+
+/// Everything that controls how frames are fitted.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct CaptureOptions {
+    /// Grid rows R (along the sheet's short side). Default 15 as in the paper.
+    pub rows: usize,
+    /// Grid columns C (along the long side). Default 20.
+    pub cols: usize,
+    /// Weights of eq. (1).
+    pub weights: Weights,
+    /// Levenberg-Marquardt settings.
+    pub lm: LmOptions,
+    /// Floor of the X84 threshold, as a fraction of the grid spacing (see `cost::x84`).
+    pub x84_floor: f64,
+}
+
+impl Default for CaptureOptions {
+    fn default() -> Self {
+        CaptureOptions { rows: 15, cols: 20, weights: Weights::default(), lm: LmOptions::default(), x84_floor: 0.25 }
+    }
+}
+
+impl CaptureOptions {
+    /// Checks every option, naming the first broken one.
+    pub fn validate(&self) -> Result<()> {
+        if self.rows < 3 || self.cols < 3 || self.rows > 512 || self.cols > 512 {
+            return Err(DrapeError::InvalidOption {
+                field: "grid",
+                message: format!("{}x{}: each side must be between 3 and 512", self.rows, self.cols),
+            });
+        }
+        if !(self.x84_floor >= 0.0 && self.x84_floor.is_finite()) {
+            return Err(DrapeError::InvalidOption { field: "x84-floor", message: "must be a finite number >= 0".into() });
+        }
+        self.weights.validate()?;
+        self.lm.validate()
+    }
+}

@@ -1,0 +1,52 @@
+//! Per-frame summaries, as written to `report.json`.
+
+use super::problem::StageTimes;
+use crate::solver::lm::Termination;
+use serde::{Deserialize, Serialize};
+
+/// What happened to a frame.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum FrameStatus {
+    /// The grid was fitted to this frame's data.
+    Fitted,
+    /// The frame could not be fitted; the previous frame's mesh was carried over.
+    Carried,
+    /// The frame could not be fitted and there was no previous mesh: no output for it.
+    Skipped,
+}
+
+/// Everything the report says about one frame.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct FrameSummary {
+    /// Position in the sequence, from 0.
+    pub index: usize,
+    /// Input file stem.
+    pub name: String,
+    /// Fitted, carried or skipped.
+    pub status: FrameStatus,
+    /// Why the frame was carried or skipped.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub reason: Option<String>,
+    /// Data points used: non-boundary and boundary.
+    pub points: [usize; 2],
+    /// LM termination reason (fitted frames).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub termination: Option<Termination>,
+    /// Accepted LM steps (on the first frame: both stages of initialisation).
+    pub iterations: usize,
+    /// Cost per term before the fit, `(name, value)`, in data units squared.
+    pub cost_before: Vec<(String, f64)>,
+    /// Cost per term after the fit.
+    pub cost_after: Vec<(String, f64)>,
+    /// Share of inner vertices with a corresponding data point (X84 outcome), in [0, 1].
+    pub inlier_share: f64,
+    /// Share of border vertices with a corresponding boundary point, in [0, 1].
+    pub boundary_inlier_share: f64,
+    /// Indices of vertices without a corresponding data point.
+    pub outlier_vertices: Vec<usize>,
+    /// RMS distance of the inlier vertices to their closest data points, data units.
+    pub rms_residual: f64,
+    /// Time per stage, seconds.
+    pub times: StageTimes,
+}

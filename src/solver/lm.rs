@@ -1,0 +1,254 @@
+//! Levenberg-Marquardt with Marquardt's diagonal scaling and Nielsen's damping update.
+//!
+//! Each iteration solves `(H + mu D) delta = -g` with `H = J^T W J`, `g = J^T W r` and
+//! `D = diag(H)` (clamped away from zero), by sparse Cholesky on the fixed pattern. A step is
+//! accepted when the gain ratio `rho = (F - F(x + delta)) / (predicted reduction)` exceeds 1e-4;
+//! then `mu *= max(1/3, 1 - (2 rho - 1)^3)`, otherwise `mu` grows by a doubling factor.
+//!
+//! Stopping rules (first met wins): the largest gradient component falls under
+//! `gradient_tolerance * length_scale`; the largest step component under
+//! `step_tolerance * length_scale`; an accepted step lowers the cost by less than
+//! `cost_tolerance` relative; the cost reaches zero; `max_iterations` accepted steps; the damping
+//! exceeds 1e12 without an acceptable step. `length_scale` is the grid spacing, so every rule
+//! is independent of the data's units.
+
+use super::cholesky::SparseCholesky;
+use super::normal::NormalEquations;
+use super::pattern::Pattern;
+use crate::error::Result;
+use serde::{Deserialize, Serialize};
+use std::time::Instant;
+
+/// Something LM can minimise: a cost at vertex positions, with its normal equations.
+pub trait Problem {
+    /// Evaluates the cost at `x` (shape (R*C, 3)) and, when given, fills `normal` (which arrives
+    /// cleared) with H, g and the cost. Returns the cost.
+    fn evaluate(&mut self, x: &[[f64; 3]], normal: Option<&mut NormalEquations>) -> f64;
+}
+
+/// Options of the minimiser.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct LmOptions {
+    /// Maximum number of accepted steps.
+    pub max_iterations: usize,
+    /// Initial damping mu (relative to diag(H)).
+    pub initial_damping: f64,
+    /// Stop when an accepted step lowers the cost by less than this fraction.
+    pub cost_tolerance: f64,
+    /// Stop when the largest step component is below this many grid spacings.
+    pub step_tolerance: f64,
+    /// Stop when the largest gradient component is below this many grid spacings.
+    pub gradient_tolerance: f64,
+}
+
+impl Default for LmOptions {
+    fn default() -> Self {
+        LmOptions {
+            max_iterations: 50,
+            initial_damping: 1e-3,
+            cost_tolerance: 1e-6,
+            step_tolerance: 1e-5,
+            gradient_tolerance: 1e-12,
+        }
+    }
+}
+
+impl LmOptions {
+    /// Checks the options' ranges, naming the offending field.
+    pub fn validate(&self) -> Result<()> {
+        let bad = |field: &'static str, message: &str| {
+            Err(crate::DrapeError::InvalidOption { field, message: message.into() })
+        };
+        if self.max_iterations == 0 {
+            return bad("max-iterations", "must be at least 1");
+        }
+        if !(self.initial_damping > 0.0 && self.initial_damping.is_finite()) {
+            return bad("initial-damping", "must be a positive finite number");
+        }
+        for (f, v) in [
+            ("cost-tolerance", self.cost_tolerance),
+            ("step-tolerance", self.step_tolerance),
+            ("gradient-tolerance", self.gradient_tolerance),
+        ] {
+            if !(v >= 0.0 && v.is_finite()) {
+                return bad(f, "must be a finite number >= 0");
+            }
+        }
+        Ok(())
+    }
+}
+
+/// Why the minimiser stopped.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Termination {
+    /// The gradient vanished.
+    GradientTolerance,
+    /// The step became negligible.
+    StepTolerance,
+    /// The relative cost decrease became negligible.
+    CostTolerance,
+    /// The cost is exactly zero.
+    ZeroCost,
+    /// The iteration limit was reached.
+    MaxIterations,
+    /// No acceptable step even with very large damping (a local minimum of a non-smooth cost).
+    DampingLimit,
+}
+
+/// What one minimisation did.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct LmSummary {
+    /// Why it stopped.
+    pub termination: Termination,
+    /// Accepted steps.
+    pub iterations: usize,
+    /// Cost evaluations (including rejected trial steps).
+    pub evaluations: usize,
+    /// Numeric Cholesky factorizations.
+    pub factorizations: usize,
+    /// Cost at the start.
+    pub cost_before: f64,
+    /// Cost at the end.
+    pub cost_after: f64,
+    /// Seconds in numeric factorization and solve.
+    pub factorization_seconds: f64,
+}
+
+/// Buffers reused across frames: the pattern, its symbolic factorization and the LM vectors.
+pub struct Workspace {
+    /// The grid's fixed pattern.
+    pub pattern: Pattern,
+    cholesky: SparseCholesky,
+    normal: NormalEquations,
+    trial: NormalEquations,
+    damped: Vec<f64>,
+    step: Vec<f64>,
+    x_trial: Vec<[f64; 3]>,
+}
+
+impl std::fmt::Debug for Workspace {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "Workspace({}x{})", self.pattern.rows, self.pattern.cols)
+    }
+}
+
+impl Workspace {
+    /// Builds the pattern and its symbolic Cholesky for an R x C grid.
+    pub fn new(rows: usize, cols: usize) -> Result<Workspace> {
+        let pattern = Pattern::new(rows, cols);
+        let cholesky = SparseCholesky::analyse(&pattern)?;
+        let normal = NormalEquations::new(&pattern);
+        Ok(Workspace {
+            trial: normal.clone(),
+            damped: vec![0.0; pattern.nnz()],
+            step: vec![0.0; pattern.dim()],
+            x_trial: vec![[0.0; 3]; rows * cols],
+            cholesky,
+            normal,
+            pattern,
+        })
+    }
+
+    /// Minimises `problem` from `x` (updated in place). `length_scale` is the grid spacing in
+    /// data units, used by the stopping rules.
+    pub fn minimize(
+        &mut self,
+        problem: &mut dyn Problem,
+        x: &mut [[f64; 3]],
+        opts: &LmOptions,
+        length_scale: f64,
+    ) -> LmSummary {
+        let n = self.pattern.dim();
+        self.normal.clear();
+        let mut cost = problem.evaluate(x, Some(&mut self.normal));
+        let mut summary = LmSummary {
+            termination: Termination::MaxIterations,
+            iterations: 0,
+            evaluations: 1,
+            factorizations: 0,
+            cost_before: cost,
+            cost_after: cost,
+            factorization_seconds: 0.0,
+        };
+        let mut mu = opts.initial_damping;
+        let mut nu = 2.0;
+        'outer: while summary.iterations < opts.max_iterations {
+            if cost == 0.0 {
+                summary.termination = Termination::ZeroCost;
+                break;
+            }
+            let g_max = self.normal.g.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+            if g_max <= opts.gradient_tolerance * length_scale {
+                summary.termination = Termination::GradientTolerance;
+                break;
+            }
+            let d_max = (0..n).fold(0.0f64, |m, k| m.max(self.normal.h[self.pattern.col_ptr[k]]));
+            let d_min = 1e-9 * d_max.max(f64::MIN_POSITIVE);
+            loop {
+                self.damped.copy_from_slice(&self.normal.h);
+                for k in 0..n {
+                    let at = self.pattern.col_ptr[k];
+                    self.damped[at] += mu * self.normal.h[at].max(d_min);
+                }
+                for (s, g) in self.step.iter_mut().zip(&self.normal.g) {
+                    *s = -g;
+                }
+                let t = Instant::now();
+                let solved = self.cholesky.solve(&self.pattern, &self.damped, &mut self.step);
+                summary.factorization_seconds += t.elapsed().as_secs_f64();
+                summary.factorizations += 1;
+                if solved.is_err() || self.step.iter().any(|v| !v.is_finite()) {
+                    mu *= nu;
+                    nu *= 2.0;
+                    if mu > 1e12 {
+                        summary.termination = Termination::DampingLimit;
+                        break 'outer;
+                    }
+                    continue;
+                }
+                let step_max = self.step.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+                if step_max <= opts.step_tolerance * length_scale {
+                    summary.termination = Termination::StepTolerance;
+                    break 'outer;
+                }
+                let mut predicted = 0.0;
+                for k in 0..n {
+                    let dk = self.normal.h[self.pattern.col_ptr[k]].max(d_min);
+                    predicted += -self.normal.g[k] * self.step[k] + mu * dk * self.step[k] * self.step[k];
+                }
+                for (v, (xt, xv)) in self.x_trial.iter_mut().zip(x.iter()).enumerate() {
+                    for d in 0..3 {
+                        xt[d] = xv[d] + self.step[3 * v + d];
+                    }
+                }
+                self.trial.clear();
+                let new_cost = problem.evaluate(&self.x_trial, Some(&mut self.trial));
+                summary.evaluations += 1;
+                let rho = if predicted > 0.0 { (cost - new_cost) / predicted } else { -1.0 };
+                if new_cost.is_finite() && rho > 1e-4 {
+                    x.copy_from_slice(&self.x_trial);
+                    std::mem::swap(&mut self.normal, &mut self.trial);
+                    let relative = (cost - new_cost) / cost;
+                    cost = new_cost;
+                    summary.iterations += 1;
+                    mu *= (1.0f64 / 3.0).max(1.0 - (2.0 * rho - 1.0).powi(3));
+                    nu = 2.0;
+                    if relative < opts.cost_tolerance {
+                        summary.termination = Termination::CostTolerance;
+                        break 'outer;
+                    }
+                    break;
+                }
+                mu *= nu;
+                nu *= 2.0;
+                if mu > 1e12 {
+                    summary.termination = Termination::DampingLimit;
+                    break 'outer;
+                }
+            }
+        }
+        summary.cost_after = cost;
+        summary
+    }
+}

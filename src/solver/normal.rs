@@ -1,0 +1,110 @@
+//! Accumulation of the Gauss-Newton normal equations `H = J^T W J`, `g = J^T W r` straight into the
+//! fixed pattern, without forming J.
+
+use super::pattern::Pattern;
+use crate::cost::ResidualSink;
+
+/// Values of `H` (lower triangle, in the pattern's CSC order), `g`, and the cost `sum w r^2`.
+#[derive(Debug, Clone)]
+pub struct NormalEquations {
+    /// CSC values of the lower triangle of H, same order as `Pattern::row_idx`.
+    pub h: Vec<f64>,
+    /// Gradient half `J^T W r`, length 3*R*C, vertex-major (x, y, z per vertex).
+    pub g: Vec<f64>,
+    /// Cost accumulated so far.
+    pub cost: f64,
+}
+
+impl NormalEquations {
+    /// Zeroed buffers for `pattern`.
+    pub fn new(pattern: &Pattern) -> NormalEquations {
+        NormalEquations { h: vec![0.0; pattern.nnz()], g: vec![0.0; pattern.dim()], cost: 0.0 }
+    }
+
+    /// Resets to zero without reallocating.
+    pub fn clear(&mut self) {
+        self.h.fill(0.0);
+        self.g.fill(0.0);
+        self.cost = 0.0;
+    }
+
+    /// The diagonal of H, length 3*R*C.
+    pub fn diagonal(&self, pattern: &Pattern) -> Vec<f64> {
+        (0..pattern.dim()).map(|k| self.h[pattern.col_ptr[k]]).collect()
+    }
+
+    /// `y = H x` using the stored lower triangle.
+    pub fn multiply(&self, pattern: &Pattern, x: &[f64], y: &mut [f64]) {
+        y.fill(0.0);
+        for col in 0..pattern.dim() {
+            for k in pattern.col_ptr[col]..pattern.col_ptr[col + 1] {
+                let row = pattern.row_idx[k];
+                y[row] += self.h[k] * x[col];
+                if row != col {
+                    y[col] += self.h[k] * x[row];
+                }
+            }
+        }
+    }
+}
+
+/// A [`ResidualSink`] writing into [`NormalEquations`] over a [`Pattern`].
+pub struct NormalSink<'a> {
+    /// The pattern the values follow.
+    pub pattern: &'a Pattern,
+    /// The buffers being filled.
+    pub normal: &'a mut NormalEquations,
+}
+
+impl NormalSink<'_> {
+    #[inline]
+    fn add_scaled_identity(&mut self, p: usize, q: usize, s: f64) {
+        let slot = self.pattern.slot(p, q).expect("terms couple only stencil neighbours");
+        for a in 0..3 {
+            let k = self.pattern.value_index(slot, a, a);
+            self.normal.h[k] += s;
+        }
+    }
+
+    #[inline]
+    fn add_outer(&mut self, p: usize, q: usize, u: [f64; 3], v: [f64; 3], s: f64) {
+        // Adds s * u v^T to block (p, q) of the full symmetric H, i.e. to the stored lower block.
+        let slot = self.pattern.slot(p, q).expect("terms couple only stencil neighbours");
+        let (u, v) = if p >= q { (u, v) } else { (v, u) };
+        for b in 0..3 {
+            let first = if slot.i == slot.j { b } else { 0 };
+            for a in first..3 {
+                let k = self.pattern.value_index(slot, a, b);
+                self.normal.h[k] += s * u[a] * v[b];
+            }
+        }
+    }
+}
+
+impl ResidualSink for NormalSink<'_> {
+    fn linear(&mut self, weight: f64, vertices: &[usize], coeffs: &[f64], r: [f64; 3]) {
+        self.normal.cost += weight * (r[0] * r[0] + r[1] * r[1] + r[2] * r[2]);
+        for (x, (&p, &cp)) in vertices.iter().zip(coeffs).enumerate() {
+            for k in 0..3 {
+                self.normal.g[3 * p + k] += weight * cp * r[k];
+            }
+            for (&q, &cq) in vertices[..=x].iter().zip(&coeffs[..=x]) {
+                // Off-diagonal pairs appear once here; the lower block holds them once.
+                self.add_scaled_identity(p, q, weight * cp * cq);
+            }
+        }
+    }
+
+    fn scalar(&mut self, weight: f64, vertices: [usize; 2], grads: [[f64; 3]; 2], r: f64) {
+        self.normal.cost += weight * r * r;
+        for (x, &p) in vertices.iter().enumerate() {
+            for k in 0..3 {
+                self.normal.g[3 * p + k] += weight * grads[x][k] * r;
+            }
+        }
+        let [p, q] = vertices;
+        self.add_outer(p, p, grads[0], grads[0], weight);
+        self.add_outer(q, q, grads[1], grads[1], weight);
+        self.add_outer(p, q, grads[0], grads[1], weight);
+    }
+}

@@ -1,0 +1,143 @@
+//! The fixed sparsity pattern of J^T J for an R x C grid with 3 unknowns per vertex.
+//!
+//! Every term couples a vertex with vertices of its 13-point stencil (the 3x3 neighbourhood plus
+//! the four vertices two steps away along a row or a column). The lower triangle is stored in
+//! compressed sparse columns; [`Pattern::slot`] gives where the 3x3 block of a vertex pair lives.
+
+/// Stencil offsets `(dr, dc)` of the vertices `i >= j` coupled with vertex `j` (self first).
+pub const HALF_STENCIL: [(isize, isize); 7] = [(0, 0), (0, 1), (0, 2), (1, -1), (1, 0), (1, 1), (2, 0)];
+
+/// Lower-triangular CSC pattern of the 3*R*C square normal matrix.
+#[derive(Debug, Clone)]
+pub struct Pattern {
+    /// Grid rows.
+    pub rows: usize,
+    /// Grid columns.
+    pub cols: usize,
+    /// CSC column pointers, length 3*R*C + 1.
+    pub col_ptr: Vec<usize>,
+    /// CSC row indices, sorted within each column.
+    pub row_idx: Vec<usize>,
+    /// For vertex j and half-stencil entry o: position of that neighbour in j's block column,
+    /// or `usize::MAX` when it falls outside the grid. Shape (R*C, 7).
+    block_pos: Vec<usize>,
+}
+
+impl Pattern {
+    /// Builds the pattern of a `rows x cols` grid.
+    pub fn new(rows: usize, cols: usize) -> Pattern {
+        let n = rows * cols;
+        let mut block_pos = vec![usize::MAX; n * HALF_STENCIL.len()];
+        let mut neighbours: Vec<Vec<usize>> = Vec::with_capacity(n);
+        for j in 0..n {
+            let (r, c) = ((j / cols) as isize, (j % cols) as isize);
+            let mut list: Vec<(usize, usize)> = Vec::new();
+            for (o, (dr, dc)) in HALF_STENCIL.iter().enumerate() {
+                let (r2, c2) = (r + dr, c + dc);
+                if r2 < 0 || c2 < 0 || r2 >= rows as isize || c2 >= cols as isize {
+                    continue;
+                }
+                list.push(((r2 as usize) * cols + c2 as usize, o));
+            }
+            list.sort();
+            for (pos, (_, o)) in list.iter().enumerate() {
+                block_pos[j * HALF_STENCIL.len() + o] = pos;
+            }
+            neighbours.push(list.into_iter().map(|(i, _)| i).collect());
+        }
+        let mut col_ptr = Vec::with_capacity(3 * n + 1);
+        let mut row_idx = Vec::new();
+        col_ptr.push(0);
+        for (j, list) in neighbours.iter().enumerate() {
+            for b in 0..3 {
+                for &i in list {
+                    let first = if i == j { b } else { 0 };
+                    for a in first..3 {
+                        row_idx.push(3 * i + a);
+                    }
+                }
+                col_ptr.push(row_idx.len());
+            }
+        }
+        Pattern { rows, cols, col_ptr, row_idx, block_pos }
+    }
+
+    /// Number of unknowns, 3*R*C.
+    pub fn dim(&self) -> usize {
+        3 * self.rows * self.cols
+    }
+
+    /// Number of stored (lower-triangle) entries.
+    pub fn nnz(&self) -> usize {
+        self.row_idx.len()
+    }
+
+    /// The block slot of the vertex pair `(p, q)` (any order), or `None` when the two vertices are
+    /// not in each other's stencil.
+    #[inline]
+    pub fn slot(&self, p: usize, q: usize) -> Option<BlockSlot> {
+        let (i, j) = if p >= q { (p, q) } else { (q, p) };
+        let (ri, ci) = ((i / self.cols) as isize, (i % self.cols) as isize);
+        let (rj, cj) = ((j / self.cols) as isize, (j % self.cols) as isize);
+        let o = HALF_STENCIL.iter().position(|&(dr, dc)| dr == ri - rj && dc == ci - cj)?;
+        let pos = self.block_pos[j * HALF_STENCIL.len() + o];
+        if pos == usize::MAX {
+            return None;
+        }
+        Some(BlockSlot { i, j, pos })
+    }
+
+    /// Index into the CSC value array of entry (3i+a, 3j+b) of the block `s`; for a diagonal
+    /// block only `a >= b` is stored.
+    #[inline]
+    pub fn value_index(&self, s: BlockSlot, a: usize, b: usize) -> usize {
+        let start = self.col_ptr[3 * s.j + b];
+        if s.i == s.j {
+            debug_assert!(a >= b);
+            start + (a - b)
+        } else {
+            start + (3 - b) + 3 * (s.pos - 1) + a
+        }
+    }
+}
+
+/// Where the 3x3 block of a vertex pair `i >= j` lives in the pattern.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct BlockSlot {
+    /// The larger vertex index (block row).
+    pub i: usize,
+    /// The smaller vertex index (block column).
+    pub j: usize,
+    /// Position of `i` among the neighbours of `j` (0 is `j` itself).
+    pos: usize,
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn value_index_matches_row_idx() {
+        let p = Pattern::new(4, 5);
+        let n = 20;
+        for q in 0..n {
+            for r in 0..n {
+                let Some(s) = p.slot(q, r) else { continue };
+                for a in 0..3 {
+                    for b in 0..3 {
+                        if s.i == s.j && a < b {
+                            continue;
+                        }
+                        let k = p.value_index(s, a, b);
+                        assert_eq!(p.row_idx[k], 3 * s.i + a);
+                        assert!(k >= p.col_ptr[3 * s.j + b] && k < p.col_ptr[3 * s.j + b + 1]);
+                    }
+                }
+            }
+        }
+        // 13-point stencil: interior vertex couples with 12 others.
+        let p = Pattern::new(5, 5);
+        let mid = 2 * 5 + 2;
+        assert_eq!((0..25).filter(|&q| p.slot(mid, q).is_some()).count(), 13);
+    }
+}
