@@ -7,6 +7,7 @@
 #![deny(missing_docs)]
 
 pub mod boundary;
+pub mod capture;
 pub mod cost;
 pub mod error;
 pub mod eval;

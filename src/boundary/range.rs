@@ -1,1 +1,453 @@
-//! (in progress)
+//! Boundary points E_D of a range image: the outer contour of the sheet, at its measured depth.
+//!
+//! The rules, in order (all neighbourhoods are on the pixel grid):
+//!
+//! 1. **Valid pixels**: depth > 0 and, with `max_depth`, depth <= `max_depth` metres.
+//!    **Candidates**: valid pixels that are non-zero in the mask, when a mask is used.
+//! 2. **Depth-continuous components**: candidates are split into 4-connected components in which
+//!    two neighbours are connected only when `|z1 - z2| <= jump_ratio * min(z1, z2)`. Strong
+//!    depth discontinuities separate the sheet from the background, so mask pixels that spill
+//!    onto the background, and flying pixels whose depth is a mix of sheet and background, fall
+//!    outside the sheet's component.
+//! 3. **The surface** is, with a mask, the largest component. Without a mask, it is the component
+//!    of smallest median depth among those holding at least 5% of the candidates (the sheet in
+//!    front of a wall), or the largest component when none is that big.
+//! 4. **Speckle removal**: a surface pixel whose 3x3 neighbourhood (itself included) holds fewer
+//!    than 3 surface pixels is dropped (isolated pixels and one-pixel spurs).
+//! 5. **Outer contour only**: the non-surface pixels are flood-filled from the image border
+//!    (4-connectivity); a surface pixel with a 4-neighbour in that outside region is a boundary
+//!    point. Holes inside the surface (missing data, background seen through the sheet) are not
+//!    boundary, and neither are surface pixels on the image's own first or last row or column
+//!    (the sheet continues beyond the view). Every boundary point is a surface pixel at its own
+//!    measured depth.
+//! 6. **Points**: boundary pixels are all kept; the other surface pixels are kept when
+//!    `u % stride == 0 && v % stride == 0`. Pixel (u, v) of raw depth d becomes
+//!    `Intrinsics::back_project(u, v, d / depth_scale)`, in metres.
+//!
+//! The work is a few passes over flat arrays padded by one pixel (no per-pixel allocation); a
+//! 640x480 frame takes a couple of milliseconds.
+
+use crate::frame::Frame;
+use crate::io::depth::DepthImage;
+use crate::io::intrinsics::Intrinsics;
+use crate::io::sequence::ReadOptions;
+
+/// The surface found in one range image.
+#[derive(Debug, Clone, Default)]
+pub struct RangeSegmentation {
+    /// Interior (D \ E_D) and boundary (E_D) points, metres, camera frame.
+    pub frame: Frame,
+    /// Pixel `(u, v)` (column, row) of each boundary point, same order as `frame.boundary`.
+    pub boundary_pixels: Vec<[u32; 2]>,
+    /// Number of candidate pixels (valid, and inside the mask when one is used).
+    pub candidate_pixels: usize,
+    /// Number of surface pixels after speckle removal (before the stride is applied).
+    pub surface_pixels: usize,
+}
+
+/// Share of the candidates a component needs to be considered as the sheet without a mask.
+const MIN_COMPONENT_SHARE: f64 = 0.05;
+
+/// Finds the sheet in `depth` and returns its interior and boundary points (rules in the module
+/// docs). `mask`, row-major of length `width * height`, non-zero = surface of interest; pixels
+/// beyond its length count as outside the mask. Options are expected to be validated
+/// ([`ReadOptions::validate`]); a stride of 0 is read as 1.
+pub fn range_frame(
+    depth: &DepthImage,
+    mask: Option<&[u8]>,
+    k: &Intrinsics,
+    opts: &ReadOptions,
+) -> RangeSegmentation {
+    let (w, h) = (depth.width, depth.height);
+    let pw = w + 2;
+    let n = pw * (h + 2);
+    let mut out = RangeSegmentation::default();
+    if w == 0 || h == 0 {
+        return out;
+    }
+
+    // 1. Candidates, as raw depth in a padded image (0 = not a candidate).
+    let max_raw = match opts.max_depth {
+        None => u16::MAX,
+        Some(m) => {
+            let r = (m * opts.depth_scale).floor();
+            if r >= u16::MAX as f64 {
+                u16::MAX
+            } else if r >= 0.0 {
+                r as u16
+            } else {
+                0
+            }
+        }
+    };
+    let mut z = vec![0u16; n];
+    for v in 0..h {
+        let row = &mut z[(v + 1) * pw + 1..(v + 1) * pw + 1 + w];
+        for (u, zp) in row.iter_mut().enumerate() {
+            let i = v * w + u;
+            let d = depth.data.get(i).copied().unwrap_or(0);
+            let in_mask = mask.is_none_or(|m| m.get(i).is_some_and(|&x| x != 0));
+            if d <= max_raw && in_mask {
+                *zp = d;
+            }
+        }
+    }
+    out.candidate_pixels = z.iter().filter(|&&d| d > 0).count();
+    if out.candidate_pixels == 0 {
+        return out;
+    }
+
+    // 2. Depth-continuous 4-connected components (labels from 1).
+    let jump = opts.jump_ratio as f32;
+    let connected = |a: u16, b: u16| b > 0 && (a.abs_diff(b) as f32) <= jump * a.min(b) as f32;
+    let mut labels = vec![0u32; n];
+    let mut sizes: Vec<usize> = vec![0];
+    let mut stack: Vec<usize> = Vec::new();
+    for start in pw..n - pw {
+        if z[start] == 0 || labels[start] != 0 {
+            continue;
+        }
+        let label = sizes.len() as u32;
+        let mut size = 0usize;
+        labels[start] = label;
+        stack.push(start);
+        while let Some(p) = stack.pop() {
+            size += 1;
+            let zp = z[p];
+            for q in [p - 1, p + 1, p - pw, p + pw] {
+                if labels[q] == 0 && connected(zp, z[q]) {
+                    labels[q] = label;
+                    stack.push(q);
+                }
+            }
+        }
+        sizes.push(size);
+    }
+
+    // 3. Choose the surface component.
+    let largest = (1..sizes.len()).max_by_key(|&c| sizes[c]).unwrap_or(1) as u32;
+    let chosen = if mask.is_some() {
+        largest
+    } else {
+        nearest_big_component(&z, &labels, &sizes, out.candidate_pixels).unwrap_or(largest)
+    };
+
+    // 4. Surface with speckle removal.
+    let mut surface = vec![0u8; n];
+    for p in pw..n - pw {
+        if labels[p] != chosen {
+            continue;
+        }
+        let mut count = 0;
+        for row in [p - pw, p, p + pw] {
+            for q in row - 1..=row + 1 {
+                count += (labels[q] == chosen) as u32;
+            }
+        }
+        surface[p] = (count >= 3) as u8;
+    }
+    drop(labels);
+
+    // 5. Outside region: non-surface pixels 4-connected to the padding ring (which is all
+    // non-surface and connected, so one seed reaches the whole image border).
+    let mut outside = vec![0u8; n];
+    outside[0] = 1;
+    stack.push(0);
+    while let Some(p) = stack.pop() {
+        let neighbours = [p.wrapping_sub(1), p + 1, p.wrapping_sub(pw), p + pw];
+        for q in neighbours {
+            if q < n && outside[q] == 0 && surface[q] == 0 {
+                outside[q] = 1;
+                stack.push(q);
+            }
+        }
+    }
+
+    // 6. Points.
+    let stride = opts.stride.max(1);
+    for v in 0..h {
+        for u in 0..w {
+            let p = (v + 1) * pw + u + 1;
+            if surface[p] == 0 {
+                continue;
+            }
+            out.surface_pixels += 1;
+            let on_border = u == 0 || v == 0 || u + 1 == w || v + 1 == h;
+            let is_boundary = !on_border
+                && (outside[p - 1] | outside[p + 1] | outside[p - pw] | outside[p + pw]) != 0;
+            if !is_boundary && (u % stride != 0 || v % stride != 0) {
+                continue;
+            }
+            let point = k.back_project(u as f64, v as f64, z[p] as f64 / opts.depth_scale);
+            if is_boundary {
+                out.frame.boundary.push(point);
+                out.boundary_pixels.push([u as u32, v as u32]);
+            } else {
+                out.frame.interior.push(point);
+            }
+        }
+    }
+    out
+}
+
+/// Among components holding at least 5% of the candidates, the one of smallest median depth.
+fn nearest_big_component(
+    z: &[u16],
+    labels: &[u32],
+    sizes: &[usize],
+    candidates: usize,
+) -> Option<u32> {
+    let min_size = (MIN_COMPONENT_SHARE * candidates as f64).ceil() as usize;
+    let big: Vec<usize> = (1..sizes.len())
+        .filter(|&c| sizes[c] >= min_size.max(1))
+        .collect();
+    if big.len() <= 1 {
+        return big.first().map(|&c| c as u32);
+    }
+    let mut slot = vec![usize::MAX; sizes.len()];
+    let mut depths: Vec<Vec<u16>> = Vec::with_capacity(big.len());
+    for (s, &c) in big.iter().enumerate() {
+        slot[c] = s;
+        depths.push(Vec::with_capacity(sizes[c]));
+    }
+    for (&l, &d) in labels.iter().zip(z) {
+        if let Some(list) = slot.get(l as usize).and_then(|&s| depths.get_mut(s)) {
+            list.push(d);
+        }
+    }
+    let mut best: Option<(u16, usize)> = None;
+    for (s, list) in depths.iter_mut().enumerate() {
+        if list.is_empty() {
+            continue;
+        }
+        let mid = list.len() / 2;
+        let median = *list.select_nth_unstable(mid).1;
+        if best.is_none_or(|(m, _)| median < m) {
+            best = Some((median, s));
+        }
+    }
+    best.and_then(|(_, s)| big.get(s)).map(|&c| c as u32)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const W: usize = 320;
+    const H: usize = 240;
+
+    /// A rectangle rotated by 12 degrees, centre (160, 120), half-sizes 90 x 60 px.
+    struct Scene {
+        depth: DepthImage,
+        mask: Vec<u8>,
+    }
+
+    fn local(u: f64, v: f64) -> (f64, f64) {
+        let (s, c) = 12f64.to_radians().sin_cos();
+        let (dx, dy) = (u - 160.0, v - 120.0);
+        (c * dx + s * dy, -s * dx + c * dy)
+    }
+
+    /// Distance inside the rectangle to its contour (negative outside), pixels.
+    fn inside_distance(u: f64, v: f64) -> f64 {
+        let (x, y) = local(u, v);
+        (90.0 - x.abs()).min(60.0 - y.abs())
+    }
+
+    /// Sheet depth in millimetres: a tilted plane around 1 m.
+    fn sheet_mm(u: f64, v: f64) -> f64 {
+        1000.0 + 0.8 * (u - 160.0) + 0.4 * (v - 120.0)
+    }
+
+    fn in_hole(u: f64, v: f64) -> bool {
+        let (x, y) = local(u, v);
+        x.abs() <= 12.0 && y.abs() <= 8.0
+    }
+
+    fn scene() -> Scene {
+        let mut depth = DepthImage::new(W, H);
+        let mut mask = vec![0u8; W * H];
+        for v in 0..H {
+            for u in 0..W {
+                let (uf, vf) = (u as f64, v as f64);
+                let i = v * W + u;
+                let d = inside_distance(uf, vf);
+                let (x, y) = local(uf, vf);
+                depth.data[i] = if d >= 0.0 {
+                    if in_hole(uf, vf) {
+                        // Left half of the hole: no data; right half: the wall seen through it.
+                        if x < 0.0 {
+                            0
+                        } else {
+                            2000
+                        }
+                    } else {
+                        sheet_mm(uf, vf).round() as u16
+                    }
+                } else if x > 90.0 && x <= 91.5 && y.abs() < 48.0 {
+                    // Flying pixels along the right edge, depth mixed between sheet and wall.
+                    1200 + (v as u16 * 37) % 600
+                } else {
+                    2000
+                };
+                mask[i] = (d >= -3.0) as u8;
+            }
+        }
+        Scene { depth, mask }
+    }
+
+    fn camera() -> Intrinsics {
+        Intrinsics {
+            width: W,
+            height: H,
+            fx: 300.0,
+            fy: 300.0,
+            cx: 159.5,
+            cy: 119.5,
+        }
+    }
+
+    fn check_sheet(seg: &RangeSegmentation) {
+        assert_eq!(seg.boundary_pixels.len(), seg.frame.boundary.len());
+        // The 4-connected contour of a rotated 180 x 120 rectangle has about 600 * (cos + sin)
+        // pixels; allow the corners to be trimmed.
+        assert!(
+            seg.boundary_pixels.len() > 600,
+            "{} boundary",
+            seg.boundary_pixels.len()
+        );
+        for (px, p) in seg.boundary_pixels.iter().zip(&seg.frame.boundary) {
+            let (u, v) = (px[0] as f64, px[1] as f64);
+            let d = inside_distance(u, v);
+            assert!(
+                (0.0..=1.0).contains(&d),
+                "boundary pixel {px:?} at {d} px from the contour"
+            );
+            assert!(
+                (p[2] - sheet_mm(u, v) / 1000.0).abs() < 6e-4,
+                "depth {} at {px:?}",
+                p[2]
+            );
+            let (x, y) = local(u, v);
+            assert!(
+                x.abs() > 16.0 || y.abs() > 12.0,
+                "boundary pixel {px:?} next to the hole"
+            );
+        }
+        let area = 180.0 * 120.0 - 24.0 * 16.0;
+        let n = seg.frame.len() as f64;
+        assert!(
+            (n - area).abs() < 0.03 * area,
+            "{n} points for an area of {area}"
+        );
+        assert!(
+            seg.frame.all_points().all(|p| p[2] < 1.2),
+            "a wall or flying point is in the frame"
+        );
+    }
+
+    #[test]
+    fn sheet_with_spilling_mask_and_flying_pixels() {
+        let s = scene();
+        let seg = range_frame(&s.depth, Some(&s.mask), &camera(), &ReadOptions::default());
+        check_sheet(&seg);
+    }
+
+    #[test]
+    fn without_mask_the_sheet_wins_over_the_wall() {
+        let s = scene();
+        let seg = range_frame(&s.depth, None, &camera(), &ReadOptions::default());
+        check_sheet(&seg);
+    }
+
+    #[test]
+    fn stride_thins_the_interior_only() {
+        let s = scene();
+        let k = camera();
+        let all = range_frame(&s.depth, Some(&s.mask), &k, &ReadOptions::default());
+        let opts = ReadOptions {
+            stride: 3,
+            ..ReadOptions::default()
+        };
+        let thin = range_frame(&s.depth, Some(&s.mask), &k, &opts);
+        assert_eq!(thin.boundary_pixels, all.boundary_pixels);
+        let ratio = thin.frame.interior.len() as f64 / all.frame.interior.len() as f64;
+        assert!((ratio - 1.0 / 9.0).abs() < 0.02, "{ratio}");
+    }
+
+    #[test]
+    fn max_depth_and_image_border() {
+        // A sheet at 1 m covering the left part of the image, wall at 2 m, cut by max_depth.
+        let mut depth = DepthImage::new(60, 40);
+        for v in 0..40 {
+            for u in 0..60 {
+                let sheet = u < 30 && (5..35).contains(&v);
+                depth.data[v * 60 + u] = if sheet { 1000 } else { 2000 };
+            }
+        }
+        let k = Intrinsics {
+            width: 60,
+            height: 40,
+            fx: 50.0,
+            fy: 50.0,
+            cx: 29.5,
+            cy: 19.5,
+        };
+        let opts = ReadOptions {
+            max_depth: Some(1.5),
+            ..ReadOptions::default()
+        };
+        let seg = range_frame(&depth, None, &k, &opts);
+        assert_eq!(seg.candidate_pixels, 30 * 30);
+        assert_eq!(seg.frame.len(), 30 * 30);
+        for px in &seg.boundary_pixels {
+            assert!(px[0] > 0, "pixel on the image border flagged: {px:?}");
+            assert!(px[0] == 29 || px[1] == 5 || px[1] == 34, "{px:?}");
+        }
+        assert_eq!(seg.boundary_pixels.len(), 29 + 29 + 28);
+        let none = ReadOptions {
+            max_depth: Some(0.5),
+            ..ReadOptions::default()
+        };
+        assert!(range_frame(&depth, None, &k, &none).frame.is_empty());
+    }
+
+    #[test]
+    fn speckle_and_odd_inputs() {
+        let mut depth = DepthImage::new(20, 20);
+        for v in 5..15 {
+            for u in 5..15 {
+                depth.data[v * 20 + u] = 800;
+            }
+        }
+        // A one-pixel spur sticking out of the square.
+        depth.data[10 * 20 + 15] = 800;
+        depth.data[10 * 20 + 16] = 800;
+        let k = Intrinsics {
+            width: 20,
+            height: 20,
+            fx: 20.0,
+            fy: 20.0,
+            cx: 9.5,
+            cy: 9.5,
+        };
+        let seg = range_frame(&depth, Some(&[1; 7]), &k, &ReadOptions::default());
+        assert!(seg.frame.is_empty());
+        let seg = range_frame(&depth, None, &k, &ReadOptions::default());
+        assert_eq!(seg.surface_pixels, 100 + 1);
+        assert!(!seg.boundary_pixels.contains(&[16, 10]));
+        let short = DepthImage {
+            width: 20,
+            height: 20,
+            data: vec![500; 10],
+        };
+        assert_eq!(
+            range_frame(&short, None, &k, &ReadOptions::default()).candidate_pixels,
+            10
+        );
+        let empty = DepthImage::new(0, 0);
+        assert!(range_frame(&empty, None, &k, &ReadOptions::default())
+            .frame
+            .is_empty());
+    }
+}

@@ -67,7 +67,7 @@ pub struct Weights {
 
 impl Default for Weights {
     fn default() -> Self {
-        Weights { boundary: 1.5, bending: 1.0, temporal: 0.01, inextensibility: 1.0 }
+        Weights { boundary: 1.5, bending: 1.0, temporal: 0.01, inextensibility: 10.0 }
     }
 }
 

@@ -1,11 +1,160 @@
-//! PLY point clouds: binary little-endian writer (reader below).
+//! PLY point clouds: a reader for ascii and binary (little- and big-endian) files and a binary
+//! little-endian writer.
+//!
+//! The reader takes the `vertex` element's `x`, `y`, `z` properties (float, double or any
+//! integer type) and, when present, a per-vertex `boundary` property (any scalar type, non-zero =
+//! boundary point of the surface). Other properties and elements (normals, colours, faces) are
+//! read past and ignored. Coordinates are returned in the file's own units.
 
-use crate::error::Result;
+use crate::error::{DrapeError, Result};
+use ply_rs_bw::parser::{Parser, Reader};
+use ply_rs_bw::ply::{PropertyAccess, PropertyAccessResult, PropertyType};
 use std::path::Path;
+
+/// A point cloud read from a PLY file.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Cloud {
+    /// Vertex positions, shape (n, 3), in the file's units.
+    pub points: Vec<[f64; 3]>,
+    /// Per-vertex boundary flags, length n, when the file has a `boundary` property.
+    pub boundary: Option<Vec<bool>>,
+}
+
+/// One vertex as the parser fills it; coordinates start as NaN so a missing value is caught.
+struct Vertex {
+    p: [f64; 3],
+    boundary: bool,
+}
+
+impl Vertex {
+    fn set(&mut self, name: &str, value: f64) -> PropertyAccessResult {
+        match name {
+            "x" => self.p[0] = value,
+            "y" => self.p[1] = value,
+            "z" => self.p[2] = value,
+            "boundary" => self.boundary = value != 0.0,
+            _ => return PropertyAccessResult::Ignored,
+        }
+        PropertyAccessResult::Set
+    }
+}
+
+impl PropertyAccess for Vertex {
+    fn new() -> Self {
+        Vertex {
+            p: [f64::NAN; 3],
+            boundary: false,
+        }
+    }
+    fn set_char(&mut self, name: &str, value: i8) -> PropertyAccessResult {
+        self.set(name, value.into())
+    }
+    fn set_uchar(&mut self, name: &str, value: u8) -> PropertyAccessResult {
+        self.set(name, value.into())
+    }
+    fn set_short(&mut self, name: &str, value: i16) -> PropertyAccessResult {
+        self.set(name, value.into())
+    }
+    fn set_ushort(&mut self, name: &str, value: u16) -> PropertyAccessResult {
+        self.set(name, value.into())
+    }
+    fn set_int(&mut self, name: &str, value: i32) -> PropertyAccessResult {
+        self.set(name, value.into())
+    }
+    fn set_uint(&mut self, name: &str, value: u32) -> PropertyAccessResult {
+        self.set(name, value.into())
+    }
+    fn set_float(&mut self, name: &str, value: f32) -> PropertyAccessResult {
+        self.set(name, value.into())
+    }
+    fn set_double(&mut self, name: &str, value: f64) -> PropertyAccessResult {
+        self.set(name, value)
+    }
+}
+
+/// Reads the point cloud at `path` (see the module docs for what is read).
+///
+/// Errors, each naming the file: not a PLY header, no `vertex` element, a missing or list-typed
+/// `x`/`y`/`z`, a truncated payload, more data than the header declares, unparsable ascii, and a
+/// NaN or infinite coordinate (naming the vertex index).
+pub fn read_cloud(path: &Path) -> Result<Cloud> {
+    let bytes = std::fs::read(path).map_err(|e| DrapeError::io(path, e))?;
+    parse_cloud(&bytes).map_err(|m| DrapeError::format(path, None, m))
+}
+
+/// Parses a PLY file held in memory; the error is a message for the user.
+pub fn parse_cloud(bytes: &[u8]) -> std::result::Result<Cloud, String> {
+    let parser = Parser::<Vertex>::new();
+    let mut reader = Reader::new(bytes);
+    let header = parser
+        .read_header(&mut reader)
+        .map_err(|e| format!("not a valid PLY header: {e}"))?;
+    let vertex_def = header
+        .elements
+        .get("vertex")
+        .ok_or("the PLY file has no 'vertex' element")?;
+    for axis in ["x", "y", "z"] {
+        match vertex_def.properties.get(axis) {
+            Some(p) if matches!(p.data_type, PropertyType::Scalar(_)) => {}
+            Some(_) => {
+                return Err(format!(
+                    "vertex property '{axis}' is a list, expected a number"
+                ))
+            }
+            None => return Err(format!("vertex element has no '{axis}' property")),
+        }
+    }
+    let has_boundary = match vertex_def.properties.get("boundary") {
+        Some(p) if matches!(p.data_type, PropertyType::Scalar(_)) => true,
+        Some(_) => return Err("vertex property 'boundary' is a list, expected a number".into()),
+        None => false,
+    };
+
+    let mut vertices = Vec::new();
+    for (name, def) in &header.elements {
+        let elems = parser
+            .read_payload_for_element(&mut reader, def, &header)
+            .map_err(|e| format!("cannot read element '{name}' ({} declared): {e}", def.count))?;
+        if name == "vertex" {
+            vertices = elems;
+        }
+    }
+    let rest = reader.into_inner();
+    if !rest.iter().all(|b| b.is_ascii_whitespace()) {
+        return Err(format!(
+            "{} bytes follow the {} vertices the header declares (wrong vertex count?)",
+            rest.len(),
+            vertex_def.count
+        ));
+    }
+
+    let mut points = Vec::with_capacity(vertices.len());
+    for (i, v) in vertices.iter().enumerate() {
+        if !v.p.iter().all(|c| c.is_finite()) {
+            return Err(format!(
+                "vertex {i} has a non-finite coordinate ({}, {}, {})",
+                v.p[0], v.p[1], v.p[2]
+            ));
+        }
+        points.push(v.p);
+    }
+    let boundary = has_boundary.then(|| vertices.iter().map(|v| v.boundary).collect());
+    Ok(Cloud { points, boundary })
+}
 
 /// Writes points as a binary little-endian PLY with float x, y, z and, when given, a uchar
 /// `boundary` property (1 = boundary point). Written atomically.
+/// `boundary`, when given, must hold one flag per point.
 pub fn write_cloud(path: &Path, points: &[[f64; 3]], boundary: Option<&[bool]>) -> Result<()> {
+    if let Some(b) = boundary {
+        if b.len() != points.len() {
+            return Err(DrapeError::format(
+                path,
+                None,
+                format!("{} boundary flags for {} points", b.len(), points.len()),
+            ));
+        }
+    }
     let mut header = format!(
         "ply\nformat binary_little_endian 1.0\ncomment written by drape\nelement vertex {}\nproperty float x\nproperty float y\nproperty float z\n",
         points.len()
@@ -21,8 +170,164 @@ pub fn write_cloud(path: &Path, points: &[[f64; 3]], boundary: Option<&[bool]>) 
             bytes.extend_from_slice(&(*x as f32).to_le_bytes());
         }
         if let Some(b) = boundary {
-            bytes.push(b[i] as u8);
+            bytes.push(b.get(i).copied().unwrap_or(false) as u8);
         }
     }
     crate::io::atomic::write_atomic(path, &bytes)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const PTS: [[f64; 3]; 3] = [
+        [0.5, -1.25, 2.0],
+        [1e-3, 3.0, -0.75],
+        [10.0, 0.0, 1.0 / 3.0],
+    ];
+
+    /// A PLY file with `kind` ("float" or "double") coordinates, in `format`, with an extra
+    /// `nx` property between the coordinates and an optional `boundary` of type `btype`.
+    fn ply(format: &str, kind: &str, btype: Option<&str>, count: usize) -> Vec<u8> {
+        let mut h = format!("ply\nformat {format} 1.0\ncomment test\nelement vertex {count}\n");
+        h += &format!(
+            "property {kind} x\nproperty {kind} y\nproperty float nx\nproperty {kind} z\n"
+        );
+        if let Some(t) = btype {
+            h += &format!("property {t} boundary\n");
+        }
+        h += "end_header\n";
+        let mut out = h.into_bytes();
+        for (i, p) in PTS.iter().enumerate() {
+            let b = (i % 2 == 0) as u8;
+            let vals = [p[0], p[1], 7.0, p[2]];
+            if format == "ascii" {
+                let mut line: Vec<String> = vals.iter().map(|v| format!("{v:e}")).collect();
+                if btype.is_some() {
+                    line.push(b.to_string());
+                }
+                out.extend_from_slice((line.join(" ") + "\n").as_bytes());
+                continue;
+            }
+            let le = format == "binary_little_endian";
+            for (j, v) in vals.iter().enumerate() {
+                if kind == "double" && j != 2 {
+                    out.extend(if le { v.to_le_bytes() } else { v.to_be_bytes() });
+                } else {
+                    let f = *v as f32;
+                    out.extend(if le { f.to_le_bytes() } else { f.to_be_bytes() });
+                }
+            }
+            match btype {
+                Some("uchar") => out.push(b),
+                Some("int") => out.extend(if le {
+                    (b as i32).to_le_bytes()
+                } else {
+                    (b as i32).to_be_bytes()
+                }),
+                _ => {}
+            }
+        }
+        out
+    }
+
+    #[test]
+    fn reads_all_variants() {
+        for format in ["ascii", "binary_little_endian", "binary_big_endian"] {
+            for kind in ["float", "double"] {
+                for btype in [None, Some("uchar"), Some("int")] {
+                    let c = parse_cloud(&ply(format, kind, btype, 3)).unwrap();
+                    assert_eq!(c.points.len(), 3, "{format} {kind}");
+                    for (p, q) in c.points.iter().zip(PTS.iter()) {
+                        for k in 0..3 {
+                            let tol = if kind == "double" { 1e-12 } else { 1e-6 };
+                            assert!(
+                                (p[k] - q[k]).abs() <= tol * q[k].abs().max(1.0),
+                                "{format} {kind}"
+                            );
+                        }
+                    }
+                    match btype {
+                        None => assert!(c.boundary.is_none()),
+                        Some(_) => assert_eq!(c.boundary, Some(vec![true, false, true])),
+                    }
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn double_keeps_full_precision() {
+        let c = parse_cloud(&ply("binary_little_endian", "double", None, 3)).unwrap();
+        assert_eq!(c.points[2][2], 1.0 / 3.0);
+        assert_eq!(c.points[1][0], 1e-3);
+    }
+
+    #[test]
+    fn write_then_read() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("c.ply");
+        write_cloud(&path, &PTS, Some(&[false, true, false])).unwrap();
+        let c = read_cloud(&path).unwrap();
+        assert_eq!(c.boundary, Some(vec![false, true, false]));
+        assert!((c.points[0][1] + 1.25).abs() < 1e-7);
+        write_cloud(&path, &PTS, None).unwrap();
+        assert!(read_cloud(&path).unwrap().boundary.is_none());
+        assert!(write_cloud(&path, &PTS, Some(&[true])).is_err());
+    }
+
+    #[test]
+    fn bad_files_are_errors() {
+        let missing_z = b"ply\nformat ascii 1.0\nelement vertex 1\nproperty float x\nproperty float y\nend_header\n1 2\n";
+        assert!(parse_cloud(missing_z).unwrap_err().contains("'z'"));
+        let no_vertex =
+            b"ply\nformat ascii 1.0\nelement point 1\nproperty float x\nend_header\n1\n";
+        assert!(parse_cloud(no_vertex).unwrap_err().contains("vertex"));
+        // The ascii grammar refuses "nan" and "inf" tokens; binary files can hold them.
+        let ascii_nan = b"ply\nformat ascii 1.0\nelement vertex 2\nproperty float x\nproperty float y\nproperty float z\nend_header\n1 2 3\n1 nan 3\n";
+        assert!(parse_cloud(ascii_nan).is_err());
+        let mut nan = b"ply\nformat binary_little_endian 1.0\nelement vertex 2\nproperty float x\nproperty float y\nproperty double z\nend_header\n".to_vec();
+        for v in [1.0f32, 2.0, 1.0, f32::NAN] {
+            nan.extend(v.to_le_bytes());
+            if v != 2.0 {
+                continue;
+            }
+            nan.extend(3.0f64.to_le_bytes());
+        }
+        nan.extend(3.0f64.to_le_bytes());
+        let err = parse_cloud(&nan).unwrap_err();
+        assert!(
+            err.contains("vertex 1") && err.contains("non-finite"),
+            "{err}"
+        );
+        let mut inf = b"ply\nformat binary_little_endian 1.0\nelement vertex 1\nproperty double x\nproperty double y\nproperty double z\nend_header\n".to_vec();
+        for v in [1.0f64, f64::INFINITY, 3.0] {
+            inf.extend(v.to_le_bytes());
+        }
+        assert!(parse_cloud(&inf).unwrap_err().contains("vertex 0"));
+        let garbage = b"ply\nformat ascii 1.0\nelement vertex 1\nproperty float x\nproperty float y\nproperty float z\nend_header\n1 two 3\n";
+        assert!(parse_cloud(garbage).is_err());
+        assert!(parse_cloud(b"not a ply file").is_err());
+        assert!(parse_cloud(b"").is_err());
+        for format in ["ascii", "binary_little_endian"] {
+            let full = ply(format, "double", Some("uchar"), 3);
+            for cut in [10, full.len() - 30, full.len() - 1] {
+                assert!(parse_cloud(&full[..cut]).is_err(), "{format} cut {cut}");
+            }
+            assert!(
+                parse_cloud(&ply(format, "double", Some("uchar"), 4)).is_err(),
+                "{format} too few"
+            );
+            let err = parse_cloud(&ply(format, "double", Some("uchar"), 2)).unwrap_err();
+            assert!(
+                err.contains("wrong vertex count"),
+                "{format} too many: {err}"
+            );
+        }
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("bad.ply");
+        std::fs::write(&path, &nan).unwrap();
+        let err = read_cloud(&path).unwrap_err();
+        assert!(matches!(err, DrapeError::Format { .. }) && err.to_string().contains("bad.ply"));
+    }
 }

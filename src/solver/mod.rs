@@ -8,3 +8,6 @@ pub mod cholesky;
 pub mod lm;
 pub mod normal;
 pub mod pattern;
+
+#[cfg(test)]
+mod tests;

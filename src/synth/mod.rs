@@ -1,1 +1,384 @@
-//! (in progress)
+//! Generated range sequences of a deforming sheet with exact ground truth.
+//!
+//! Three kinds of motion ([`SynthKind`]): a flat sheet under rigid motion, an isometric bend and a
+//! stretching wave. Each frame holds the dense true surface as a material grid
+//! ([`surface::SurfaceFrame::grid`]), a 16-bit depth image rendered from it through a simulated
+//! sensor ([`sensor`]), the sheet's mask and the back-projected point cloud. [`write()`] lays a
+//! sequence out on disk in the layout the capture reads; [`crate::eval`] scores a capture
+//! against the truth it wrote.
+//!
+//! ```
+//! use drape::synth::{generate, SynthKind, SynthOptions};
+//! let opts = SynthOptions { frames: 2, width: 160, height: 120, fx: 131.25, fy: 131.25,
+//!                           cx: 79.5, cy: 59.5, ..SynthOptions::default() };
+//! let seq = generate(SynthKind::Bend, &opts).unwrap();
+//! assert_eq!(seq.frames[1].depth.len(), 160 * 120);
+//! ```
+
+pub mod mask;
+mod rng;
+pub mod sensor;
+pub mod surface;
+pub mod write;
+
+pub use write::{write, TruthInfo};
+
+use crate::error::{DrapeError, Result};
+use crate::grid::Grid;
+use crate::io::intrinsics::Intrinsics;
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+use std::fmt;
+use std::str::FromStr;
+
+/// Depth of the background wall (a plane facing the camera), metres.
+pub const WALL_DEPTH: f64 = 1.8;
+
+/// Millimetres per metre: the depth images' scale (a pixel value of 1000 is 1 m).
+pub const DEPTH_SCALE: f64 = 1000.0;
+
+/// The motion of a generated sequence.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum SynthKind {
+    /// A flat sheet under rigid motion (about 2.5 cm and 3 degrees between frames).
+    Flat,
+    /// The sheet rolled around a cylinder whose curvature varies smoothly (45 to 110 degrees of
+    /// arc), with a slowly moving axis and moderate rigid motion. Exactly isometric.
+    Bend,
+    /// A travelling wave normal to the sheet (1.5 to 2.5 cm amplitude) over an in-plane stretch of
+    /// up to 10%, with moderate rigid motion. Not isometric.
+    Wave,
+}
+
+impl SynthKind {
+    /// Every kind, in the order of the documentation.
+    pub const ALL: [SynthKind; 3] = [SynthKind::Flat, SynthKind::Bend, SynthKind::Wave];
+
+    /// The kind's name as on the command line and in `truth.json`.
+    pub fn name(self) -> &'static str {
+        match self {
+            SynthKind::Flat => "flat",
+            SynthKind::Bend => "bend",
+            SynthKind::Wave => "wave",
+        }
+    }
+}
+
+impl fmt::Display for SynthKind {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+impl FromStr for SynthKind {
+    type Err = DrapeError;
+
+    fn from_str(s: &str) -> Result<SynthKind> {
+        SynthKind::ALL
+            .into_iter()
+            .find(|k| k.name().eq_ignore_ascii_case(s.trim()))
+            .ok_or_else(|| DrapeError::InvalidOption {
+                field: "kind",
+                message: format!("unknown kind '{s}': expected one of flat, bend, wave"),
+            })
+    }
+}
+
+/// Settings of a generated sequence. Lengths in metres, image quantities in pixels.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct SynthOptions {
+    /// Number of frames (default 30).
+    pub frames: usize,
+    /// Seed of the sensor artefacts (default 1); the same seed gives the same files.
+    pub seed: u64,
+    /// Image width, pixels (default 640).
+    pub width: usize,
+    /// Image height, pixels (default 480).
+    pub height: usize,
+    /// Focal length along x, pixels (default 525).
+    pub fx: f64,
+    /// Focal length along y, pixels (default 525).
+    pub fy: f64,
+    /// Principal point x, pixels (default 319.5).
+    pub cx: f64,
+    /// Principal point y, pixels (default 239.5).
+    pub cy: f64,
+    /// Sheet size along `s`, the long side, metres (default 0.32).
+    pub sheet_width: f64,
+    /// Sheet size along `t`, the short side, metres (default 0.24).
+    pub sheet_height: f64,
+    /// Rows of the dense truth grid, along `t` (default 49: 5 mm spacing).
+    pub truth_rows: usize,
+    /// Columns of the dense truth grid, along `s` (default 65: 5 mm spacing).
+    pub truth_cols: usize,
+    /// Sensor artefacts on (default true): depth noise, holes, outliers, flying pixels, mask noise.
+    pub noise: bool,
+    /// Standard deviation of the depth noise at 1 m, millimetres (default 1.0); it grows with the
+    /// square of the depth.
+    pub depth_noise_mm: f64,
+    /// A wall behind the sheet at [`WALL_DEPTH`] (default true).
+    pub background: bool,
+}
+
+impl Default for SynthOptions {
+    fn default() -> Self {
+        SynthOptions {
+            frames: 30,
+            seed: 1,
+            width: 640,
+            height: 480,
+            fx: 525.0,
+            fy: 525.0,
+            cx: 319.5,
+            cy: 239.5,
+            sheet_width: 0.32,
+            sheet_height: 0.24,
+            truth_rows: 49,
+            truth_cols: 65,
+            noise: true,
+            depth_noise_mm: 1.0,
+            background: true,
+        }
+    }
+}
+
+fn invalid(field: &'static str, message: impl Into<String>) -> DrapeError {
+    DrapeError::InvalidOption {
+        field,
+        message: message.into(),
+    }
+}
+
+impl SynthOptions {
+    /// Checks every field; the error names the field and the broken constraint.
+    pub fn validate(&self) -> Result<()> {
+        if self.frames == 0 || self.frames > 999_999 {
+            return Err(invalid(
+                "frames",
+                format!("{} is not in 1..=999999", self.frames),
+            ));
+        }
+        for (field, v) in [("width", self.width), ("height", self.height)] {
+            if !(8..=1 << 15).contains(&v) {
+                return Err(invalid(field, format!("{v} pixels is not in 8..=32768")));
+            }
+        }
+        for (field, v) in [("fx", self.fx), ("fy", self.fy)] {
+            if !(v.is_finite() && v > 0.0) {
+                return Err(invalid(field, format!("focal length {v} must be positive")));
+            }
+        }
+        for (field, v) in [("cx", self.cx), ("cy", self.cy)] {
+            if !v.is_finite() {
+                return Err(invalid(field, "principal point must be finite"));
+            }
+        }
+        for (field, v) in [
+            ("sheet-width", self.sheet_width),
+            ("sheet-height", self.sheet_height),
+        ] {
+            if !(v.is_finite() && v > 0.0 && v <= 1.0) {
+                return Err(invalid(field, format!("{v} m is not in (0, 1] m")));
+            }
+        }
+        for (field, v) in [
+            ("truth-rows", self.truth_rows),
+            ("truth-cols", self.truth_cols),
+        ] {
+            if !(2..=1025).contains(&v) {
+                return Err(invalid(field, format!("{v} vertices is not in 2..=1025")));
+            }
+        }
+        if !(self.depth_noise_mm.is_finite() && (0.0..=100.0).contains(&self.depth_noise_mm)) {
+            return Err(invalid(
+                "depth-noise-mm",
+                format!("{} mm is not in [0, 100] mm", self.depth_noise_mm),
+            ));
+        }
+        Ok(())
+    }
+
+    /// The camera of these options.
+    pub fn intrinsics(&self) -> Intrinsics {
+        Intrinsics {
+            width: self.width,
+            height: self.height,
+            fx: self.fx,
+            fy: self.fy,
+            cx: self.cx,
+            cy: self.cy,
+        }
+    }
+}
+
+/// One generated frame. Images are row-major, `height` rows of `width` pixels.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SynthFrame {
+    /// Frame index, from 0.
+    pub index: usize,
+    /// Depth image, millimetres, 0 = no measurement; length `width * height`.
+    pub depth: Vec<u16>,
+    /// The sheet's mask as the capture sees it (noisy when `noise` is on), 0 or 255; length
+    /// `width * height`.
+    pub mask: Vec<u8>,
+    /// The true silhouette: 255 where the sheet is the nearest surface on the pixel's ray, else 0;
+    /// length `width * height`.
+    pub silhouette: Vec<u8>,
+    /// The true surface: the dense material grid, `truth_rows x truth_cols`, camera frame, metres.
+    pub truth: Grid,
+    /// The point cloud: valid depth pixels inside `mask`, back-projected, metres; shape (N, 3).
+    pub points: Vec<[f64; 3]>,
+    /// Per point: true on the outer contour of the true silhouette; length N.
+    pub boundary: Vec<bool>,
+}
+
+/// A generated sequence: camera, options and frames.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SynthSequence {
+    /// The motion.
+    pub kind: SynthKind,
+    /// The options it was generated with.
+    pub options: SynthOptions,
+    /// The camera.
+    pub intrinsics: Intrinsics,
+    /// Frames 0 to `options.frames - 1`.
+    pub frames: Vec<SynthFrame>,
+}
+
+/// Generates a whole sequence (frames in parallel; the output does not depend on the order).
+pub fn generate(kind: SynthKind, opts: &SynthOptions) -> Result<SynthSequence> {
+    opts.validate()?;
+    let frames = (0..opts.frames)
+        .into_par_iter()
+        .map(|k| build_frame(kind, opts, k))
+        .collect();
+    Ok(SynthSequence {
+        kind,
+        options: opts.clone(),
+        intrinsics: opts.intrinsics(),
+        frames,
+    })
+}
+
+/// Generates frame `index` alone; identical to frame `index` of [`generate`]. `index` may exceed
+/// `opts.frames`.
+pub fn generate_frame(kind: SynthKind, opts: &SynthOptions, index: usize) -> Result<SynthFrame> {
+    opts.validate()?;
+    Ok(build_frame(kind, opts, index))
+}
+
+fn build_frame(kind: SynthKind, opts: &SynthOptions, index: usize) -> SynthFrame {
+    let k = opts.intrinsics();
+    let surface = surface::SurfaceFrame::new(kind, index, opts.sheet_width, opts.sheet_height);
+    let truth = surface.grid(opts.truth_rows, opts.truth_cols);
+    let wall = opts.background.then_some(WALL_DEPTH);
+    let render = sensor::render(&truth, &k, wall);
+    let scan = if opts.noise {
+        let stream_seed = opts.seed ^ ((kind as u64) << 56);
+        sensor::noisy_scan(&render, &k, opts.depth_noise_mm, stream_seed, index as u64)
+    } else {
+        sensor::exact_scan(&render)
+    };
+    let contour = mask::outer_contour(&scan.silhouette, k.width, k.height);
+    let (points, boundary) = sensor::point_cloud(&scan.depth, &scan.mask, &contour, &k);
+    SynthFrame {
+        index,
+        depth: scan.depth,
+        mask: scan.mask,
+        silhouette: scan.silhouette,
+        truth,
+        points,
+        boundary,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn kinds_parse_and_name() {
+        for k in SynthKind::ALL {
+            assert_eq!(k.name().parse::<SynthKind>().unwrap(), k);
+        }
+        assert_eq!("Bend".parse::<SynthKind>().unwrap(), SynthKind::Bend);
+        let e = "twist".parse::<SynthKind>().unwrap_err().to_string();
+        assert!(e.contains("flat, bend, wave") && e.contains("twist"), "{e}");
+    }
+
+    #[test]
+    fn options_validate() {
+        assert!(SynthOptions::default().validate().is_ok());
+        let bad = [
+            SynthOptions {
+                frames: 0,
+                ..Default::default()
+            },
+            SynthOptions {
+                fx: -1.0,
+                ..Default::default()
+            },
+            SynthOptions {
+                sheet_width: f64::NAN,
+                ..Default::default()
+            },
+            SynthOptions {
+                truth_rows: 1,
+                ..Default::default()
+            },
+            SynthOptions {
+                depth_noise_mm: -0.5,
+                ..Default::default()
+            },
+            SynthOptions {
+                width: 0,
+                ..Default::default()
+            },
+        ];
+        let fields = [
+            "frames",
+            "fx",
+            "sheet-width",
+            "truth-rows",
+            "depth-noise-mm",
+            "width",
+        ];
+        for (o, f) in bad.iter().zip(fields) {
+            match o.validate() {
+                Err(DrapeError::InvalidOption { field, .. }) => assert_eq!(field, f),
+                other => panic!("expected InvalidOption for {f}, got {other:?}"),
+            }
+        }
+    }
+
+    #[test]
+    fn generate_is_deterministic_and_frames_match() {
+        let opts = SynthOptions {
+            frames: 3,
+            ..Default::default()
+        };
+        let a = generate(SynthKind::Wave, &opts).unwrap();
+        let b = generate(SynthKind::Wave, &opts).unwrap();
+        assert_eq!(a, b);
+        assert_eq!(
+            generate_frame(SynthKind::Wave, &opts, 2).unwrap(),
+            a.frames[2]
+        );
+        let c = generate(
+            SynthKind::Wave,
+            &SynthOptions {
+                seed: 2,
+                ..opts.clone()
+            },
+        )
+        .unwrap();
+        assert_ne!(a.frames[1].depth, c.frames[1].depth);
+        assert_eq!(a.frames[1].truth, c.frames[1].truth);
+        for f in &a.frames {
+            assert_eq!(f.points.len(), f.boundary.len());
+            assert!(f.points.len() > 10_000, "{} points", f.points.len());
+            assert!(f.boundary.iter().filter(|&&b| b).count() > 300);
+        }
+    }
+}

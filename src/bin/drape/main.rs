@@ -1,3 +1,45 @@
-fn main() {
-    println!("Hello, world!");
+//! `drape`: the command line over the drape library. It parses, validates into the library's
+//! option structs, calls the library and reports; everything else lives in the library.
+
+mod capture;
+mod demo;
+mod evaluate;
+mod synth;
+
+use clap::{Parser, Subcommand};
+
+#[derive(Parser)]
+#[command(name = "drape", version, about = "Capture the time-varying 3D shape of a deforming sheet from range images or point clouds")]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Fit a grid mesh to every frame of a sequence folder.
+    Capture(capture::Args),
+    /// Write a generated sequence with exact ground truth.
+    Synth(synth::Args),
+    /// Score a capture against a generated sequence's ground truth.
+    Eval(evaluate::Args),
+    /// Generate a sequence, capture it and print the accuracy reached (no data needed).
+    Demo(demo::Args),
+}
+
+fn main() -> std::process::ExitCode {
+    let cli = Cli::parse();
+    let result = match cli.command {
+        Command::Capture(a) => capture::run(a).map(|_| ()),
+        Command::Synth(a) => synth::run(a),
+        Command::Eval(a) => evaluate::run(a).map(|_| ()),
+        Command::Demo(a) => demo::run(a),
+    };
+    match result {
+        Ok(()) => std::process::ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {e:#}");
+            std::process::ExitCode::FAILURE
+        }
+    }
 }

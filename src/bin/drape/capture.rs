@@ -1,0 +1,160 @@
+//! `drape capture SEQ -o OUT`.
+
+use anyhow::{Context, Result};
+use drape::capture::{self, CaptureReport, ObjWriter};
+use drape::cost::Weights;
+use drape::fit::{CaptureOptions, FrameStatus};
+use drape::io::sequence::{Layout, ReadOptions, Sequence};
+use drape::solver::lm::LmOptions;
+use indicatif::{ProgressBar, ProgressStyle};
+use std::path::PathBuf;
+
+/// Options of `drape capture`.
+#[derive(clap::Args, Debug, Clone)]
+pub struct Args {
+    /// Sequence folder: intrinsics.json + depth/*.png (+ mask/*.png), or clouds/*.ply.
+    pub sequence: PathBuf,
+    /// Output folder (frames/NNNNNN.obj and report.json are written there).
+    #[arg(short, long)]
+    pub output: PathBuf,
+    /// Grid size ROWSxCOLS; rows run along the sheet's short side.
+    #[arg(long, default_value = "15x20", value_parser = parse_grid)]
+    pub grid: (usize, usize),
+    /// Which layout to read when both exist.
+    #[arg(long, value_enum, default_value_t = LayoutArg::Auto)]
+    pub layout: LayoutArg,
+    /// Depth units per metre, as in Open3D (1000 = millimetres).
+    #[arg(long, default_value_t = 1000.0)]
+    pub depth_scale: f64,
+    /// Ignore SEQ/mask even when present.
+    #[arg(long)]
+    pub no_mask: bool,
+    /// Keep every N-th pixel (in x and y) as a non-boundary data point.
+    #[arg(long, default_value_t = 2)]
+    pub stride: usize,
+    /// Ignore depths farther than this, metres.
+    #[arg(long)]
+    pub max_depth: Option<f64>,
+    /// Neighbouring depths z1, z2 belong to one surface when |z1 - z2| <= ratio * min(z1, z2).
+    #[arg(long, default_value_t = 0.03)]
+    pub jump_ratio: f64,
+    /// lambda_b, weight of the boundary attraction.
+    #[arg(long, default_value_t = Weights::default().boundary)]
+    pub boundary_weight: f64,
+    /// lambda_s, weight of the bending energy.
+    #[arg(long, default_value_t = Weights::default().bending)]
+    pub bending_weight: f64,
+    /// lambda_t, weight of the temporal smoothness.
+    #[arg(long, default_value_t = Weights::default().temporal)]
+    pub temporal_weight: f64,
+    /// lambda_x, weight of the inextensibility.
+    #[arg(long, default_value_t = Weights::default().inextensibility)]
+    pub inextensibility_weight: f64,
+    /// Maximum Levenberg-Marquardt steps per frame.
+    #[arg(long, default_value_t = LmOptions::default().max_iterations)]
+    pub max_iterations: usize,
+    /// No progress bar and no summary (errors are still printed).
+    #[arg(short, long)]
+    pub quiet: bool,
+}
+
+/// `--layout` values.
+#[derive(clap::ValueEnum, Debug, Clone, Copy)]
+pub enum LayoutArg {
+    /// Range images when SEQ/depth exists, else clouds.
+    Auto,
+    /// SEQ/depth/*.png with SEQ/intrinsics.json.
+    Range,
+    /// SEQ/clouds/*.ply.
+    Clouds,
+}
+
+fn parse_grid(s: &str) -> std::result::Result<(usize, usize), String> {
+    let (r, c) = s.split_once(['x', 'X']).ok_or_else(|| format!("'{s}' is not ROWSxCOLS, e.g. 15x20"))?;
+    let r = r.trim().parse::<usize>().map_err(|_| format!("bad row count in '{s}'"))?;
+    let c = c.trim().parse::<usize>().map_err(|_| format!("bad column count in '{s}'"))?;
+    Ok((r, c))
+}
+
+impl Args {
+    /// The library's options from the flags.
+    pub fn options(&self) -> (ReadOptions, CaptureOptions) {
+        let read = ReadOptions {
+            layout: match self.layout {
+                LayoutArg::Auto => Layout::Auto,
+                LayoutArg::Range => Layout::Range,
+                LayoutArg::Clouds => Layout::Clouds,
+            },
+            depth_scale: self.depth_scale,
+            use_mask: !self.no_mask,
+            stride: self.stride,
+            max_depth: self.max_depth,
+            jump_ratio: self.jump_ratio,
+        };
+        let fit = CaptureOptions {
+            rows: self.grid.0,
+            cols: self.grid.1,
+            weights: Weights {
+                boundary: self.boundary_weight,
+                bending: self.bending_weight,
+                temporal: self.temporal_weight,
+                inextensibility: self.inextensibility_weight,
+            },
+            lm: LmOptions { max_iterations: self.max_iterations, ..LmOptions::default() },
+            ..CaptureOptions::default()
+        };
+        (read, fit)
+    }
+}
+
+/// Runs a capture and prints the summary; returns the report.
+pub fn run(args: Args) -> Result<CaptureReport> {
+    let (read, fit) = args.options();
+    read.validate()?;
+    fit.validate()?;
+    let seq = Sequence::open(&args.sequence, read)?;
+    let frames_dir = args.output.join("frames");
+    let mut objs = ObjWriter::new(&frames_dir)?;
+    let bar = if args.quiet { ProgressBar::hidden() } else { ProgressBar::new(seq.len() as u64) };
+    bar.set_style(
+        ProgressStyle::with_template("{spinner} capture [{bar:30}] {pos}/{len} frames {per_sec} eta {eta} {msg}")
+            .expect("static template")
+            .progress_chars("=> "),
+    );
+    let mut progress = |s: &drape::fit::FrameSummary| {
+        if s.status != FrameStatus::Fitted {
+            bar.println(format!("frame {} ({}): {:?}: {}", s.index, s.name, s.status, s.reason.as_deref().unwrap_or("")));
+        }
+        bar.inc(1);
+    };
+    let outcome = capture::run(&seq, fit, &mut [&mut objs], &mut progress);
+    bar.finish_and_clear();
+    let report_path = args.output.join("report.json");
+    let report = match outcome {
+        Ok(r) => r,
+        Err((report, e)) => {
+            capture::write_report(&report_path, &report)?;
+            return Err(e).with_context(|| format!("capture stopped after {} frames (partial report in {})", report.frames.len(), report_path.display()));
+        }
+    };
+    capture::write_report(&report_path, &report)?;
+    if !args.quiet {
+        print_summary(&report, &args);
+    }
+    Ok(report)
+}
+
+fn print_summary(r: &CaptureReport, args: &Args) {
+    let t = &r.totals;
+    let ms = |s: f64| s * 1e3;
+    println!("drape capture: {} ({} layout), grid {}x{}", r.sequence.display(), r.layout, r.options.rows, r.options.cols);
+    println!("  frames       {} fitted, {} carried, {} skipped of {}", t.fitted, t.carried, t.skipped, t.frames);
+    println!("  LM steps     {:.1} per frame; inner-vertex inliers {:.1}%", t.mean_iterations, 100.0 * t.mean_inlier_share);
+    let m = &t.mean_times;
+    println!(
+        "  ms per frame {:.2} total = read {:.2} + boundary {:.2} + closest {:.2} + assembly {:.2} + factorization {:.2} + write {:.2}",
+        ms(m.total), ms(m.read), ms(m.boundary), ms(m.closest_points), ms(m.assembly), ms(m.factorization), ms(m.write)
+    );
+    println!("  wall         {:.2} s ({:.1} frames/s, reading overlapped with fitting)", t.wall_seconds, t.frames as f64 / t.wall_seconds.max(1e-9));
+    println!("  output       {} and {}", args.output.join("frames").display(), args.output.join("report.json").display());
+}

@@ -1,0 +1,228 @@
+//! A whole capture: frames streamed from a sequence folder through the tracker to output sinks
+//! (OBJ meshes, the report). Reading runs one frame ahead on a second thread, so decoding and
+//! boundary detection overlap the fit.
+
+use crate::error::{DrapeError, Result};
+use crate::fit::{CaptureOptions, FrameResult, FrameStatus, FrameSummary, Tracker};
+use crate::fit::problem::StageTimes;
+use crate::io::sequence::{LoadedFrame, ReadOptions, Sequence};
+use serde::{Deserialize, Serialize};
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+/// Receives every finished frame, in order (writers as sinks).
+pub trait FrameSink {
+    /// Handles one frame's result; an error stops the capture.
+    fn write_frame(&mut self, result: &FrameResult) -> Result<()>;
+}
+
+/// Writes `DIR/NNNNNN.obj` for every frame with a mesh (fitted or carried).
+#[derive(Debug)]
+pub struct ObjWriter {
+    dir: PathBuf,
+}
+
+impl ObjWriter {
+    /// Creates (if needed) the folder `dir`.
+    pub fn new(dir: &Path) -> Result<ObjWriter> {
+        std::fs::create_dir_all(dir).map_err(|e| DrapeError::io(dir, e))?;
+        Ok(ObjWriter { dir: dir.to_path_buf() })
+    }
+
+    /// The path of frame `index`'s mesh.
+    pub fn path(dir: &Path, index: usize) -> PathBuf {
+        dir.join(format!("{index:06}.obj"))
+    }
+}
+
+impl FrameSink for ObjWriter {
+    fn write_frame(&mut self, result: &FrameResult) -> Result<()> {
+        match &result.grid {
+            Some(grid) => crate::io::obj::write_grid(&Self::path(&self.dir, result.summary.index), grid),
+            None => Ok(()),
+        }
+    }
+}
+
+/// Totals over a capture.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct Totals {
+    /// Frames in the sequence.
+    pub frames: usize,
+    /// Frames fitted.
+    pub fitted: usize,
+    /// Frames that carried the previous mesh.
+    pub carried: usize,
+    /// Frames without output.
+    pub skipped: usize,
+    /// Mean accepted LM steps over fitted frames.
+    pub mean_iterations: f64,
+    /// Mean inner-vertex inlier share over fitted frames.
+    pub mean_inlier_share: f64,
+    /// Mean time per frame and stage, seconds (all frames).
+    pub mean_times: StageTimes,
+    /// Wall-clock seconds of the whole capture.
+    pub wall_seconds: f64,
+}
+
+/// `report.json`: the parameters used and every frame's summary.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct CaptureReport {
+    /// drape's version.
+    pub drape_version: String,
+    /// The sequence folder.
+    pub sequence: PathBuf,
+    /// `"range"` or `"clouds"`.
+    pub layout: String,
+    /// True when every frame was processed.
+    pub complete: bool,
+    /// The error that stopped an incomplete capture.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub error: Option<String>,
+    /// Fitting options.
+    pub options: CaptureOptions,
+    /// Reading options: depth scale (units per metre), pixel stride, mask use, jump ratio.
+    pub read: ReadSettings,
+    /// Totals.
+    pub totals: Totals,
+    /// One entry per input frame, in order.
+    pub frames: Vec<FrameSummary>,
+}
+
+/// The reading options recorded in the report.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct ReadSettings {
+    /// Depth units per metre (1000 = millimetres).
+    pub depth_scale: f64,
+    /// Pixel stride for non-boundary points.
+    pub stride: usize,
+    /// Whether masks were used.
+    pub use_mask: bool,
+    /// Depth-continuity ratio of the segmentation.
+    pub jump_ratio: f64,
+    /// Farthest depth used, metres.
+    pub max_depth: Option<f64>,
+}
+
+impl ReadSettings {
+    fn from(o: &ReadOptions) -> Self {
+        ReadSettings { depth_scale: o.depth_scale, stride: o.stride, use_mask: o.use_mask, jump_ratio: o.jump_ratio, max_depth: o.max_depth }
+    }
+}
+
+/// Runs the tracker over every frame of `seq`, pushing results to `sinks` and calling
+/// `progress` after each frame. A frame that cannot be read stops the capture with an error
+/// naming the file; a frame with too few points is carried (or skipped before the first fit).
+/// The returned report is complete unless an error is returned alongside it in `Err`.
+pub fn run(
+    seq: &Sequence,
+    options: CaptureOptions,
+    sinks: &mut [&mut dyn FrameSink],
+    progress: &mut dyn FnMut(&FrameSummary),
+) -> std::result::Result<CaptureReport, (CaptureReport, DrapeError)> {
+    let start = Instant::now();
+    let mut report = CaptureReport {
+        drape_version: env!("CARGO_PKG_VERSION").to_string(),
+        sequence: seq.root.clone(),
+        layout: format!("{:?}", seq.kind).to_lowercase(),
+        complete: false,
+        error: None,
+        options,
+        read: ReadSettings::from(&seq.options),
+        totals: Totals { frames: seq.len(), ..Default::default() },
+        frames: Vec::with_capacity(seq.len()),
+    };
+    let mut tracker = match Tracker::new(options) {
+        Ok(t) => t,
+        Err(e) => return Err(fail(report, e)),
+    };
+    let outcome = std::thread::scope(|scope| -> Result<()> {
+        let (tx, rx) = std::sync::mpsc::sync_channel::<(usize, Result<LoadedFrame>)>(2);
+        scope.spawn(move || {
+            for k in 0..seq.len() {
+                if tx.send((k, seq.load(k))).is_err() {
+                    break;
+                }
+            }
+        });
+        for (k, loaded) in rx {
+            let name = &seq.frames[k].name;
+            let result = match loaded {
+                Ok(l) => {
+                    let times = StageTimes { read: l.read_seconds, boundary: l.boundary_seconds, ..Default::default() };
+                    match tracker.track(k, name, &l.frame, times) {
+                        Ok(r) => r,
+                        Err(e @ (DrapeError::Unusable { .. } | DrapeError::Solver(_))) => {
+                            let mut r = tracker.carry(k, name, e.to_string(), times);
+                            r.summary.points = [l.frame.interior.len(), l.frame.boundary.len()];
+                            r
+                        }
+                        Err(e) => return Err(e),
+                    }
+                }
+                Err(DrapeError::Unusable { message, .. }) => tracker.carry(k, name, message, StageTimes::default()),
+                Err(e) => return Err(e),
+            };
+            let t = Instant::now();
+            for sink in sinks.iter_mut() {
+                sink.write_frame(&result)?;
+            }
+            let mut summary = result.summary;
+            summary.times.write = t.elapsed().as_secs_f64();
+            summary.times.total += summary.times.read + summary.times.boundary + summary.times.write;
+            progress(&summary);
+            report.frames.push(summary);
+        }
+        Ok(())
+    });
+    report.totals = totals(&report.frames, seq.len(), start.elapsed().as_secs_f64());
+    match outcome {
+        Ok(()) if report.frames.len() == seq.len() => {
+            report.complete = true;
+            Ok(report)
+        }
+        Ok(()) => {
+            let e = DrapeError::Sequence { path: seq.root.clone(), message: "the reader stopped early".into() };
+            Err(fail(report, e))
+        }
+        Err(e) => Err(fail(report, e)),
+    }
+}
+
+fn fail(mut report: CaptureReport, e: DrapeError) -> (CaptureReport, DrapeError) {
+    report.error = Some(e.to_string());
+    (report, e)
+}
+
+fn totals(frames: &[FrameSummary], n: usize, wall: f64) -> Totals {
+    let fitted: Vec<&FrameSummary> = frames.iter().filter(|f| f.status == FrameStatus::Fitted).collect();
+    let mean = |f: &dyn Fn(&FrameSummary) -> f64, set: &[&FrameSummary]| {
+        if set.is_empty() { 0.0 } else { set.iter().map(|s| f(s)).sum::<f64>() / set.len() as f64 }
+    };
+    let all: Vec<&FrameSummary> = frames.iter().collect();
+    let mean_times = StageTimes {
+        read: mean(&|s| s.times.read, &all),
+        boundary: mean(&|s| s.times.boundary, &all),
+        closest_points: mean(&|s| s.times.closest_points, &all),
+        assembly: mean(&|s| s.times.assembly, &all),
+        factorization: mean(&|s| s.times.factorization, &all),
+        write: mean(&|s| s.times.write, &all),
+        total: mean(&|s| s.times.total, &all),
+    };
+    Totals {
+        frames: n,
+        fitted: fitted.len(),
+        carried: frames.iter().filter(|f| f.status == FrameStatus::Carried).count(),
+        skipped: frames.iter().filter(|f| f.status == FrameStatus::Skipped).count(),
+        mean_iterations: mean(&|s| s.iterations as f64, &fitted),
+        mean_inlier_share: mean(&|s| s.inlier_share, &fitted),
+        mean_times,
+        wall_seconds: wall,
+    }
+}
+
+/// Writes `report` as pretty JSON to `path`, atomically.
+pub fn write_report(path: &Path, report: &CaptureReport) -> Result<()> {
+    let text = serde_json::to_string_pretty(report).map_err(|e| DrapeError::format(path, None, e.to_string()))?;
+    crate::io::atomic::write_atomic(path, text.as_bytes())
+}
