@@ -250,3 +250,127 @@ fn percentile(x: &mut [f64], q: f64) -> Option<f64> {
             .1,
     )
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A 1.0 x 0.6 rectangle sampled every 0.01, bent around a cylinder of radius 0.6, with a
+    /// hole of radius 0.08 at (0.2, 0.3) and outliers far away in the plane and off it.
+    /// Returns the points and their (arc-length x, y) coordinates on the sheet.
+    fn bent_sheet() -> (Vec<[f64; 3]>, Vec<[f64; 2]>, usize) {
+        let r = 0.6;
+        let (mut pts, mut st) = (Vec::new(), Vec::new());
+        for i in 0..=100 {
+            for j in 0..=60 {
+                let (s, t) = (i as f64 * 0.01 - 0.5, j as f64 * 0.01);
+                if (s - 0.2).hypot(t - 0.3) < 0.08 {
+                    continue;
+                }
+                let a = s / r;
+                pts.push([r * a.sin() + 0.1 * t, t, r * (1.0 - a.cos()) + 2.0]);
+                st.push([s, t]);
+            }
+        }
+        let sheet = pts.len();
+        for p in [
+            [3.0, 0.2, 2.0],
+            [-2.5, 1.0, 2.1],
+            [0.1, 2.5, 2.0],
+            [0.3, -1.5, 2.3],
+            [1.9, 1.9, 2.5],
+        ] {
+            pts.push(p);
+        }
+        (pts, st, sheet)
+    }
+
+    fn border_distance(st: [f64; 2]) -> f64 {
+        (st[0] + 0.5).min(0.5 - st[0]).min(st[1]).min(0.6 - st[1])
+    }
+
+    #[test]
+    fn bent_sheet_with_hole_and_outliers() {
+        let (pts, st, sheet) = bent_sheet();
+        let seg = cloud_segmentation(&pts);
+        assert!(
+            seg.cell_size > 0.012 && seg.cell_size < 0.021,
+            "cell {}",
+            seg.cell_size
+        );
+        assert!(
+            seg.keep[..sheet].iter().all(|&k| k),
+            "a sheet point was dropped"
+        );
+        assert!(seg.keep[sheet..].iter().all(|&k| !k), "an outlier was kept");
+        assert!(seg.boundary[sheet..].iter().all(|&b| !b));
+        let mut count = 0;
+        for (i, &b) in seg.boundary[..sheet].iter().enumerate() {
+            if b {
+                count += 1;
+                let d = border_distance(st[i]);
+                assert!(
+                    d <= 0.045,
+                    "boundary point {:?} at {d} from the border",
+                    st[i]
+                );
+                let hole = (st[i][0] - 0.2).hypot(st[i][1] - 0.3);
+                assert!(hole > 0.15, "boundary point {:?} near the hole", st[i]);
+            }
+        }
+        // Every point on the border is flagged, and the band of boundary points stays thin.
+        for (i, s) in st.iter().enumerate() {
+            if border_distance(*s) < 1e-9 {
+                assert!(seg.boundary[i], "border point {s:?} not flagged");
+            }
+        }
+        let ring = 2 * (101 + 61) - 4;
+        assert!(
+            count >= ring && count < 4 * ring,
+            "{count} boundary points, ring of {ring}"
+        );
+        assert_eq!(cloud_boundary(&pts), seg.boundary);
+    }
+
+    #[test]
+    fn spacing_agrees_with_brute_force() {
+        let mut state = 0x9E37_79B9_7F4A_7C15u64;
+        let mut next = || {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            (state >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let uv: Vec<[f64; 2]> = (0..500).map(|_| [next(), next()]).collect();
+        let mut brute: Vec<f64> = uv
+            .iter()
+            .enumerate()
+            .map(|(i, p)| {
+                uv.iter()
+                    .enumerate()
+                    .filter(|&(j, _)| j != i)
+                    .map(|(_, q)| (p[0] - q[0]).hypot(p[1] - q[1]))
+                    .fold(f64::INFINITY, f64::min)
+            })
+            .collect();
+        brute.sort_by(f64::total_cmp);
+        let expected = brute[brute.len() / 2];
+        let got = median_spacing(&uv).unwrap();
+        assert!((got - expected).abs() < 1e-12, "{got} vs {expected}");
+    }
+
+    #[test]
+    fn degenerate_inputs_do_not_panic() {
+        assert!(cloud_segmentation(&[]).keep.is_empty());
+        let line: Vec<[f64; 3]> = (0..20).map(|i| [i as f64, 0.0, 0.0]).collect();
+        let seg = cloud_segmentation(&line);
+        assert!(seg.keep.iter().all(|&k| k) && seg.boundary.iter().all(|&b| !b));
+        let same = vec![[1.0, 2.0, 3.0]; 10];
+        assert!(cloud_boundary(&same).iter().all(|&b| !b));
+        let mut with_nan = line.clone();
+        with_nan.push([f64::NAN, 0.0, 0.0]);
+        with_nan.push([0.0, 1.0, f64::INFINITY]);
+        let seg = cloud_segmentation(&with_nan);
+        assert!(!seg.keep[20] && !seg.keep[21]);
+    }
+}

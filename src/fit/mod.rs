@@ -3,6 +3,7 @@
 
 pub mod init;
 pub mod options;
+pub mod prealign;
 pub mod problem;
 pub mod summary;
 pub mod tracker;

@@ -22,7 +22,7 @@ pub struct CaptureOptions {
 
 impl Default for CaptureOptions {
     fn default() -> Self {
-        CaptureOptions { rows: 15, cols: 20, weights: Weights::default(), lm: LmOptions::default(), x84_floor: 0.25 }
+        CaptureOptions { rows: 15, cols: 20, weights: Weights::default(), lm: LmOptions::default(), x84_floor: 1.0 }
     }
 }
 

@@ -93,7 +93,14 @@ impl Tracker {
         let mut iterations = 0;
         let mut lm_factorization = 0.0;
         let (mut x, previous, tracked) = match self.state.take() {
-            Some(s) => (s.grid.positions.clone(), Some(s.grid.positions.clone()), s),
+            Some(s) => {
+                let mut x = s.grid.positions.clone();
+                let t = Instant::now();
+                let mut corr = self.correspondences(s.spacing);
+                super::prealign::prealign(&mut x, &data, &mut corr, self.options.weights.boundary, s.spacing);
+                times.closest_points += t.elapsed().as_secs_f64();
+                (x, Some(s.grid.positions.clone()), s)
+            }
             None => {
                 let placement = place_grid(frame, rows, cols).map_err(|m| unusable(m))?;
                 let mut x = placement.grid.positions.clone();

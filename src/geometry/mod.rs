@@ -3,4 +3,5 @@
 pub mod closest;
 pub mod plane;
 pub mod rectangle;
+pub mod rigid;
 pub mod triangle;

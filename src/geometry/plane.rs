@@ -152,44 +152,71 @@ pub fn bounding_diagonal(points: &[[f64; 3]]) -> f64 {
 
 /// Eigen-decomposition of a symmetric 3x3 matrix by cyclic Jacobi rotations.
 /// Returns eigenvalues ascending and the matching unit eigenvectors.
-pub fn symmetric_eigen3(mut a: [[f64; 3]; 3]) -> ([f64; 3], [[f64; 3]; 3]) {
-    let mut v = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]];
+pub fn symmetric_eigen3(a: [[f64; 3]; 3]) -> ([f64; 3], [[f64; 3]; 3]) {
+    symmetric_eigen(a)
+}
+
+/// Eigen-decomposition of a symmetric NxN matrix by cyclic Jacobi rotations.
+/// Returns eigenvalues ascending and the matching unit eigenvectors.
+pub fn symmetric_eigen<const N: usize>(mut a: [[f64; N]; N]) -> ([f64; N], [[f64; N]; N]) {
+    let mut v = [[0.0; N]; N];
+    for (i, row) in v.iter_mut().enumerate() {
+        row[i] = 1.0;
+    }
     for _ in 0..64 {
-        let off = a[0][1].abs() + a[0][2].abs() + a[1][2].abs();
-        if off <= 1e-300 || off <= 1e-15 * (a[0][0].abs() + a[1][1].abs() + a[2][2].abs()) {
+        let mut off = 0.0;
+        let mut diag = 0.0;
+        for i in 0..N {
+            diag += a[i][i].abs();
+            for j in i + 1..N {
+                off += a[i][j].abs();
+            }
+        }
+        if off <= 1e-300 || off <= 1e-15 * diag {
             break;
         }
-        for (p, q) in [(0, 1), (0, 2), (1, 2)] {
-            if a[p][q] == 0.0 {
-                continue;
-            }
-            let theta = (a[q][q] - a[p][p]) / (2.0 * a[p][q]);
-            let t = theta.signum() / (theta.abs() + (theta * theta + 1.0).sqrt());
-            let t = if theta == 0.0 { 1.0 } else { t };
-            let c = 1.0 / (t * t + 1.0).sqrt();
-            let s = t * c;
-            for k in 0..3 {
-                let (akp, akq) = (a[k][p], a[k][q]);
-                a[k][p] = c * akp - s * akq;
-                a[k][q] = s * akp + c * akq;
-            }
-            for k in 0..3 {
-                let (apk, aqk) = (a[p][k], a[q][k]);
-                a[p][k] = c * apk - s * aqk;
-                a[q][k] = s * apk + c * aqk;
-            }
-            for row in v.iter_mut() {
-                let (vp, vq) = (row[p], row[q]);
-                row[p] = c * vp - s * vq;
-                row[q] = s * vp + c * vq;
+        for p in 0..N {
+            for q in p + 1..N {
+                if a[p][q] == 0.0 {
+                    continue;
+                }
+                let theta = (a[q][q] - a[p][p]) / (2.0 * a[p][q]);
+                let t = if theta == 0.0 { 1.0 } else { theta.signum() / (theta.abs() + (theta * theta + 1.0).sqrt()) };
+                let c = 1.0 / (t * t + 1.0).sqrt();
+                let s = t * c;
+                for k in 0..N {
+                    let (akp, akq) = (a[k][p], a[k][q]);
+                    a[k][p] = c * akp - s * akq;
+                    a[k][q] = s * akp + c * akq;
+                }
+                for k in 0..N {
+                    let (apk, aqk) = (a[p][k], a[q][k]);
+                    a[p][k] = c * apk - s * aqk;
+                    a[q][k] = s * apk + c * aqk;
+                }
+                for row in v.iter_mut() {
+                    let (vp, vq) = (row[p], row[q]);
+                    row[p] = c * vp - s * vq;
+                    row[q] = s * vp + c * vq;
+                }
             }
         }
     }
-    let mut order = [0usize, 1, 2];
+    let mut order = [0usize; N];
+    for (i, o) in order.iter_mut().enumerate() {
+        *o = i;
+    }
     order.sort_by(|&i, &j| a[i][i].total_cmp(&a[j][j]));
-    let vals = [a[order[0]][order[0]], a[order[1]][order[1]], a[order[2]][order[2]]];
-    let col = |j: usize| vec3::normalize([v[0][j], v[1][j], v[2][j]]);
-    (vals, [col(order[0]), col(order[1]), col(order[2])])
+    let mut vals = [0.0; N];
+    let mut vecs = [[0.0; N]; N];
+    for (k, &j) in order.iter().enumerate() {
+        vals[k] = a[j][j];
+        let norm = (0..N).map(|i| v[i][j] * v[i][j]).sum::<f64>().sqrt();
+        for i in 0..N {
+            vecs[k][i] = v[i][j] / norm;
+        }
+    }
+    (vals, vecs)
 }
 
 #[cfg(test)]

@@ -408,3 +408,265 @@ fn list_files(dir: &Path, ext: &str) -> Result<Vec<PathBuf>> {
     sort_paths(&mut out);
     Ok(out)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::io::depth::DepthImage;
+    use crate::io::mask::write_mask;
+    use crate::io::ply::write_cloud;
+    use std::fs;
+
+    const W: usize = 64;
+    const H: usize = 48;
+
+    /// A 30 x 20 px sheet at 1 m in front of a wall at 2 m.
+    fn depth_frame(shift: usize) -> DepthImage {
+        let mut d = DepthImage::new(W, H);
+        for v in 0..H {
+            for u in 0..W {
+                let sheet = (10 + shift..40 + shift).contains(&u) && (14..34).contains(&v);
+                d.data[v * W + u] = if sheet { 1000 } else { 2000 };
+            }
+        }
+        d
+    }
+
+    fn intrinsics() -> Intrinsics {
+        Intrinsics {
+            width: W,
+            height: H,
+            fx: 60.0,
+            fy: 60.0,
+            cx: 31.5,
+            cy: 23.5,
+        }
+    }
+
+    fn range_folder(frames: &[&str]) -> tempfile::TempDir {
+        let dir = tempfile::tempdir().unwrap();
+        fs::create_dir(dir.path().join("depth")).unwrap();
+        fs::write(dir.path().join("intrinsics.json"), intrinsics().to_json()).unwrap();
+        for (i, name) in frames.iter().enumerate() {
+            depth_frame(i)
+                .write(&dir.path().join("depth").join(format!("{name}.png")))
+                .unwrap();
+        }
+        dir
+    }
+
+    #[test]
+    fn range_layout_in_natural_order_with_masks() {
+        let dir = range_folder(&["frame10", "frame2", "frame1"]);
+        fs::write(dir.path().join("depth").join("notes.txt"), "ignored").unwrap();
+        let seq = Sequence::open(dir.path(), ReadOptions::default()).unwrap();
+        assert_eq!(seq.kind, LayoutKind::Range);
+        assert_eq!(seq.len(), 3);
+        let names: Vec<_> = seq.frames.iter().map(|f| f.name.as_str()).collect();
+        assert_eq!(names, ["frame1", "frame2", "frame10"]);
+        assert!(seq.frames.iter().all(|f| f.mask.is_none()));
+        let f = seq.load(0).unwrap();
+        assert_eq!(f.frame.len(), 30 * 20);
+        assert_eq!(f.boundary_pixels.len(), 2 * (30 + 20) - 4);
+        assert!(f.frame.all_points().all(|p| (p[2] - 1.0).abs() < 1e-12));
+        assert!(f.read_seconds >= 0.0 && f.boundary_seconds >= 0.0);
+        assert!(matches!(seq.load(3), Err(DrapeError::Sequence { .. })));
+
+        // Masks: one per frame by stem; a missing one names the frame.
+        let mask_dir = dir.path().join("mask");
+        fs::create_dir(&mask_dir).unwrap();
+        let left_half: Vec<u8> = (0..W * H).map(|i| (i % W < 25) as u8).collect();
+        for name in ["frame1", "frame10"] {
+            write_mask(&mask_dir.join(format!("{name}.png")), W, H, &left_half).unwrap();
+        }
+        match Sequence::open(dir.path(), ReadOptions::default()) {
+            Err(DrapeError::Format {
+                path,
+                frame: Some(1),
+                ..
+            }) => assert!(path.ends_with("mask/frame2.png")),
+            other => panic!("expected a missing-mask error, got {other:?}"),
+        }
+        write_mask(&mask_dir.join("frame2.png"), W, H, &left_half).unwrap();
+        let seq = Sequence::open(dir.path(), ReadOptions::default()).unwrap();
+        let f = seq.load(0).unwrap();
+        assert_eq!(f.frame.len(), 15 * 20);
+        let no_mask = ReadOptions {
+            use_mask: false,
+            ..ReadOptions::default()
+        };
+        assert_eq!(
+            Sequence::open(dir.path(), no_mask)
+                .unwrap()
+                .load(0)
+                .unwrap()
+                .frame
+                .len(),
+            600
+        );
+
+        // A mask of the wrong size is a format error naming the frame.
+        write_mask(
+            &mask_dir.join("frame2.png"),
+            W / 2,
+            H,
+            &left_half[..W * H / 2],
+        )
+        .unwrap();
+        let seq = Sequence::open(dir.path(), ReadOptions::default()).unwrap();
+        assert!(matches!(
+            seq.load(1),
+            Err(DrapeError::Format { frame: Some(1), .. })
+        ));
+    }
+
+    #[test]
+    fn unusable_and_unreadable_frames() {
+        let dir = range_folder(&["a", "b", "c"]);
+        let depth = dir.path().join("depth");
+        DepthImage::new(W, H).write(&depth.join("b.png")).unwrap();
+        fs::write(depth.join("c.png"), b"truncated").unwrap();
+        let seq = Sequence::open(dir.path(), ReadOptions::default()).unwrap();
+        assert!(seq.load(0).is_ok());
+        match seq.load(1) {
+            Err(DrapeError::Unusable { frame: 1, path, .. }) => assert!(path.ends_with("b.png")),
+            other => panic!("{other:?}"),
+        }
+        match seq.load(2) {
+            Err(e @ DrapeError::Format { frame: Some(2), .. }) => {
+                assert!(e.to_string().contains("c.png"))
+            }
+            other => panic!("{other:?}"),
+        }
+        // A sheet filling the whole view has no visible contour.
+        let mut full = DepthImage::new(W, H);
+        full.data.fill(1000);
+        full.write(&depth.join("b.png")).unwrap();
+        let err = seq.load(1).unwrap_err();
+        assert!(matches!(err, DrapeError::Unusable { .. }) && err.to_string().contains("boundary"));
+        // A depth image of the wrong size.
+        DepthImage::new(W + 1, H)
+            .write(&depth.join("b.png"))
+            .unwrap();
+        assert!(matches!(
+            seq.load(1),
+            Err(DrapeError::Format { frame: Some(1), .. })
+        ));
+    }
+
+    #[test]
+    fn clouds_layout_with_and_without_boundary() {
+        let dir = tempfile::tempdir().unwrap();
+        let clouds = dir.path().join("clouds");
+        fs::create_dir(&clouds).unwrap();
+        let pts: Vec<[f64; 3]> = (0..400)
+            .map(|i| [(i % 20) as f64 * 0.01, (i / 20) as f64 * 0.01, 0.5])
+            .collect();
+        let flags: Vec<bool> = (0..400).map(|i| i % 20 == 0).collect();
+        write_cloud(&clouds.join("f1.ply"), &pts, Some(&flags)).unwrap();
+        let mut with_outlier = pts.clone();
+        with_outlier.push([5.0, 5.0, 0.5]);
+        write_cloud(&clouds.join("f0.ply"), &with_outlier, None).unwrap();
+        let seq = Sequence::open(dir.path(), ReadOptions::default()).unwrap();
+        assert_eq!(seq.kind, LayoutKind::Clouds);
+        assert!(seq.intrinsics.is_none());
+        let f0 = seq.load(0).unwrap();
+        assert_eq!(f0.frame.len(), 400, "the outlier is dropped");
+        // Boundary cells are two samples wide: the outer ring of points and part of the next.
+        let nb = f0.frame.boundary.len();
+        assert!((76..=4 * 76).contains(&nb), "{nb} boundary points");
+        for p in &f0.frame.boundary {
+            let border = p[0].min(0.19 - p[0]).min(p[1]).min(0.19 - p[1]);
+            assert!(border < 0.025, "boundary point {p:?}");
+        }
+        assert!(f0.boundary_pixels.is_empty());
+        let f1 = seq.load(1).unwrap();
+        assert_eq!(f1.frame.boundary.len(), 20);
+        assert_eq!(f1.frame.interior.len(), 380);
+
+        // Both layouts: range wins unless clouds are asked for.
+        let both = range_folder(&["x"]);
+        fs::create_dir(both.path().join("clouds")).unwrap();
+        write_cloud(&both.path().join("clouds").join("x.ply"), &pts, None).unwrap();
+        assert_eq!(
+            Sequence::open(both.path(), ReadOptions::default())
+                .unwrap()
+                .kind,
+            LayoutKind::Range
+        );
+        let clouds_opt = ReadOptions {
+            layout: Layout::Clouds,
+            ..ReadOptions::default()
+        };
+        let seq = Sequence::open(both.path(), clouds_opt).unwrap();
+        assert_eq!(seq.kind, LayoutKind::Clouds);
+        assert!(seq.intrinsics.is_some());
+        let range_opt = ReadOptions {
+            layout: Layout::Range,
+            ..ReadOptions::default()
+        };
+        assert!(Sequence::open(dir.path(), range_opt).is_err());
+    }
+
+    #[test]
+    fn folder_errors_name_the_path() {
+        let dir = tempfile::tempdir().unwrap();
+        let msg = |r: Result<Sequence>| r.unwrap_err().to_string();
+        let missing = dir.path().join("nope");
+        assert!(msg(Sequence::open(&missing, ReadOptions::default())).contains("nope"));
+        let root_msg = msg(Sequence::open(dir.path(), ReadOptions::default()));
+        assert!(root_msg.contains(&*dir.path().to_string_lossy()) && root_msg.contains("layout"));
+        fs::create_dir(dir.path().join("depth")).unwrap();
+        let empty = msg(Sequence::open(dir.path(), ReadOptions::default()));
+        assert!(empty.contains("depth") && empty.contains(".png"), "{empty}");
+        depth_frame(0)
+            .write(&dir.path().join("depth").join("f.png"))
+            .unwrap();
+        let no_k = msg(Sequence::open(dir.path(), ReadOptions::default()));
+        assert!(no_k.contains("intrinsics.json"), "{no_k}");
+        fs::write(dir.path().join("intrinsics.json"), "{\"width\": 3}").unwrap();
+        let bad_k = msg(Sequence::open(dir.path(), ReadOptions::default()));
+        assert!(bad_k.contains("intrinsics.json"), "{bad_k}");
+    }
+
+    #[test]
+    fn options_validate_and_name_the_field() {
+        assert!(ReadOptions::default().validate().is_ok());
+        let cases = [
+            (
+                ReadOptions {
+                    depth_scale: 0.0,
+                    ..Default::default()
+                },
+                "depth-scale",
+            ),
+            (
+                ReadOptions {
+                    stride: 0,
+                    ..Default::default()
+                },
+                "stride",
+            ),
+            (
+                ReadOptions {
+                    max_depth: Some(f64::NAN),
+                    ..Default::default()
+                },
+                "max-depth",
+            ),
+            (
+                ReadOptions {
+                    jump_ratio: -1.0,
+                    ..Default::default()
+                },
+                "jump-ratio",
+            ),
+        ];
+        for (o, name) in cases {
+            match o.validate() {
+                Err(DrapeError::InvalidOption { field, .. }) => assert_eq!(field, name),
+                other => panic!("{name}: {other:?}"),
+            }
+        }
+    }
+}

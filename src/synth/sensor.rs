@@ -2,11 +2,12 @@
 //!
 //! [`render`] ray-casts every pixel centre (integer coordinates, OpenCV pinhole) against the dense
 //! truth mesh with a z-buffer, in front of an optional wall facing the camera. [`noisy_scan`] adds,
-//! in this order: flying pixels at the silhouette (depth mixed between sheet and wall, probability
-//! 0.5 per edge pixel), Gaussian depth noise with sigma = `depth_noise_mm * (z / 1 m)^2`, a few disks
-//! of missing data on the sheet, 0.5% outlier pixels with a random depth, quantisation to
-//! millimetres, and a mask whose border is jittered by up to 2 px with an occasional blob spilling
-//! out or biting in. [`exact_scan`] only quantises.
+//! in this order: flying pixels at the silhouette (with a wall only: each pixel beside the depth
+//! edge takes, with probability 0.5, a depth mixed between sheet and wall), Gaussian depth noise
+//! with sigma = `depth_noise_mm * (z / 1 m)^2`, two to four disks of missing data on the sheet
+//! (0.6 to 1.5 cm radius), 0.5% outlier pixels with a random depth, quantisation to millimetres,
+//! and a mask whose border is jittered by up to 2 px with an occasional blob (2 to 5 px radius)
+//! spilling out or biting in. [`exact_scan`] only quantises.
 
 use super::mask::{disk, neighbours, noisy_mask};
 use super::rng::Rng;

@@ -1,0 +1,45 @@
+//! Rigid pre-alignment: before the non-rigid fit of a frame, the previous frame's mesh is moved
+//! rigidly onto the new data by a few iterations of robust point-to-point ICP (closest points of
+//! both data terms, X84 outliers left out, border vertices weighted by lambda_b). Fast motion
+//! (centimetres and degrees between frames) is then taken out before Levenberg-Marquardt starts,
+//! so the mesh neither lags behind the data nor slides along it.
+
+use crate::cost::{Correspondences, DataIndex};
+use crate::geometry::rigid::align;
+use crate::grid::vec3;
+
+/// Moves `x` (shape (R*C, 3)) rigidly onto the data; returns the ICP iterations done.
+pub fn prealign(x: &mut [[f64; 3]], data: &DataIndex, corr: &mut Correspondences, boundary_weight: f64, spacing: f64) -> usize {
+    let mut src = Vec::with_capacity(x.len());
+    let mut dst = Vec::with_capacity(x.len());
+    let mut w = Vec::with_capacity(x.len());
+    for it in 0..20 {
+        corr.refresh(x, data);
+        src.clear();
+        dst.clear();
+        w.clear();
+        for (m, weight) in [(&corr.global, 1.0), (&corr.boundary, boundary_weight)] {
+            for k in 0..m.vertices.len() {
+                if m.inlier[k] {
+                    src.push(x[m.vertices[k]]);
+                    dst.push(m.target[k]);
+                    w.push(weight);
+                }
+            }
+        }
+        if src.len() < 3 {
+            return it;
+        }
+        let Some(motion) = align(&src, &dst, &w) else { return it };
+        let mut moved = 0.0f64;
+        for p in x.iter_mut() {
+            let q = motion.apply(*p);
+            moved = moved.max(vec3::dist(q, *p));
+            *p = q;
+        }
+        if moved < 1e-3 * spacing {
+            return it + 1;
+        }
+    }
+    20
+}
