@@ -309,10 +309,10 @@ mod tests {
 
     fn check_sheet(seg: &RangeSegmentation) {
         assert_eq!(seg.boundary_pixels.len(), seg.frame.boundary.len());
-        // The 4-connected contour of a rotated 180 x 120 rectangle has about 600 * (cos + sin)
-        // pixels; allow the corners to be trimmed.
+        // Pixels with a 4-neighbour outside form an 8-connected contour: about 600 * cos(12 deg)
+        // = 587 pixels for this rectangle.
         assert!(
-            seg.boundary_pixels.len() > 600,
+            seg.boundary_pixels.len() > 570,
             "{} boundary",
             seg.boundary_pixels.len()
         );
@@ -449,5 +449,64 @@ mod tests {
         assert!(range_frame(&empty, None, &k, &ReadOptions::default())
             .frame
             .is_empty());
+    }
+}
+#[cfg(test)]
+mod scratch_timing {
+    use super::*;
+    #[test]
+    fn scratch_timing() {
+        let (w, h) = (640usize, 480usize);
+        let mut depth = DepthImage::new(w, h);
+        let mut mask = vec![0u8; w * h];
+        for v in 0..h {
+            for u in 0..w {
+                let inside = (120..520).contains(&u) && (90..390).contains(&v);
+                let hole = (300..340).contains(&u) && (220..260).contains(&v);
+                depth.data[v * w + u] = if inside && !hole { (1000 + u / 4 + v / 8) as u16 } else if hole { 0 } else { 2000 };
+                mask[v * w + u] = ((115..525).contains(&u) && (85..395).contains(&v)) as u8;
+            }
+        }
+        let k = Intrinsics { width: w, height: h, fx: 525.0, fy: 525.0, cx: 319.5, cy: 239.5 };
+        for (name, m) in [("mask", Some(&mask[..])), ("no mask", None)] {
+            let mut t = Vec::new();
+            let mut n = 0;
+            for _ in 0..30 {
+                let s = std::time::Instant::now();
+                let seg = range_frame(&depth, m, &k, &ReadOptions::default());
+                t.push(s.elapsed().as_secs_f64() * 1e3);
+                n = seg.frame.len();
+            }
+            t.sort_by(f64::total_cmp);
+            eprintln!("{name}: median {:.2} ms, min {:.2} ms, {n} points", t[15], t[0]);
+        }
+        let dir = tempfile::tempdir().unwrap();
+        let p = dir.path().join("d.png");
+        depth.write(&p).unwrap();
+        let s = std::time::Instant::now();
+        for _ in 0..10 { crate::io::depth::read_depth(&p, &k).unwrap(); }
+        eprintln!("read_depth {:.2} ms", s.elapsed().as_secs_f64() * 1e2);
+        // 300k-point cloud
+        let pts: Vec<[f64; 3]> = (0..300_000).map(|i| { let (a, b) = ((i % 600) as f64 * 0.002, (i / 600) as f64 * 0.002); [a, b, 0.1 * (a * 3.0).sin()] }).collect();
+        let pp = dir.path().join("c.ply");
+        crate::io::ply::write_cloud(&pp, &pts, None).unwrap();
+        let s = std::time::Instant::now();
+        for _ in 0..10 { crate::io::ply::read_cloud(&pp).unwrap(); }
+        eprintln!("read_cloud 300k binary {:.2} ms", s.elapsed().as_secs_f64() * 1e2);
+        let s = std::time::Instant::now();
+        let seg = crate::boundary::cloud::cloud_segmentation(&pts);
+        eprintln!("cloud_segmentation 300k {:.2} ms, {} boundary", s.elapsed().as_secs_f64() * 1e3, seg.boundary.iter().filter(|&&b| b).count());
+        let s = std::time::Instant::now();
+        let _ = crate::geometry::plane::fit_plane_robust(&pts);
+        eprintln!("  of which fit_plane_robust {:.2} ms", s.elapsed().as_secs_f64() * 1e3);
+        let uv: Vec<[f64;2]> = pts.iter().map(|p| [p[0], p[1]]).collect();
+        let s = std::time::Instant::now();
+        let _ = crate::boundary::cloud::median_spacing(&uv);
+        eprintln!("  of which median_spacing {:.2} ms", s.elapsed().as_secs_f64() * 1e3);
+        let small: Vec<_> = pts.iter().step_by(30).copied().collect();
+        crate::io::ply::write_cloud(&pp, &small, None).unwrap();
+        let s = std::time::Instant::now();
+        for _ in 0..10 { crate::io::ply::read_cloud(&pp).unwrap(); }
+        eprintln!("read_cloud 10k binary {:.3} ms", s.elapsed().as_secs_f64() * 1e2);
     }
 }

@@ -38,7 +38,12 @@ pub fn place_grid(frame: &Frame, rows: usize, cols: usize) -> Result<Placement, 
     let step = all.len().div_ceil(20_000).max(1);
     let sample: Vec<[f64; 3]> = all.iter().step_by(step).copied().collect();
     let (plane, _) = fit_plane_robust(&sample).ok_or("the points do not span a plane")?;
-    let source = if frame.boundary.len() >= 10 { &frame.boundary } else { &all };
+    // Boundary points off the surface (flying pixels, a mask spilling onto the background) lie far
+    // from the plane: keep those within the X84 threshold of the surface's own plane distances.
+    let spread: Vec<f64> = sample.iter().map(|p| plane.signed_distance(*p).abs()).collect();
+    let limit = x84_threshold(&spread, 0.0, &mut Vec::new());
+    let near: Vec<[f64; 3]> = frame.boundary.iter().copied().filter(|p| plane.signed_distance(*p).abs() <= limit).collect();
+    let source = if near.len() >= 10 { &near } else { &all };
     let projected: Vec<[f64; 2]> = source.iter().map(|p| plane.to_plane(*p)).collect();
     let kept = trim_far_points(&projected);
     let rectangle = min_area_rectangle(&kept).ok_or("the boundary points span no area")?;

@@ -311,7 +311,18 @@ mod tests {
         assert!(parse_cloud(b"").is_err());
         for format in ["ascii", "binary_little_endian"] {
             let full = ply(format, "double", Some("uchar"), 3);
-            for cut in [10, full.len() - 30, full.len() - 1] {
+            // Ascii: cut inside the header, drop the last line, drop the last token.
+            let cuts = if format == "ascii" {
+                let last_line = full[..full.len() - 1]
+                    .iter()
+                    .rposition(|&b| b == b'\n')
+                    .unwrap()
+                    + 1;
+                vec![10, last_line, full.len() - 3]
+            } else {
+                vec![10, full.len() - 30, full.len() - 1]
+            };
+            for cut in cuts {
                 assert!(parse_cloud(&full[..cut]).is_err(), "{format} cut {cut}");
             }
             assert!(

@@ -421,11 +421,11 @@ mod tests {
     const H: usize = 48;
 
     /// A 30 x 20 px sheet at 1 m in front of a wall at 2 m.
-    fn depth_frame(shift: usize) -> DepthImage {
+    fn depth_frame() -> DepthImage {
         let mut d = DepthImage::new(W, H);
         for v in 0..H {
             for u in 0..W {
-                let sheet = (10 + shift..40 + shift).contains(&u) && (14..34).contains(&v);
+                let sheet = (10..40).contains(&u) && (14..34).contains(&v);
                 d.data[v * W + u] = if sheet { 1000 } else { 2000 };
             }
         }
@@ -447,8 +447,8 @@ mod tests {
         let dir = tempfile::tempdir().unwrap();
         fs::create_dir(dir.path().join("depth")).unwrap();
         fs::write(dir.path().join("intrinsics.json"), intrinsics().to_json()).unwrap();
-        for (i, name) in frames.iter().enumerate() {
-            depth_frame(i)
+        for name in frames {
+            depth_frame()
                 .write(&dir.path().join("depth").join(format!("{name}.png")))
                 .unwrap();
         }
@@ -475,7 +475,10 @@ mod tests {
         // Masks: one per frame by stem; a missing one names the frame.
         let mask_dir = dir.path().join("mask");
         fs::create_dir(&mask_dir).unwrap();
-        let left_half: Vec<u8> = (0..W * H).map(|i| (i % W < 25) as u8).collect();
+        // A coarse mask: the sheet grown by 2 px, but missing the sheet's right part.
+        let left_half: Vec<u8> = (0..W * H)
+            .map(|i| ((8..25).contains(&(i % W)) && (12..36).contains(&(i / W))) as u8)
+            .collect();
         for name in ["frame1", "frame10"] {
             write_mask(&mask_dir.join(format!("{name}.png")), W, H, &left_half).unwrap();
         }
@@ -559,10 +562,10 @@ mod tests {
         let dir = tempfile::tempdir().unwrap();
         let clouds = dir.path().join("clouds");
         fs::create_dir(&clouds).unwrap();
-        let pts: Vec<[f64; 3]> = (0..400)
-            .map(|i| [(i % 20) as f64 * 0.01, (i / 20) as f64 * 0.01, 0.5])
+        let pts: Vec<[f64; 3]> = (0..600)
+            .map(|i| [(i % 30) as f64 * 0.01, (i / 30) as f64 * 0.01, 0.5])
             .collect();
-        let flags: Vec<bool> = (0..400).map(|i| i % 20 == 0).collect();
+        let flags: Vec<bool> = (0..600).map(|i| i % 30 == 0).collect();
         write_cloud(&clouds.join("f1.ply"), &pts, Some(&flags)).unwrap();
         let mut with_outlier = pts.clone();
         with_outlier.push([5.0, 5.0, 0.5]);
@@ -571,18 +574,24 @@ mod tests {
         assert_eq!(seq.kind, LayoutKind::Clouds);
         assert!(seq.intrinsics.is_none());
         let f0 = seq.load(0).unwrap();
-        assert_eq!(f0.frame.len(), 400, "the outlier is dropped");
-        // Boundary cells are two samples wide: the outer ring of points and part of the next.
+        assert_eq!(f0.frame.len(), 600, "the outlier is dropped");
+        // Boundary cells may hold one or two rows of samples; on an exact lattice some samples
+        // of the outer ring can share a cell with the next row inside, so not all are flagged.
         let nb = f0.frame.boundary.len();
-        assert!((76..=4 * 76).contains(&nb), "{nb} boundary points");
+        assert!((60..=4 * 96).contains(&nb), "{nb} boundary points");
+        let mut sides = [false; 4];
         for p in &f0.frame.boundary {
-            let border = p[0].min(0.19 - p[0]).min(p[1]).min(0.19 - p[1]);
-            assert!(border < 0.025, "boundary point {p:?}");
+            let d = [p[0], 0.29 - p[0], p[1], 0.19 - p[1]];
+            assert!(d.iter().any(|&x| x < 0.025), "boundary point {p:?} inside");
+            for (s, x) in sides.iter_mut().zip(d) {
+                *s |= x < 0.005;
+            }
         }
+        assert_eq!(sides, [true; 4]);
         assert!(f0.boundary_pixels.is_empty());
         let f1 = seq.load(1).unwrap();
         assert_eq!(f1.frame.boundary.len(), 20);
-        assert_eq!(f1.frame.interior.len(), 380);
+        assert_eq!(f1.frame.interior.len(), 580);
 
         // Both layouts: range wins unless clouds are asked for.
         let both = range_folder(&["x"]);
@@ -619,7 +628,7 @@ mod tests {
         fs::create_dir(dir.path().join("depth")).unwrap();
         let empty = msg(Sequence::open(dir.path(), ReadOptions::default()));
         assert!(empty.contains("depth") && empty.contains(".png"), "{empty}");
-        depth_frame(0)
+        depth_frame()
             .write(&dir.path().join("depth").join("f.png"))
             .unwrap();
         let no_k = msg(Sequence::open(dir.path(), ReadOptions::default()));

@@ -1,0 +1,39 @@
+//! Shared helpers of the integration tests: generated sequences in temporary folders, captures.
+
+#![allow(dead_code)]
+
+use drape::capture::{self, CaptureReport, ObjWriter};
+use drape::eval::{self, EvalOptions, EvalReport};
+use drape::fit::CaptureOptions;
+use drape::io::sequence::{ReadOptions, Sequence};
+use drape::synth::{self, SynthKind, SynthOptions};
+use std::path::Path;
+
+/// Writes a generated sequence of `frames` frames into `dir`.
+pub fn synth_into(dir: &Path, kind: SynthKind, frames: usize) {
+    let opts = SynthOptions { frames, ..SynthOptions::default() };
+    let seq = synth::generate(kind, &opts).expect("generate");
+    synth::write(&seq, dir).expect("write");
+}
+
+/// Captures `seq_dir` into `out_dir` with the given options; returns the report.
+pub fn capture_into(seq_dir: &Path, out_dir: &Path, read: ReadOptions, options: CaptureOptions) -> CaptureReport {
+    let seq = Sequence::open(seq_dir, read).expect("open sequence");
+    let mut objs = ObjWriter::new(&out_dir.join("frames")).expect("frames folder");
+    let report = capture::run(&seq, options, &mut [&mut objs], &mut |_| {}).map_err(|(_, e)| e).expect("capture");
+    capture::write_report(&out_dir.join("report.json"), &report).expect("report");
+    report
+}
+
+/// Scores a capture.
+pub fn score(seq_dir: &Path, out_dir: &Path) -> EvalReport {
+    eval::evaluate(seq_dir, out_dir, &EvalOptions::default()).expect("evaluate")
+}
+
+/// Prints the summary (visible with --nocapture) and returns (rms mean, completeness mean,
+/// drift mean, drift max) in metres / share.
+pub fn figures(name: &str, r: &EvalReport) -> (f64, f64, f64, f64) {
+    let s = &r.summary;
+    eprintln!("{name}: {}", r.summary_text());
+    (s.rms_mean.unwrap(), s.completeness_mean.unwrap(), s.drift_mean.unwrap(), s.drift_max.unwrap())
+}
