@@ -66,6 +66,7 @@ pub fn range_frame(
         return out;
     }
 
+    let __t = std::time::Instant::now();
     // 1. Candidates, as raw depth in a padded image (0 = not a candidate).
     let max_raw = match opts.max_depth {
         None => u16::MAX,
@@ -97,6 +98,7 @@ pub fn range_frame(
         return out;
     }
 
+    eprint!("{:.2} ", __t.elapsed().as_secs_f64()*1e3);
     // 2. Depth-continuous 4-connected components (labels from 1).
     let jump = opts.jump_ratio as f32;
     let connected = |a: u16, b: u16| b > 0 && (a.abs_diff(b) as f32) <= jump * a.min(b) as f32;
@@ -124,6 +126,7 @@ pub fn range_frame(
         sizes.push(size);
     }
 
+    eprint!("{:.2} ", __t.elapsed().as_secs_f64()*1e3);
     // 3. Choose the surface component.
     let largest = (1..sizes.len()).max_by_key(|&c| sizes[c]).unwrap_or(1) as u32;
     let chosen = if mask.is_some() {
@@ -132,6 +135,7 @@ pub fn range_frame(
         nearest_big_component(&z, &labels, &sizes, out.candidate_pixels).unwrap_or(largest)
     };
 
+    eprint!("{:.2} ", __t.elapsed().as_secs_f64()*1e3);
     // 4. Surface with speckle removal.
     let mut surface = vec![0u8; n];
     for p in pw..n - pw {
@@ -148,6 +152,7 @@ pub fn range_frame(
     }
     drop(labels);
 
+    eprint!("{:.2} ", __t.elapsed().as_secs_f64()*1e3);
     // 5. Outside region: non-surface pixels 4-connected to the padding ring (which is all
     // non-surface and connected, so one seed reaches the whole image border).
     let mut outside = vec![0u8; n];
@@ -163,6 +168,7 @@ pub fn range_frame(
         }
     }
 
+    eprint!("{:.2} ", __t.elapsed().as_secs_f64()*1e3);
     // 6. Points.
     let stride = opts.stride.max(1);
     for v in 0..h {
@@ -187,6 +193,7 @@ pub fn range_frame(
             }
         }
     }
+    eprintln!("{:.2} ", __t.elapsed().as_secs_f64()*1e3);
     out
 }
 
