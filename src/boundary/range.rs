@@ -66,121 +66,99 @@ pub fn range_frame(
         return out;
     }
 
-    let __t = std::time::Instant::now();
     // 1. Candidates, as raw depth in a padded image (0 = not a candidate).
-    let max_raw = match opts.max_depth {
-        None => u16::MAX,
-        Some(m) => {
-            let r = (m * opts.depth_scale).floor();
-            if r >= u16::MAX as f64 {
-                u16::MAX
-            } else if r >= 0.0 {
-                r as u16
-            } else {
-                0
-            }
-        }
-    };
+    let max_raw = max_raw_depth(opts);
     let mut z = vec![0u16; n];
     for v in 0..h {
-        let row = &mut z[(v + 1) * pw + 1..(v + 1) * pw + 1 + w];
-        for (u, zp) in row.iter_mut().enumerate() {
-            let i = v * w + u;
-            let d = depth.data.get(i).copied().unwrap_or(0);
-            let in_mask = mask.is_none_or(|m| m.get(i).is_some_and(|&x| x != 0));
-            if d <= max_raw && in_mask {
-                *zp = d;
+        let dst = &mut z[(v + 1) * pw + 1..(v + 1) * pw + 1 + w];
+        let src = depth.data.get(v * w..).unwrap_or(&[]);
+        let src = &src[..src.len().min(w)];
+        match mask {
+            None => dst
+                .iter_mut()
+                .zip(src)
+                .for_each(|(d, &s)| *d = if s <= max_raw { s } else { 0 }),
+            Some(m) => {
+                let m = m.get(v * w..).unwrap_or(&[]);
+                for ((d, &s), &mv) in dst.iter_mut().zip(src).zip(m) {
+                    *d = if s <= max_raw && mv != 0 { s } else { 0 };
+                }
             }
         }
     }
-    out.candidate_pixels = z.iter().filter(|&&d| d > 0).count();
+
+    // 2. Depth-continuous 4-connected components.
+    let jump = opts.jump_ratio as f32;
+    let mut labels = vec![0u32; n];
+    let mut uf = label_components(
+        pw,
+        &mut labels,
+        |p| z[p] > 0,
+        |p, q| {
+            let (a, b) = (z[p], z[q]);
+            (a.abs_diff(b) as f32) <= jump * a.min(b) as f32
+        },
+    );
+    let sizes = uf.root_sizes();
+    out.candidate_pixels = sizes.iter().sum::<u32>() as usize;
     if out.candidate_pixels == 0 {
         return out;
     }
 
-    eprint!("{:.2} ", __t.elapsed().as_secs_f64()*1e3);
-    // 2. Depth-continuous 4-connected components (labels from 1).
-    let jump = opts.jump_ratio as f32;
-    let connected = |a: u16, b: u16| b > 0 && (a.abs_diff(b) as f32) <= jump * a.min(b) as f32;
-    let mut labels = vec![0u32; n];
-    let mut sizes: Vec<usize> = vec![0];
-    let mut stack: Vec<usize> = Vec::new();
-    for start in pw..n - pw {
-        if z[start] == 0 || labels[start] != 0 {
-            continue;
-        }
-        let label = sizes.len() as u32;
-        let mut size = 0usize;
-        labels[start] = label;
-        stack.push(start);
-        while let Some(p) = stack.pop() {
-            size += 1;
-            let zp = z[p];
-            for q in [p - 1, p + 1, p - pw, p + pw] {
-                if labels[q] == 0 && connected(zp, z[q]) {
-                    labels[q] = label;
-                    stack.push(q);
-                }
-            }
-        }
-        sizes.push(size);
-    }
+    // 3. Choose the surface component (a root label).
+    let largest = (1..sizes.len()).max_by_key(|&r| sizes[r]).unwrap_or(1);
+    let chosen = match mask {
+        Some(_) => largest,
+        None => nearest_big_component(&z, &labels, &uf.parent, &sizes).unwrap_or(largest),
+    } as u32;
 
-    eprint!("{:.2} ", __t.elapsed().as_secs_f64()*1e3);
-    // 3. Choose the surface component.
-    let largest = (1..sizes.len()).max_by_key(|&c| sizes[c]).unwrap_or(1) as u32;
-    let chosen = if mask.is_some() {
-        largest
-    } else {
-        nearest_big_component(&z, &labels, &sizes, out.candidate_pixels).unwrap_or(largest)
-    };
-
-    eprint!("{:.2} ", __t.elapsed().as_secs_f64()*1e3);
-    // 4. Surface with speckle removal.
+    // 4. Surface with speckle removal: 3x3 counts from column sums.
+    let raw_surface: Vec<u8> = labels
+        .iter()
+        .map(|&l| (l != 0 && uf.parent[l as usize] == chosen) as u8)
+        .collect();
     let mut surface = vec![0u8; n];
-    for p in pw..n - pw {
-        if labels[p] != chosen {
-            continue;
+    let mut column = vec![0u8; pw];
+    for v in 1..=h {
+        let (above, row, below) = (
+            &raw_surface[(v - 1) * pw..v * pw],
+            &raw_surface[v * pw..(v + 1) * pw],
+            &raw_surface[(v + 1) * pw..(v + 2) * pw],
+        );
+        for (((c, &a), &b), &d) in column.iter_mut().zip(above).zip(row).zip(below) {
+            *c = a + b + d;
         }
-        let mut count = 0;
-        for row in [p - pw, p, p + pw] {
-            for q in row - 1..=row + 1 {
-                count += (labels[q] == chosen) as u32;
-            }
-        }
-        surface[p] = (count >= 3) as u8;
-    }
-    drop(labels);
-
-    eprint!("{:.2} ", __t.elapsed().as_secs_f64()*1e3);
-    // 5. Outside region: non-surface pixels 4-connected to the padding ring (which is all
-    // non-surface and connected, so one seed reaches the whole image border).
-    let mut outside = vec![0u8; n];
-    outside[0] = 1;
-    stack.push(0);
-    while let Some(p) = stack.pop() {
-        let neighbours = [p.wrapping_sub(1), p + 1, p.wrapping_sub(pw), p + pw];
-        for q in neighbours {
-            if q < n && outside[q] == 0 && surface[q] == 0 {
-                outside[q] = 1;
-                stack.push(q);
-            }
+        let dst = &mut surface[v * pw + 1..(v + 1) * pw - 1];
+        for (x, d) in dst.iter_mut().enumerate() {
+            let count = column[x] + column[x + 1] + column[x + 2];
+            *d = row[x + 1] & (count >= 3) as u8;
         }
     }
+    drop(raw_surface);
 
-    eprint!("{:.2} ", __t.elapsed().as_secs_f64()*1e3);
+    // 5. Outside region: non-surface pixels 4-connected to the padding ring, which is all
+    // non-surface and connected, so its component is the one of pixel 0.
+    uf = label_components(pw, &mut labels, |p| surface[p] == 0, |_, _| true);
+    let outside_root = uf.parent[labels[0] as usize];
+    let outside = |q: usize| labels[q] != 0 && uf.parent[labels[q] as usize] == outside_root;
+
     // 6. Points.
     let stride = opts.stride.max(1);
+    out.surface_pixels = surface.iter().filter(|&&s| s != 0).count();
+    out.frame
+        .interior
+        .reserve(out.surface_pixels / (stride * stride) + w + h);
     for v in 0..h {
-        for u in 0..w {
-            let p = (v + 1) * pw + u + 1;
-            if surface[p] == 0 {
-                continue;
-            }
-            out.surface_pixels += 1;
+        let row = (v + 1) * pw + 1;
+        for (u, _) in surface[row..row + w]
+            .iter()
+            .enumerate()
+            .filter(|(_, &s)| s != 0)
+        {
+            let p = row + u;
             let on_border = u == 0 || v == 0 || u + 1 == w || v + 1 == h;
             let is_boundary = !on_border
-                && (outside[p - 1] | outside[p + 1] | outside[p - pw] | outside[p + pw]) != 0;
+                && (outside(p - 1) || outside(p + 1) || outside(p - pw) || outside(p + pw));
             if !is_boundary && (u % stride != 0 || v % stride != 0) {
                 continue;
             }
@@ -193,47 +171,180 @@ pub fn range_frame(
             }
         }
     }
-    eprintln!("{:.2} ", __t.elapsed().as_secs_f64()*1e3);
     out
 }
 
-/// Among components holding at least 5% of the candidates, the one of smallest median depth.
+/// The largest raw depth value within `max_depth`.
+fn max_raw_depth(opts: &ReadOptions) -> u16 {
+    let Some(m) = opts.max_depth else {
+        return u16::MAX;
+    };
+    let r = (m * opts.depth_scale).floor();
+    if r >= u16::MAX as f64 {
+        u16::MAX
+    } else if r >= 0.0 {
+        r as u16
+    } else {
+        0
+    }
+}
+
+/// Union-find over provisional labels; label 0 is the background. A parent always has a smaller
+/// label than its child, so one ordered pass flattens the forest.
+struct UnionFind {
+    parent: Vec<u32>,
+    count: Vec<u32>,
+}
+
+impl UnionFind {
+    fn find(&mut self, mut a: u32) -> u32 {
+        while self.parent[a as usize] != a {
+            let grand = self.parent[self.parent[a as usize] as usize];
+            self.parent[a as usize] = grand;
+            a = grand;
+        }
+        a
+    }
+
+    fn union(&mut self, a: u32, b: u32) {
+        let (ra, rb) = (self.find(a), self.find(b));
+        let (lo, hi) = if ra < rb { (ra, rb) } else { (rb, ra) };
+        self.parent[hi as usize] = lo;
+    }
+
+    /// Points every label straight at its root.
+    fn flatten(&mut self) {
+        for l in 0..self.parent.len() {
+            self.parent[l] = self.parent[self.parent[l] as usize];
+        }
+    }
+
+    /// Pixels per root label (0 for labels that are not roots); call after `flatten`.
+    fn root_sizes(&self) -> Vec<u32> {
+        let mut sizes = vec![0u32; self.parent.len()];
+        for (l, &c) in self.count.iter().enumerate().skip(1) {
+            sizes[self.parent[l] as usize] += c;
+        }
+        sizes
+    }
+}
+
+/// Two-pass 4-connected labelling of the padded image (row length `pw`, `labels.len()` pixels):
+/// foreground pixels are those with `fg(p)`, and a foreground pixel joins its left or upper
+/// foreground neighbour `q` when `join(p, q)`. Writes provisional labels (0 = background) and
+/// returns the flattened union-find: `parent[labels[p]]` is the component's root label.
+fn label_components(
+    pw: usize,
+    labels: &mut [u32],
+    fg: impl Fn(usize) -> bool,
+    join: impl Fn(usize, usize) -> bool,
+) -> UnionFind {
+    let mut uf = UnionFind {
+        parent: vec![0],
+        count: vec![0],
+    };
+    for p in 0..labels.len() {
+        if !fg(p) {
+            labels[p] = 0;
+            continue;
+        }
+        let left = if p % pw != 0 && labels[p - 1] != 0 && join(p, p - 1) {
+            labels[p - 1]
+        } else {
+            0
+        };
+        let up = if p >= pw && labels[p - pw] != 0 && join(p, p - pw) {
+            labels[p - pw]
+        } else {
+            0
+        };
+        let l = match (left, up) {
+            (0, 0) => {
+                let l = uf.parent.len() as u32;
+                uf.parent.push(l);
+                uf.count.push(0);
+                l
+            }
+            (a, 0) | (0, a) => a,
+            (a, b) => {
+                if a != b {
+                    uf.union(a, b);
+                }
+                a
+            }
+        };
+        labels[p] = l;
+        uf.count[l as usize] += 1;
+    }
+    uf.flatten();
+    uf
+}
+
+/// Among components holding at least 5% of the candidates, the one of smallest median depth
+/// (exact, from two 256-bin histogram passes). `sizes` is indexed by root label.
 fn nearest_big_component(
     z: &[u16],
     labels: &[u32],
-    sizes: &[usize],
-    candidates: usize,
-) -> Option<u32> {
-    let min_size = (MIN_COMPONENT_SHARE * candidates as f64).ceil() as usize;
-    let big: Vec<usize> = (1..sizes.len())
-        .filter(|&c| sizes[c] >= min_size.max(1))
-        .collect();
+    parent: &[u32],
+    sizes: &[u32],
+) -> Option<usize> {
+    let total: u64 = sizes.iter().map(|&s| s as u64).sum();
+    let min_size = ((MIN_COMPONENT_SHARE * total as f64).ceil() as u32).max(1);
+    let big: Vec<usize> = (1..sizes.len()).filter(|&r| sizes[r] >= min_size).collect();
     if big.len() <= 1 {
-        return big.first().map(|&c| c as u32);
+        return big.first().copied();
     }
-    let mut slot = vec![usize::MAX; sizes.len()];
-    let mut depths: Vec<Vec<u16>> = Vec::with_capacity(big.len());
-    for (s, &c) in big.iter().enumerate() {
-        slot[c] = s;
-        depths.push(Vec::with_capacity(sizes[c]));
+    let mut slot = vec![u8::MAX; sizes.len()];
+    for (s, &r) in big.iter().enumerate() {
+        slot[r] = s as u8;
     }
-    for (&l, &d) in labels.iter().zip(z) {
-        if let Some(list) = slot.get(l as usize).and_then(|&s| depths.get_mut(s)) {
-            list.push(d);
+    let slot_of = |p: usize| -> Option<usize> {
+        let l = *labels.get(p)? as usize;
+        let s = *slot.get(*parent.get(l)? as usize)?;
+        (l != 0 && s != u8::MAX).then_some(s as usize)
+    };
+    // Coarse pass on the high byte, then a fine pass inside each component's median bucket.
+    let mut coarse = vec![0u32; big.len() * 256];
+    for (p, &d) in z.iter().enumerate() {
+        if let Some(s) = slot_of(p) {
+            coarse[s * 256 + (d >> 8) as usize] += 1;
         }
     }
-    let mut best: Option<(u16, usize)> = None;
-    for (s, list) in depths.iter_mut().enumerate() {
-        if list.is_empty() {
-            continue;
-        }
-        let mid = list.len() / 2;
-        let median = *list.select_nth_unstable(mid).1;
-        if best.is_none_or(|(m, _)| median < m) {
-            best = Some((median, s));
+    let rank = |s: usize| sizes[big[s]] / 2;
+    let mut bucket = vec![(0usize, 0u32); big.len()];
+    for (s, b) in bucket.iter_mut().enumerate() {
+        let mut seen = 0;
+        for (i, &c) in coarse[s * 256..(s + 1) * 256].iter().enumerate() {
+            if seen + c > rank(s) {
+                *b = (i, seen);
+                break;
+            }
+            seen += c;
         }
     }
-    best.and_then(|(_, s)| big.get(s)).map(|&c| c as u32)
+    let mut fine = vec![0u32; big.len() * 256];
+    for (p, &d) in z.iter().enumerate() {
+        if let Some(s) = slot_of(p) {
+            if (d >> 8) as usize == bucket[s].0 {
+                fine[s * 256 + (d & 255) as usize] += 1;
+            }
+        }
+    }
+    let mut best: Option<(u32, usize)> = None;
+    for (s, &(b, below)) in bucket.iter().enumerate() {
+        let mut seen = below;
+        for (i, &c) in fine[s * 256..(s + 1) * 256].iter().enumerate() {
+            if seen + c > rank(s) {
+                let median = (b * 256 + i) as u32;
+                if best.is_none_or(|(m, _)| median < m) {
+                    best = Some((median, big[s]));
+                }
+                break;
+            }
+            seen += c;
+        }
+    }
+    best.map(|(_, r)| r)
 }
 
 #[cfg(test)]
@@ -470,11 +581,24 @@ mod scratch_timing {
             for u in 0..w {
                 let inside = (120..520).contains(&u) && (90..390).contains(&v);
                 let hole = (300..340).contains(&u) && (220..260).contains(&v);
-                depth.data[v * w + u] = if inside && !hole { (1000 + u / 4 + v / 8) as u16 } else if hole { 0 } else { 2000 };
+                depth.data[v * w + u] = if inside && !hole {
+                    (1000 + u / 4 + v / 8) as u16
+                } else if hole {
+                    0
+                } else {
+                    2000
+                };
                 mask[v * w + u] = ((115..525).contains(&u) && (85..395).contains(&v)) as u8;
             }
         }
-        let k = Intrinsics { width: w, height: h, fx: 525.0, fy: 525.0, cx: 319.5, cy: 239.5 };
+        let k = Intrinsics {
+            width: w,
+            height: h,
+            fx: 525.0,
+            fy: 525.0,
+            cx: 319.5,
+            cy: 239.5,
+        };
         for (name, m) in [("mask", Some(&mask[..])), ("no mask", None)] {
             let mut t = Vec::new();
             let mut n = 0;
@@ -485,35 +609,65 @@ mod scratch_timing {
                 n = seg.frame.len();
             }
             t.sort_by(f64::total_cmp);
-            eprintln!("{name}: median {:.2} ms, min {:.2} ms, {n} points", t[15], t[0]);
+            eprintln!(
+                "{name}: median {:.2} ms, min {:.2} ms, {n} points",
+                t[15], t[0]
+            );
         }
         let dir = tempfile::tempdir().unwrap();
         let p = dir.path().join("d.png");
         depth.write(&p).unwrap();
         let s = std::time::Instant::now();
-        for _ in 0..10 { crate::io::depth::read_depth(&p, &k).unwrap(); }
+        for _ in 0..10 {
+            crate::io::depth::read_depth(&p, &k).unwrap();
+        }
         eprintln!("read_depth {:.2} ms", s.elapsed().as_secs_f64() * 1e2);
         // 300k-point cloud
-        let pts: Vec<[f64; 3]> = (0..300_000).map(|i| { let (a, b) = ((i % 600) as f64 * 0.002, (i / 600) as f64 * 0.002); [a, b, 0.1 * (a * 3.0).sin()] }).collect();
+        let pts: Vec<[f64; 3]> = (0..300_000)
+            .map(|i| {
+                let (a, b) = ((i % 600) as f64 * 0.002, (i / 600) as f64 * 0.002);
+                [a, b, 0.1 * (a * 3.0).sin()]
+            })
+            .collect();
         let pp = dir.path().join("c.ply");
         crate::io::ply::write_cloud(&pp, &pts, None).unwrap();
         let s = std::time::Instant::now();
-        for _ in 0..10 { crate::io::ply::read_cloud(&pp).unwrap(); }
-        eprintln!("read_cloud 300k binary {:.2} ms", s.elapsed().as_secs_f64() * 1e2);
+        for _ in 0..10 {
+            crate::io::ply::read_cloud(&pp).unwrap();
+        }
+        eprintln!(
+            "read_cloud 300k binary {:.2} ms",
+            s.elapsed().as_secs_f64() * 1e2
+        );
         let s = std::time::Instant::now();
         let seg = crate::boundary::cloud::cloud_segmentation(&pts);
-        eprintln!("cloud_segmentation 300k {:.2} ms, {} boundary", s.elapsed().as_secs_f64() * 1e3, seg.boundary.iter().filter(|&&b| b).count());
+        eprintln!(
+            "cloud_segmentation 300k {:.2} ms, {} boundary",
+            s.elapsed().as_secs_f64() * 1e3,
+            seg.boundary.iter().filter(|&&b| b).count()
+        );
         let s = std::time::Instant::now();
         let _ = crate::geometry::plane::fit_plane_robust(&pts);
-        eprintln!("  of which fit_plane_robust {:.2} ms", s.elapsed().as_secs_f64() * 1e3);
-        let uv: Vec<[f64;2]> = pts.iter().map(|p| [p[0], p[1]]).collect();
+        eprintln!(
+            "  of which fit_plane_robust {:.2} ms",
+            s.elapsed().as_secs_f64() * 1e3
+        );
+        let uv: Vec<[f64; 2]> = pts.iter().map(|p| [p[0], p[1]]).collect();
         let s = std::time::Instant::now();
         let _ = crate::boundary::cloud::median_spacing(&uv);
-        eprintln!("  of which median_spacing {:.2} ms", s.elapsed().as_secs_f64() * 1e3);
+        eprintln!(
+            "  of which median_spacing {:.2} ms",
+            s.elapsed().as_secs_f64() * 1e3
+        );
         let small: Vec<_> = pts.iter().step_by(30).copied().collect();
         crate::io::ply::write_cloud(&pp, &small, None).unwrap();
         let s = std::time::Instant::now();
-        for _ in 0..10 { crate::io::ply::read_cloud(&pp).unwrap(); }
-        eprintln!("read_cloud 10k binary {:.3} ms", s.elapsed().as_secs_f64() * 1e2);
+        for _ in 0..10 {
+            crate::io::ply::read_cloud(&pp).unwrap();
+        }
+        eprintln!(
+            "read_cloud 10k binary {:.3} ms",
+            s.elapsed().as_secs_f64() * 1e2
+        );
     }
 }

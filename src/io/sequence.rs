@@ -60,7 +60,7 @@ pub struct ReadOptions {
     /// Use `mask/` when it exists (default true).
     pub use_mask: bool,
     /// Keep every `stride`-th pixel in x and y for interior points; boundary points are all
-    /// kept (default 1).
+    /// kept (default 2).
     pub stride: usize,
     /// Pixels farther than this, in metres, are ignored (default: none).
     pub max_depth: Option<f64>,
@@ -75,7 +75,7 @@ impl Default for ReadOptions {
             layout: Layout::Auto,
             depth_scale: 1000.0,
             use_mask: true,
-            stride: 1,
+            stride: 2,
             max_depth: None,
             jump_ratio: 0.03,
         }

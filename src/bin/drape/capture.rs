@@ -24,19 +24,19 @@ pub struct Args {
     #[arg(long, value_enum, default_value_t = LayoutArg::Auto)]
     pub layout: LayoutArg,
     /// Depth units per metre, as in Open3D (1000 = millimetres).
-    #[arg(long, default_value_t = 1000.0)]
+    #[arg(long, default_value_t = ReadOptions::default().depth_scale)]
     pub depth_scale: f64,
     /// Ignore SEQ/mask even when present.
     #[arg(long)]
     pub no_mask: bool,
     /// Keep every N-th pixel (in x and y) as a non-boundary data point.
-    #[arg(long, default_value_t = 2)]
+    #[arg(long, default_value_t = ReadOptions::default().stride)]
     pub stride: usize,
     /// Ignore depths farther than this, metres.
     #[arg(long)]
     pub max_depth: Option<f64>,
     /// Neighbouring depths z1, z2 belong to one surface when |z1 - z2| <= ratio * min(z1, z2).
-    #[arg(long, default_value_t = 0.03)]
+    #[arg(long, default_value_t = ReadOptions::default().jump_ratio)]
     pub jump_ratio: f64,
     /// lambda_b, weight of the boundary attraction.
     #[arg(long, default_value_t = Weights::default().boundary)]
