@@ -35,6 +35,8 @@ pub struct FrameSummary {
     pub termination: Option<Termination>,
     /// Accepted LM steps (on the first frame: both stages of initialisation).
     pub iterations: usize,
+    /// Numeric Cholesky factorizations, rejected steps included.
+    pub factorizations: usize,
     /// Cost per term before the fit, `(name, value)`, in data units squared.
     pub cost_before: Vec<(String, f64)>,
     /// Cost per term after the fit.

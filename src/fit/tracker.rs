@@ -91,6 +91,7 @@ impl Tracker {
         let index_seconds = t.elapsed().as_secs_f64();
         let (rows, cols) = (self.options.rows, self.options.cols);
         let mut iterations = 0;
+        let mut factorizations = 0;
         let mut lm_factorization = 0.0;
         let (mut x, previous, tracked) = match self.state.take() {
             Some(s) => {
@@ -111,6 +112,7 @@ impl Tracker {
                 let mut problem = FrameProblem::new(cost, &data, corr, &self.pattern);
                 let s = self.workspace.minimize(&mut problem, &mut x, &self.options.lm, spacing);
                 iterations += s.iterations;
+                factorizations += s.factorizations;
                 lm_factorization += s.factorization_seconds;
                 times.closest_points += problem.closest_seconds;
                 times.assembly += problem.assembly_seconds;
@@ -132,6 +134,7 @@ impl Tracker {
         let cost_before = problem.named_costs();
         let s = self.workspace.minimize(&mut problem, &mut x, &self.options.lm, tracked.spacing);
         iterations += s.iterations;
+        factorizations += s.factorizations;
         lm_factorization += s.factorization_seconds;
         problem.evaluate(&x, None);
         let cost_after = problem.named_costs();
@@ -162,6 +165,7 @@ impl Tracker {
             points: [frame.interior.len(), frame.boundary.len()],
             termination: Some(s.termination),
             iterations,
+            factorizations,
             cost_before,
             cost_after,
             inlier_share: corr.global.inlier_share(),
@@ -191,6 +195,7 @@ impl Tracker {
                 points: [0, 0],
                 termination: None,
                 iterations: 0,
+                factorizations: 0,
                 cost_before: Vec::new(),
                 cost_after: Vec::new(),
                 inlier_share: 0.0,
