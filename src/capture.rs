@@ -3,8 +3,8 @@
 //! boundary detection overlap the fit.
 
 use crate::error::{DrapeError, Result};
-use crate::fit::{CaptureOptions, FrameResult, FrameStatus, FrameSummary, Tracker};
 use crate::fit::problem::StageTimes;
+use crate::fit::{CaptureOptions, FrameResult, FrameStatus, FrameSummary, Tracker};
 use crate::io::sequence::{LoadedFrame, ReadOptions, Sequence};
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
@@ -26,7 +26,9 @@ impl ObjWriter {
     /// Creates (if needed) the folder `dir`.
     pub fn new(dir: &Path) -> Result<ObjWriter> {
         std::fs::create_dir_all(dir).map_err(|e| DrapeError::io(dir, e))?;
-        Ok(ObjWriter { dir: dir.to_path_buf() })
+        Ok(ObjWriter {
+            dir: dir.to_path_buf(),
+        })
     }
 
     /// The path of frame `index`'s mesh.
@@ -38,7 +40,9 @@ impl ObjWriter {
 impl FrameSink for ObjWriter {
     fn write_frame(&mut self, result: &FrameResult) -> Result<()> {
         match &result.grid {
-            Some(grid) => crate::io::obj::write_grid(&Self::path(&self.dir, result.summary.index), grid),
+            Some(grid) => {
+                crate::io::obj::write_grid(&Self::path(&self.dir, result.summary.index), grid)
+            }
             None => Ok(()),
         }
     }
@@ -106,7 +110,13 @@ pub struct ReadSettings {
 
 impl ReadSettings {
     fn from(o: &ReadOptions) -> Self {
-        ReadSettings { depth_scale: o.depth_scale, stride: o.stride, use_mask: o.use_mask, jump_ratio: o.jump_ratio, max_depth: o.max_depth }
+        ReadSettings {
+            depth_scale: o.depth_scale,
+            stride: o.stride,
+            use_mask: o.use_mask,
+            jump_ratio: o.jump_ratio,
+            max_depth: o.max_depth,
+        }
     }
 }
 
@@ -129,7 +139,10 @@ pub fn run(
         error: None,
         options,
         read: ReadSettings::from(&seq.options),
-        totals: Totals { frames: seq.len(), ..Default::default() },
+        totals: Totals {
+            frames: seq.len(),
+            ..Default::default()
+        },
         frames: Vec::with_capacity(seq.len()),
     };
     let mut tracker = match Tracker::new(options) {
@@ -149,7 +162,11 @@ pub fn run(
             let name = &seq.frames[k].name;
             let result = match loaded {
                 Ok(l) => {
-                    let times = StageTimes { read: l.read_seconds, boundary: l.boundary_seconds, ..Default::default() };
+                    let times = StageTimes {
+                        read: l.read_seconds,
+                        boundary: l.boundary_seconds,
+                        ..Default::default()
+                    };
                     match tracker.track(k, name, &l.frame, times) {
                         Ok(r) => r,
                         Err(e @ (DrapeError::Unusable { .. } | DrapeError::Solver(_))) => {
@@ -160,7 +177,9 @@ pub fn run(
                         Err(e) => return Err(e),
                     }
                 }
-                Err(DrapeError::Unusable { message, .. }) => tracker.carry(k, name, message, StageTimes::default()),
+                Err(DrapeError::Unusable { message, .. }) => {
+                    tracker.carry(k, name, message, StageTimes::default())
+                }
                 Err(e) => return Err(e),
             };
             let t = Instant::now();
@@ -169,7 +188,8 @@ pub fn run(
             }
             let mut summary = result.summary;
             summary.times.write = t.elapsed().as_secs_f64();
-            summary.times.total += summary.times.read + summary.times.boundary + summary.times.write;
+            summary.times.total +=
+                summary.times.read + summary.times.boundary + summary.times.write;
             progress(&summary);
             report.frames.push(summary);
         }
@@ -182,7 +202,10 @@ pub fn run(
             Ok(report)
         }
         Ok(()) => {
-            let e = DrapeError::Sequence { path: seq.root.clone(), message: "the reader stopped early".into() };
+            let e = DrapeError::Sequence {
+                path: seq.root.clone(),
+                message: "the reader stopped early".into(),
+            };
             Err(fail(report, e))
         }
         Err(e) => Err(fail(report, e)),
@@ -195,9 +218,16 @@ fn fail(mut report: CaptureReport, e: DrapeError) -> (CaptureReport, DrapeError)
 }
 
 fn totals(frames: &[FrameSummary], n: usize, wall: f64) -> Totals {
-    let fitted: Vec<&FrameSummary> = frames.iter().filter(|f| f.status == FrameStatus::Fitted).collect();
+    let fitted: Vec<&FrameSummary> = frames
+        .iter()
+        .filter(|f| f.status == FrameStatus::Fitted)
+        .collect();
     let mean = |f: &dyn Fn(&FrameSummary) -> f64, set: &[&FrameSummary]| {
-        if set.is_empty() { 0.0 } else { set.iter().map(|s| f(s)).sum::<f64>() / set.len() as f64 }
+        if set.is_empty() {
+            0.0
+        } else {
+            set.iter().map(|s| f(s)).sum::<f64>() / set.len() as f64
+        }
     };
     let all: Vec<&FrameSummary> = frames.iter().collect();
     let mean_times = StageTimes {
@@ -212,8 +242,14 @@ fn totals(frames: &[FrameSummary], n: usize, wall: f64) -> Totals {
     Totals {
         frames: n,
         fitted: fitted.len(),
-        carried: frames.iter().filter(|f| f.status == FrameStatus::Carried).count(),
-        skipped: frames.iter().filter(|f| f.status == FrameStatus::Skipped).count(),
+        carried: frames
+            .iter()
+            .filter(|f| f.status == FrameStatus::Carried)
+            .count(),
+        skipped: frames
+            .iter()
+            .filter(|f| f.status == FrameStatus::Skipped)
+            .count(),
         mean_iterations: mean(&|s| s.iterations as f64, &fitted),
         mean_inlier_share: mean(&|s| s.inlier_share, &fitted),
         mean_times,
@@ -223,6 +259,7 @@ fn totals(frames: &[FrameSummary], n: usize, wall: f64) -> Totals {
 
 /// Writes `report` as pretty JSON to `path`, atomically.
 pub fn write_report(path: &Path, report: &CaptureReport) -> Result<()> {
-    let text = serde_json::to_string_pretty(report).map_err(|e| DrapeError::format(path, None, e.to_string()))?;
+    let text = serde_json::to_string_pretty(report)
+        .map_err(|e| DrapeError::format(path, None, e.to_string()))?;
     crate::io::atomic::write_atomic(path, text.as_bytes())
 }

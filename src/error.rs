@@ -71,7 +71,11 @@ impl DrapeError {
     }
 
     /// A format error for `path`, optionally tied to a frame.
-    pub fn format(path: impl Into<PathBuf>, frame: Option<usize>, message: impl Into<String>) -> Self {
+    pub fn format(
+        path: impl Into<PathBuf>,
+        frame: Option<usize>,
+        message: impl Into<String>,
+    ) -> Self {
         DrapeError::Format {
             path: path.into(),
             frame,

@@ -97,7 +97,8 @@ impl Grid {
 
     /// Triangles as vertex index triples, two per grid cell, counter-clockwise in (c, r) order.
     pub fn faces(&self) -> Vec<[usize; 3]> {
-        let mut out = Vec::with_capacity(2 * (self.rows.saturating_sub(1)) * (self.cols.saturating_sub(1)));
+        let mut out =
+            Vec::with_capacity(2 * (self.rows.saturating_sub(1)) * (self.cols.saturating_sub(1)));
         for r in 0..self.rows.saturating_sub(1) {
             for c in 0..self.cols.saturating_sub(1) {
                 let a = self.index(r, c);
@@ -127,7 +128,9 @@ impl Grid {
 
     /// True when every coordinate is finite.
     pub fn is_finite(&self) -> bool {
-        self.positions.iter().all(|p| p.iter().all(|x| x.is_finite()))
+        self.positions
+            .iter()
+            .all(|p| p.iter().all(|x| x.is_finite()))
     }
 }
 

@@ -18,14 +18,27 @@ fn run(kind: SynthKind, read: ReadOptions, options: CaptureOptions) -> (f64, f64
     assert!(report.complete);
     let scores = score(&seq, &out);
     let (rms, completeness, drift, drift_max) = figures(kind.name(), &scores);
-    (rms, completeness, drift, drift_max, scores.summary.lost_frames)
+    (
+        rms,
+        completeness,
+        drift,
+        drift_max,
+        scores.summary.lost_frames,
+    )
 }
 
 #[test]
 fn isometric_bend_from_range_images() {
-    let (rms, completeness, drift, drift_max, lost) = run(SynthKind::Bend, ReadOptions::default(), CaptureOptions::default());
+    let (rms, completeness, drift, drift_max, lost) = run(
+        SynthKind::Bend,
+        ReadOptions::default(),
+        CaptureOptions::default(),
+    );
     assert_eq!(lost, 0);
-    assert!(rms < 0.001, "RMS distance to the true surface {rms} m >= 1 mm");
+    assert!(
+        rms < 0.001,
+        "RMS distance to the true surface {rms} m >= 1 mm"
+    );
     assert!(completeness > 0.97, "completeness {completeness} <= 97%");
     assert!(drift < 0.005, "mean drift {drift} m >= 5 mm");
     assert!(drift_max < 0.012, "largest drift {drift_max} m >= 12 mm");
@@ -33,9 +46,16 @@ fn isometric_bend_from_range_images() {
 
 #[test]
 fn rigid_motion_from_range_images() {
-    let (rms, completeness, drift, drift_max, lost) = run(SynthKind::Flat, ReadOptions::default(), CaptureOptions::default());
+    let (rms, completeness, drift, drift_max, lost) = run(
+        SynthKind::Flat,
+        ReadOptions::default(),
+        CaptureOptions::default(),
+    );
     assert_eq!(lost, 0);
-    assert!(rms < 0.001, "RMS distance to the true surface {rms} m >= 1 mm");
+    assert!(
+        rms < 0.001,
+        "RMS distance to the true surface {rms} m >= 1 mm"
+    );
     assert!(completeness > 0.98, "completeness {completeness} <= 98%");
     assert!(drift < 0.005, "mean drift {drift} m >= 5 mm");
     assert!(drift_max < 0.012, "largest drift {drift_max} m >= 12 mm");
@@ -43,10 +63,16 @@ fn rigid_motion_from_range_images() {
 
 #[test]
 fn isometric_bend_from_point_clouds() {
-    let read = ReadOptions { layout: Layout::Clouds, ..ReadOptions::default() };
+    let read = ReadOptions {
+        layout: Layout::Clouds,
+        ..ReadOptions::default()
+    };
     let (rms, completeness, drift, _, lost) = run(SynthKind::Bend, read, CaptureOptions::default());
     assert_eq!(lost, 0);
-    assert!(rms < 0.0015, "RMS distance to the true surface {rms} m >= 1.5 mm");
+    assert!(
+        rms < 0.0015,
+        "RMS distance to the true surface {rms} m >= 1.5 mm"
+    );
     assert!(completeness > 0.95, "completeness {completeness} <= 95%");
     assert!(drift < 0.008, "mean drift {drift} m >= 8 mm");
 }
@@ -60,6 +86,9 @@ fn stretching_wave_with_a_stretchable_setting() {
     options.weights.inextensibility = 0.3;
     let (rms, completeness, _, _, lost) = run(SynthKind::Wave, ReadOptions::default(), options);
     assert_eq!(lost, 0);
-    assert!(rms < 0.002, "RMS distance to the true surface {rms} m >= 2 mm");
+    assert!(
+        rms < 0.002,
+        "RMS distance to the true surface {rms} m >= 2 mm"
+    );
     assert!(completeness > 0.9, "completeness {completeness} <= 90%");
 }

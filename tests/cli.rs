@@ -5,15 +5,28 @@ use std::path::Path;
 use std::process::{Command, Output};
 
 fn drape(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_drape")).args(args).output().expect("run drape")
+    Command::new(env!("CARGO_BIN_EXE_drape"))
+        .args(args)
+        .output()
+        .expect("run drape")
 }
 
 fn text(o: &Output) -> String {
-    format!("{}{}", String::from_utf8_lossy(&o.stdout), String::from_utf8_lossy(&o.stderr))
+    format!(
+        "{}{}",
+        String::from_utf8_lossy(&o.stdout),
+        String::from_utf8_lossy(&o.stderr)
+    )
 }
 
 fn synth(dir: &Path, frames: usize) {
-    let o = drape(&["synth", "flat", dir.to_str().unwrap(), "--frames", &frames.to_string()]);
+    let o = drape(&[
+        "synth",
+        "flat",
+        dir.to_str().unwrap(),
+        "--frames",
+        &frames.to_string(),
+    ]);
     assert!(o.status.success(), "{}", text(&o));
 }
 
@@ -22,21 +35,39 @@ fn synth_capture_eval() {
     let tmp = tempfile::tempdir().unwrap();
     let (seq, out) = (tmp.path().join("seq"), tmp.path().join("out"));
     synth(&seq, 3);
-    let o = drape(&["capture", seq.to_str().unwrap(), "-o", out.to_str().unwrap(), "--grid", "9x12"]);
+    let o = drape(&[
+        "capture",
+        seq.to_str().unwrap(),
+        "-o",
+        out.to_str().unwrap(),
+        "--grid",
+        "9x12",
+    ]);
     assert!(o.status.success(), "{}", text(&o));
-    assert!(text(&o).contains("3 fitted, 0 carried, 0 skipped of 3"), "{}", text(&o));
+    assert!(
+        text(&o).contains("3 fitted, 0 carried, 0 skipped of 3"),
+        "{}",
+        text(&o)
+    );
     for k in 0..3 {
         let obj = std::fs::read_to_string(out.join(format!("frames/{k:06}.obj"))).unwrap();
         assert_eq!(obj.lines().filter(|l| l.starts_with("v ")).count(), 9 * 12);
         assert_eq!(obj.lines().filter(|l| l.starts_with("vt ")).count(), 9 * 12);
-        assert_eq!(obj.lines().filter(|l| l.starts_with("f ")).count(), 2 * 8 * 11);
+        assert_eq!(
+            obj.lines().filter(|l| l.starts_with("f ")).count(),
+            2 * 8 * 11
+        );
     }
-    let report: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(out.join("report.json")).unwrap()).unwrap();
+    let report: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("report.json")).unwrap()).unwrap();
     assert_eq!(report["complete"], true);
     assert_eq!(report["frames"].as_array().unwrap().len(), 3);
     assert_eq!(report["options"]["rows"], 9);
     assert_eq!(report["frames"][1]["status"], "fitted");
-    assert!(report["frames"][1]["cost_after"].as_array().unwrap().len() == 5, "five terms after the first frame");
+    assert!(
+        report["frames"][1]["cost_after"].as_array().unwrap().len() == 5,
+        "five terms after the first frame"
+    );
     let o = drape(&["eval", seq.to_str().unwrap(), out.to_str().unwrap()]);
     assert!(o.status.success(), "{}", text(&o));
     assert!(text(&o).contains("rms error (mm)"));
@@ -49,9 +80,15 @@ fn an_empty_depth_frame_is_carried_and_reported() {
     synth(&seq, 3);
     let blank = image::ImageBuffer::<image::Luma<u16>, Vec<u16>>::new(640, 480);
     blank.save(seq.join("depth/000001.png")).unwrap();
-    let o = drape(&["capture", seq.to_str().unwrap(), "-o", out.to_str().unwrap()]);
+    let o = drape(&[
+        "capture",
+        seq.to_str().unwrap(),
+        "-o",
+        out.to_str().unwrap(),
+    ]);
     assert!(o.status.success(), "{}", text(&o));
-    let report: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(out.join("report.json")).unwrap()).unwrap();
+    let report: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("report.json")).unwrap()).unwrap();
     assert_eq!(report["frames"][1]["status"], "carried");
     assert!(report["frames"][1]["reason"].as_str().unwrap().len() > 5);
     assert!(out.join("frames/000001.obj").exists());
@@ -90,10 +127,23 @@ fn bad_input_gives_clear_errors() {
     assert!(text(&o).contains("000001.png"), "{}", text(&o));
     assert!(!text(&o).contains("panicked"), "{}", text(&o));
     // A bad option.
-    let o = drape(&["capture", seq.to_str().unwrap(), "-o", out_s, "--grid", "2x20"]);
+    let o = drape(&[
+        "capture",
+        seq.to_str().unwrap(),
+        "-o",
+        out_s,
+        "--grid",
+        "2x20",
+    ]);
     assert!(!o.status.success());
     assert!(text(&o).contains("grid"), "{}", text(&o));
-    let o = drape(&["capture", seq.to_str().unwrap(), "-o", out_s, "--temporal-weight=-1"]);
+    let o = drape(&[
+        "capture",
+        seq.to_str().unwrap(),
+        "-o",
+        out_s,
+        "--temporal-weight=-1",
+    ]);
     assert!(!o.status.success());
     assert!(text(&o).contains("temporal-weight"), "{}", text(&o));
 }

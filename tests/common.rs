@@ -11,16 +11,26 @@ use std::path::Path;
 
 /// Writes a generated sequence of `frames` frames into `dir`.
 pub fn synth_into(dir: &Path, kind: SynthKind, frames: usize) {
-    let opts = SynthOptions { frames, ..SynthOptions::default() };
+    let opts = SynthOptions {
+        frames,
+        ..SynthOptions::default()
+    };
     let seq = synth::generate(kind, &opts).expect("generate");
     synth::write(&seq, dir).expect("write");
 }
 
 /// Captures `seq_dir` into `out_dir` with the given options; returns the report.
-pub fn capture_into(seq_dir: &Path, out_dir: &Path, read: ReadOptions, options: CaptureOptions) -> CaptureReport {
+pub fn capture_into(
+    seq_dir: &Path,
+    out_dir: &Path,
+    read: ReadOptions,
+    options: CaptureOptions,
+) -> CaptureReport {
     let seq = Sequence::open(seq_dir, read).expect("open sequence");
     let mut objs = ObjWriter::new(&out_dir.join("frames")).expect("frames folder");
-    let report = capture::run(&seq, options, &mut [&mut objs], &mut |_| {}).map_err(|(_, e)| e).expect("capture");
+    let report = capture::run(&seq, options, &mut [&mut objs], &mut |_| {})
+        .map_err(|(_, e)| e)
+        .expect("capture");
     capture::write_report(&out_dir.join("report.json"), &report).expect("report");
     report
 }
@@ -35,5 +45,10 @@ pub fn score(seq_dir: &Path, out_dir: &Path) -> EvalReport {
 pub fn figures(name: &str, r: &EvalReport) -> (f64, f64, f64, f64) {
     let s = &r.summary;
     eprintln!("{name}: {}", r.summary_text());
-    (s.rms_mean.unwrap(), s.completeness_mean.unwrap(), s.drift_mean.unwrap(), s.drift_max.unwrap())
+    (
+        s.rms_mean.unwrap(),
+        s.completeness_mean.unwrap(),
+        s.drift_mean.unwrap(),
+        s.drift_max.unwrap(),
+    )
 }

@@ -6,14 +6,21 @@ use drape::frame::Frame;
 use drape::synth::{self, SynthKind, SynthOptions};
 
 fn frames(kind: SynthKind, n: usize) -> Vec<Frame> {
-    let opts = SynthOptions { frames: n, ..SynthOptions::default() };
+    let opts = SynthOptions {
+        frames: n,
+        ..SynthOptions::default()
+    };
     let seq = synth::generate(kind, &opts).unwrap();
     seq.frames
         .iter()
         .map(|f| {
             let mut frame = Frame::default();
             for (p, &b) in f.points.iter().zip(&f.boundary) {
-                if b { frame.boundary.push(*p) } else { frame.interior.push(*p) }
+                if b {
+                    frame.boundary.push(*p)
+                } else {
+                    frame.interior.push(*p)
+                }
             }
             frame
         })
@@ -25,7 +32,14 @@ fn track(frames: &[Frame]) -> Vec<Vec<[f64; 3]>> {
     frames
         .iter()
         .enumerate()
-        .map(|(k, f)| tracker.track(k, "f", f, StageTimes::default()).unwrap().grid.unwrap().positions)
+        .map(|(k, f)| {
+            tracker
+                .track(k, "f", f, StageTimes::default())
+                .unwrap()
+                .grid
+                .unwrap()
+                .positions
+        })
         .collect()
 }
 

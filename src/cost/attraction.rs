@@ -51,7 +51,12 @@ impl Term for AttractionTerm {
             }
             let v = m.vertices[k];
             let (p, d) = (x[v], m.target[k]);
-            sink.linear(self.weight, &[v], &[1.0], [p[0] - d[0], p[1] - d[1], p[2] - d[2]]);
+            sink.linear(
+                self.weight,
+                &[v],
+                &[1.0],
+                [p[0] - d[0], p[1] - d[1], p[2] - d[2]],
+            );
         }
     }
 }

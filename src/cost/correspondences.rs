@@ -62,7 +62,11 @@ impl Matches {
                 None => self.distance[k] = f64::INFINITY,
             }
         }
-        self.threshold = if points.is_empty() { 0.0 } else { x84_threshold(&self.distance, floor, scratch) };
+        self.threshold = if points.is_empty() {
+            0.0
+        } else {
+            x84_threshold(&self.distance, floor, scratch)
+        };
         for (flag, &d) in self.inlier.iter_mut().zip(&self.distance) {
             *flag = d.is_finite() && d <= self.threshold;
         }
@@ -102,8 +106,10 @@ impl Correspondences {
 
     /// Recomputes closest points and X84 outcomes at positions `x` (shape (R*C, 3)).
     pub fn refresh(&mut self, x: &[[f64; 3]], data: &DataIndex) {
-        self.global.refresh(x, &data.interior, self.floor, &mut self.scratch);
-        self.boundary.refresh(x, &data.boundary, self.floor, &mut self.scratch);
+        self.global
+            .refresh(x, &data.interior, self.floor, &mut self.scratch);
+        self.boundary
+            .refresh(x, &data.boundary, self.floor, &mut self.scratch);
     }
 
     /// Per-vertex outcome over the whole grid: `true` when the vertex (inner or border) has a

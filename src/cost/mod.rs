@@ -33,7 +33,12 @@ pub trait Term: Send + Sync {
     /// The term's name as used in reports (`"global"`, `"boundary"`, `"bending"`, ...).
     fn name(&self) -> &'static str;
     /// Writes the term's weighted residuals at positions `x` (shape (R*C, 3)) to `sink`.
-    fn evaluate(&self, x: &[[f64; 3]], correspondences: &Correspondences, sink: &mut dyn ResidualSink);
+    fn evaluate(
+        &self,
+        x: &[[f64; 3]],
+        correspondences: &Correspondences,
+        sink: &mut dyn ResidualSink,
+    );
 }
 
 /// A sink that only sums the cost.
@@ -67,7 +72,12 @@ pub struct Weights {
 
 impl Default for Weights {
     fn default() -> Self {
-        Weights { boundary: 1.5, bending: 1.0, temporal: 0.01, inextensibility: 10.0 }
+        Weights {
+            boundary: 1.5,
+            bending: 1.0,
+            temporal: 0.01,
+            inextensibility: 10.0,
+        }
     }
 }
 
@@ -108,7 +118,10 @@ impl Cost {
     ) {
         per_term.clear();
         for term in &self.terms {
-            let mut tee = TeeSink { inner: &mut *sink, cost: 0.0 };
+            let mut tee = TeeSink {
+                inner: &mut *sink,
+                cost: 0.0,
+            };
             term.evaluate(x, correspondences, &mut tee);
             per_term.push(tee.cost);
         }

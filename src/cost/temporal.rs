@@ -19,7 +19,12 @@ impl Term for Temporal {
 
     fn evaluate(&self, x: &[[f64; 3]], _: &Correspondences, sink: &mut dyn ResidualSink) {
         for (v, (p, q)) in x.iter().zip(&self.previous).enumerate() {
-            sink.linear(self.weight, &[v], &[1.0], [p[0] - q[0], p[1] - q[1], p[2] - q[2]]);
+            sink.linear(
+                self.weight,
+                &[v],
+                &[1.0],
+                [p[0] - q[0], p[1] - q[1], p[2] - q[2]],
+            );
         }
     }
 }

@@ -36,9 +36,17 @@ impl ResidualSink for DenseSink {
 }
 
 /// Residuals and Jacobian of `term` at `x`, with correspondences refreshed at `x`.
-pub fn dense(term: &dyn Term, x: &[[f64; 3]], corr: &mut Correspondences, data: &DataIndex) -> DenseSink {
+pub fn dense(
+    term: &dyn Term,
+    x: &[[f64; 3]],
+    corr: &mut Correspondences,
+    data: &DataIndex,
+) -> DenseSink {
     corr.refresh(x, data);
-    let mut sink = DenseSink { n: x.len(), ..Default::default() };
+    let mut sink = DenseSink {
+        n: x.len(),
+        ..Default::default()
+    };
     term.evaluate(x, corr, &mut sink);
     sink
 }
@@ -61,7 +69,11 @@ pub fn max_jacobian_error(
             xm[v][d] -= h;
             let rp = dense(term, &xp, corr, data).residuals;
             let rm = dense(term, &xm, corr, data).residuals;
-            assert_eq!(rp.len(), base.residuals.len(), "residual count changed under perturbation");
+            assert_eq!(
+                rp.len(),
+                base.residuals.len(),
+                "residual count changed under perturbation"
+            );
             for i in 0..rp.len() {
                 let fd = (rp[i] - rm[i]) / (2.0 * h);
                 worst = worst.max((fd - base.jacobian[i][3 * v + d]).abs());

@@ -25,7 +25,11 @@ fn setup(grid: &Grid) -> (Correspondences, DataIndex) {
     let mut interior = Vec::new();
     for i in 0..40 {
         for j in 0..40 {
-            interior.push([i as f64 * 0.013 - 0.05, j as f64 * 0.011 - 0.05, 0.97 + 0.001 * (i * j % 7) as f64]);
+            interior.push([
+                i as f64 * 0.013 - 0.05,
+                j as f64 * 0.011 - 0.05,
+                0.97 + 0.001 * (i * j % 7) as f64,
+            ]);
         }
     }
     let boundary: Vec<[f64; 3]> = (0..60).map(|k| [k as f64 * 0.01, -0.07, 1.02]).collect();
@@ -36,17 +40,37 @@ fn setup(grid: &Grid) -> (Correspondences, DataIndex) {
 
 fn terms(grid: &Grid) -> Vec<Box<dyn Term>> {
     let edges = grid.edges();
-    let rest = edges.iter().map(|&(a, b)| 0.9 * crate::grid::vec3::dist(grid.positions[a], grid.positions[b])).collect();
+    let rest = edges
+        .iter()
+        .map(|&(a, b)| 0.9 * crate::grid::vec3::dist(grid.positions[a], grid.positions[b]))
+        .collect();
     let mut previous = grid.positions.clone();
     for p in previous.iter_mut() {
         p[2] += 0.01;
     }
     vec![
-        Box::new(AttractionTerm { kind: Attraction::Global, weight: 1.0 }),
-        Box::new(AttractionTerm { kind: Attraction::Boundary, weight: 1.5 }),
-        Box::new(Bending { rows: grid.rows, cols: grid.cols, weight: 1.0 }),
-        Box::new(Temporal { previous, weight: 0.7 }),
-        Box::new(Inextensibility { edges, rest, weight: 1.3 }),
+        Box::new(AttractionTerm {
+            kind: Attraction::Global,
+            weight: 1.0,
+        }),
+        Box::new(AttractionTerm {
+            kind: Attraction::Boundary,
+            weight: 1.5,
+        }),
+        Box::new(Bending {
+            rows: grid.rows,
+            cols: grid.cols,
+            weight: 1.0,
+        }),
+        Box::new(Temporal {
+            previous,
+            weight: 0.7,
+        }),
+        Box::new(Inextensibility {
+            edges,
+            rest,
+            weight: 1.3,
+        }),
     ]
 }
 
@@ -56,7 +80,11 @@ fn every_jacobian_matches_finite_differences() {
     let (mut corr, data) = setup(&grid);
     for term in terms(&grid) {
         let err = max_jacobian_error(term.as_ref(), &grid.positions, &mut corr, &data, 1e-6);
-        assert!(err < 1e-6, "{}: Jacobian differs from finite differences by {err}", term.name());
+        assert!(
+            err < 1e-6,
+            "{}: Jacobian differs from finite differences by {err}",
+            term.name()
+        );
     }
 }
 
@@ -66,11 +94,19 @@ fn bending_is_zero_on_any_plane_and_not_on_a_curve() {
     for r in 0..6 {
         for c in 0..7 {
             // An affine (not axis-aligned) map of the grid: a plane.
-            g.positions[r * 7 + c] = [0.3 * c as f64 + 0.1 * r as f64, -0.2 * c as f64 + 0.4 * r as f64, 2.0 + 0.05 * c as f64];
+            g.positions[r * 7 + c] = [
+                0.3 * c as f64 + 0.1 * r as f64,
+                -0.2 * c as f64 + 0.4 * r as f64,
+                2.0 + 0.05 * c as f64,
+            ];
         }
     }
     let (mut corr, data) = setup(&g);
-    let bend = Bending { rows: 6, cols: 7, weight: 1.0 };
+    let bend = Bending {
+        rows: 6,
+        cols: 7,
+        weight: 1.0,
+    };
     let r = dense(&bend, &g.positions, &mut corr, &data).residuals;
     assert!(r.iter().all(|v| v.abs() < 1e-12));
     let w = wavy_grid(6, 7);
@@ -82,14 +118,39 @@ fn bending_is_zero_on_any_plane_and_not_on_a_curve() {
 fn inextensibility_is_zero_under_rigid_motion() {
     let g = wavy_grid(5, 6);
     let edges = g.edges();
-    let rest: Vec<f64> = edges.iter().map(|&(a, b)| crate::grid::vec3::dist(g.positions[a], g.positions[b])).collect();
-    let term = Inextensibility { edges, rest, weight: 1.0 };
+    let rest: Vec<f64> = edges
+        .iter()
+        .map(|&(a, b)| crate::grid::vec3::dist(g.positions[a], g.positions[b]))
+        .collect();
+    let term = Inextensibility {
+        edges,
+        rest,
+        weight: 1.0,
+    };
     let (c, s) = (0.3f64.cos(), 0.3f64.sin());
-    let moved: Vec<[f64; 3]> = g.positions.iter().map(|p| [c * p[0] - s * p[2] + 0.5, p[1] - 0.2, s * p[0] + c * p[2] + 3.0]).collect();
+    let moved: Vec<[f64; 3]> = g
+        .positions
+        .iter()
+        .map(|p| {
+            [
+                c * p[0] - s * p[2] + 0.5,
+                p[1] - 0.2,
+                s * p[0] + c * p[2] + 3.0,
+            ]
+        })
+        .collect();
     let (mut corr, data) = setup(&g);
     let r = dense(&term, &moved, &mut corr, &data).residuals;
-    assert!(r.iter().all(|v| v.abs() < 1e-12), "max {:?}", r.iter().cloned().fold(0.0f64, |m, v| m.max(v.abs())));
-    assert_eq!(r.len(), (5 - 1) * 6 + 5 * (6 - 1) + 2 * 4 * 5, "8-neighbourhood edges, each once");
+    assert!(
+        r.iter().all(|v| v.abs() < 1e-12),
+        "max {:?}",
+        r.iter().cloned().fold(0.0f64, |m, v| m.max(v.abs()))
+    );
+    assert_eq!(
+        r.len(),
+        (5 - 1) * 6 + 5 * (6 - 1) + 2 * 4 * 5,
+        "8-neighbourhood edges, each once"
+    );
 }
 
 #[test]
@@ -124,14 +185,21 @@ fn x84_rejects_vertices_over_planted_outliers() {
     }
     for i in 0..90 {
         for j in 0..80 {
-            interior.push([i as f64 * 0.001, j as f64 * 0.001, 1.0 + 0.0005 * (((i * 7 + j * 3) % 5) as f64 - 2.0)]);
+            interior.push([
+                i as f64 * 0.001,
+                j as f64 * 0.001,
+                1.0 + 0.0005 * (((i * 7 + j * 3) % 5) as f64 - 2.0),
+            ]);
         }
     }
     let planted = [g.index(2, 3), g.index(4, 4), g.index(5, 6)];
     for &v in &planted {
         g.positions[v][2] += 0.05;
     }
-    let frame = Frame { interior, boundary: vec![[0.0, 0.0, 1.0]] };
+    let frame = Frame {
+        interior,
+        boundary: vec![[0.0, 0.0, 1.0]],
+    };
     let data = DataIndex::new(&frame);
     let mut corr = Correspondences::new(g.inner_vertices(), g.border_vertices(), 0.0);
     corr.refresh(&g.positions, &data);

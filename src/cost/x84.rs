@@ -22,7 +22,10 @@ pub fn median_in_place(values: &mut [f64]) -> Option<f64> {
     if n % 2 == 1 {
         return Some(upper);
     }
-    let lower = values[..mid].iter().copied().fold(f64::NEG_INFINITY, f64::max);
+    let lower = values[..mid]
+        .iter()
+        .copied()
+        .fold(f64::NEG_INFINITY, f64::max);
     Some(0.5 * (lower + upper))
 }
 
@@ -58,8 +61,14 @@ mod tests {
         let mut d: Vec<f64> = (0..200).map(|i| 0.9 + 0.2 * i as f64 / 199.0).collect();
         d.extend((0..10).map(|i| 5.0 + i as f64));
         let t = x84_threshold(&d, 0.0, &mut Vec::new());
-        assert!(d[..200].iter().all(|&x| x <= t), "an inlier was rejected (threshold {t})");
-        assert!(d[200..].iter().all(|&x| x > t), "an outlier was kept (threshold {t})");
+        assert!(
+            d[..200].iter().all(|&x| x <= t),
+            "an inlier was rejected (threshold {t})"
+        );
+        assert!(
+            d[200..].iter().all(|&x| x > t),
+            "an outlier was kept (threshold {t})"
+        );
     }
 
     #[test]

@@ -40,9 +40,17 @@ pub fn place_grid(frame: &Frame, rows: usize, cols: usize) -> Result<Placement, 
     let (plane, _) = fit_plane_robust(&sample).ok_or("the points do not span a plane")?;
     // Boundary points off the surface (flying pixels, a mask spilling onto the background) lie far
     // from the plane: keep those within the X84 threshold of the surface's own plane distances.
-    let spread: Vec<f64> = sample.iter().map(|p| plane.signed_distance(*p).abs()).collect();
+    let spread: Vec<f64> = sample
+        .iter()
+        .map(|p| plane.signed_distance(*p).abs())
+        .collect();
     let limit = x84_threshold(&spread, 0.0, &mut Vec::new());
-    let near: Vec<[f64; 3]> = frame.boundary.iter().copied().filter(|p| plane.signed_distance(*p).abs() <= limit).collect();
+    let near: Vec<[f64; 3]> = frame
+        .boundary
+        .iter()
+        .copied()
+        .filter(|p| plane.signed_distance(*p).abs() <= limit)
+        .collect();
     let source = if near.len() >= 10 { &near } else { &all };
     let projected: Vec<[f64; 2]> = source.iter().map(|p| plane.to_plane(*p)).collect();
     let kept = trim_far_points(&projected);
@@ -52,7 +60,11 @@ pub fn place_grid(frame: &Frame, rows: usize, cols: usize) -> Result<Placement, 
     long = vec3::sub(long, plane.centroid);
     let mut short = vec3::cross(plane.normal, long);
     // Columns towards +x (or +y when the long side is vertical in x).
-    let flip_long = if long[0].abs() > 1e-3 { long[0] < 0.0 } else { long[1] < 0.0 };
+    let flip_long = if long[0].abs() > 1e-3 {
+        long[0] < 0.0
+    } else {
+        long[1] < 0.0
+    };
     if flip_long {
         long = vec3::scale(long, -1.0);
     }
@@ -65,10 +77,17 @@ pub fn place_grid(frame: &Frame, rows: usize, cols: usize) -> Result<Placement, 
         for c in 0..cols {
             let a = (c as f64 / (cols - 1) as f64 - 0.5) * rectangle.long;
             let b = (r as f64 / (rows - 1) as f64 - 0.5) * rectangle.short;
-            grid.positions[r * cols + c] = vec3::add(center, vec3::add(vec3::scale(long, a), vec3::scale(short, b)));
+            grid.positions[r * cols + c] = vec3::add(
+                center,
+                vec3::add(vec3::scale(long, a), vec3::scale(short, b)),
+            );
         }
     }
-    Ok(Placement { grid, plane, rectangle })
+    Ok(Placement {
+        grid,
+        plane,
+        rectangle,
+    })
 }
 
 /// Drops points far from the others (X84 on the distance to the median point).
@@ -77,9 +96,17 @@ fn trim_far_points(points: &[[f64; 2]]) -> Vec<[f64; 2]> {
     let mut ys: Vec<f64> = points.iter().map(|p| p[1]).collect();
     let mx = crate::cost::x84::median_in_place(&mut xs).unwrap_or(0.0);
     let my = crate::cost::x84::median_in_place(&mut ys).unwrap_or(0.0);
-    let radius: Vec<f64> = points.iter().map(|p| ((p[0] - mx).powi(2) + (p[1] - my).powi(2)).sqrt()).collect();
+    let radius: Vec<f64> = points
+        .iter()
+        .map(|p| ((p[0] - mx).powi(2) + (p[1] - my).powi(2)).sqrt())
+        .collect();
     let t = x84_threshold(&radius, 0.0, &mut Vec::new());
-    points.iter().zip(&radius).filter(|(_, &r)| r <= t).map(|(p, _)| *p).collect()
+    points
+        .iter()
+        .zip(&radius)
+        .filter(|(_, &r)| r <= t)
+        .map(|(p, _)| *p)
+        .collect()
 }
 
 /// The developed size `[width, height]` of a fitted grid, in data units: the median arc length
@@ -87,15 +114,33 @@ fn trim_far_points(points: &[[f64; 2]]) -> Vec<[f64; 2]> {
 /// flag per vertex), and likewise of the columns. Rows or columns whose ends did not reach the
 /// data's boundary (typically near corners) are left out; when none qualifies, all are used.
 pub fn developed_size(grid: &Grid, inlier: &[bool]) -> [f64; 2] {
-    let row_length = |r: usize| (0..grid.cols - 1).map(|c| vec3::dist(grid.at(r, c), grid.at(r, c + 1))).sum::<f64>();
-    let col_length = |c: usize| (0..grid.rows - 1).map(|r| vec3::dist(grid.at(r, c), grid.at(r + 1, c))).sum::<f64>();
+    let row_length = |r: usize| {
+        (0..grid.cols - 1)
+            .map(|c| vec3::dist(grid.at(r, c), grid.at(r, c + 1)))
+            .sum::<f64>()
+    };
+    let col_length = |c: usize| {
+        (0..grid.rows - 1)
+            .map(|r| vec3::dist(grid.at(r, c), grid.at(r + 1, c)))
+            .sum::<f64>()
+    };
     let ok = |r: usize, c: usize| inlier.get(grid.index(r, c)).copied().unwrap_or(true);
     let robust = |mut good: Vec<f64>, all: Vec<f64>| {
-        let mut v = if good.is_empty() { all } else { std::mem::take(&mut good) };
+        let mut v = if good.is_empty() {
+            all
+        } else {
+            std::mem::take(&mut good)
+        };
         crate::cost::x84::median_in_place(&mut v).unwrap_or(0.0)
     };
-    let rows_ok = (0..grid.rows).filter(|&r| ok(r, 0) && ok(r, grid.cols - 1)).map(row_length).collect();
-    let cols_ok = (0..grid.cols).filter(|&c| ok(0, c) && ok(grid.rows - 1, c)).map(col_length).collect();
+    let rows_ok = (0..grid.rows)
+        .filter(|&r| ok(r, 0) && ok(r, grid.cols - 1))
+        .map(row_length)
+        .collect();
+    let cols_ok = (0..grid.cols)
+        .filter(|&c| ok(0, c) && ok(grid.rows - 1, c))
+        .map(col_length)
+        .collect();
     [
         robust(rows_ok, (0..grid.rows).map(row_length).collect()),
         robust(cols_ok, (0..grid.cols).map(col_length).collect()),
@@ -110,7 +155,10 @@ pub fn regular_rest_lengths(grid: &Grid, size: [f64; 2]) -> Vec<f64> {
     grid.edges()
         .into_iter()
         .map(|(a, b)| {
-            let (dr, dc) = ((b / grid.cols) as isize - (a / grid.cols) as isize, (b % grid.cols) as isize - (a % grid.cols) as isize);
+            let (dr, dc) = (
+                (b / grid.cols) as isize - (a / grid.cols) as isize,
+                (b % grid.cols) as isize - (a % grid.cols) as isize,
+            );
             match (dr != 0, dc != 0) {
                 (false, _) => lu,
                 (true, false) => lv,

@@ -22,7 +22,13 @@ pub struct CaptureOptions {
 
 impl Default for CaptureOptions {
     fn default() -> Self {
-        CaptureOptions { rows: 15, cols: 20, weights: Weights::default(), lm: LmOptions::default(), x84_floor: 1.0 }
+        CaptureOptions {
+            rows: 15,
+            cols: 20,
+            weights: Weights::default(),
+            lm: LmOptions::default(),
+            x84_floor: 1.0,
+        }
     }
 }
 
@@ -32,11 +38,17 @@ impl CaptureOptions {
         if self.rows < 3 || self.cols < 3 || self.rows > 512 || self.cols > 512 {
             return Err(DrapeError::InvalidOption {
                 field: "grid",
-                message: format!("{}x{}: each side must be between 3 and 512", self.rows, self.cols),
+                message: format!(
+                    "{}x{}: each side must be between 3 and 512",
+                    self.rows, self.cols
+                ),
             });
         }
         if !(self.x84_floor >= 0.0 && self.x84_floor.is_finite()) {
-            return Err(DrapeError::InvalidOption { field: "x84-floor", message: "must be a finite number >= 0".into() });
+            return Err(DrapeError::InvalidOption {
+                field: "x84-floor",
+                message: "must be a finite number >= 0".into(),
+            });
         }
         self.weights.validate()?;
         self.lm.validate()

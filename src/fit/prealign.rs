@@ -9,7 +9,13 @@ use crate::geometry::rigid::align;
 use crate::grid::vec3;
 
 /// Moves `x` (shape (R*C, 3)) rigidly onto the data; returns the ICP iterations done.
-pub fn prealign(x: &mut [[f64; 3]], data: &DataIndex, corr: &mut Correspondences, boundary_weight: f64, spacing: f64) -> usize {
+pub fn prealign(
+    x: &mut [[f64; 3]],
+    data: &DataIndex,
+    corr: &mut Correspondences,
+    boundary_weight: f64,
+    spacing: f64,
+) -> usize {
     let mut src = Vec::with_capacity(x.len());
     let mut dst = Vec::with_capacity(x.len());
     let mut w = Vec::with_capacity(x.len());
@@ -30,7 +36,9 @@ pub fn prealign(x: &mut [[f64; 3]], data: &DataIndex, corr: &mut Correspondences
         if src.len() < 3 {
             return it;
         }
-        let Some(motion) = align(&src, &dst, &w) else { return it };
+        let Some(motion) = align(&src, &dst, &w) else {
+            return it;
+        };
         let mut moved = 0.0f64;
         for p in x.iter_mut() {
             let q = motion.apply(*p);

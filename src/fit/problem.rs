@@ -40,15 +40,32 @@ pub fn build_cost(
     edges_and_rest: Option<(&[(usize, usize)], &[f64])>,
 ) -> Cost {
     let mut terms: Vec<Box<dyn Term>> = vec![
-        Box::new(AttractionTerm { kind: Attraction::Global, weight: 1.0 }),
-        Box::new(AttractionTerm { kind: Attraction::Boundary, weight: weights.boundary }),
-        Box::new(Bending { rows, cols, weight: weights.bending }),
+        Box::new(AttractionTerm {
+            kind: Attraction::Global,
+            weight: 1.0,
+        }),
+        Box::new(AttractionTerm {
+            kind: Attraction::Boundary,
+            weight: weights.boundary,
+        }),
+        Box::new(Bending {
+            rows,
+            cols,
+            weight: weights.bending,
+        }),
     ];
     if let Some(prev) = previous {
-        terms.push(Box::new(Temporal { previous: prev.to_vec(), weight: weights.temporal }));
+        terms.push(Box::new(Temporal {
+            previous: prev.to_vec(),
+            weight: weights.temporal,
+        }));
     }
     if let Some((edges, rest)) = edges_and_rest {
-        terms.push(Box::new(Inextensibility { edges: edges.to_vec(), rest: rest.to_vec(), weight: weights.inextensibility }));
+        terms.push(Box::new(Inextensibility {
+            edges: edges.to_vec(),
+            rest: rest.to_vec(),
+            weight: weights.inextensibility,
+        }));
     }
     Cost { terms }
 }
@@ -73,13 +90,31 @@ pub struct FrameProblem<'a> {
 
 impl<'a> FrameProblem<'a> {
     /// A problem over `data` with correspondences for the given vertex lists.
-    pub fn new(cost: Cost, data: &'a DataIndex, correspondences: Correspondences, pattern: &'a Pattern) -> Self {
-        FrameProblem { cost, data, correspondences, pattern, per_term: Vec::new(), closest_seconds: 0.0, assembly_seconds: 0.0 }
+    pub fn new(
+        cost: Cost,
+        data: &'a DataIndex,
+        correspondences: Correspondences,
+        pattern: &'a Pattern,
+    ) -> Self {
+        FrameProblem {
+            cost,
+            data,
+            correspondences,
+            pattern,
+            per_term: Vec::new(),
+            closest_seconds: 0.0,
+            assembly_seconds: 0.0,
+        }
     }
 
     /// Named per-term costs at the last evaluation point.
     pub fn named_costs(&self) -> Vec<(String, f64)> {
-        self.cost.names().into_iter().map(String::from).zip(self.per_term.iter().copied()).collect()
+        self.cost
+            .names()
+            .into_iter()
+            .map(String::from)
+            .zip(self.per_term.iter().copied())
+            .collect()
     }
 }
 
@@ -91,13 +126,18 @@ impl Problem for FrameProblem<'_> {
         let t = Instant::now();
         let cost = match normal {
             Some(normal) => {
-                let mut sink = NormalSink { pattern: self.pattern, normal };
-                self.cost.evaluate_into(x, &self.correspondences, &mut sink, &mut self.per_term);
+                let mut sink = NormalSink {
+                    pattern: self.pattern,
+                    normal,
+                };
+                self.cost
+                    .evaluate_into(x, &self.correspondences, &mut sink, &mut self.per_term);
                 sink.normal.cost
             }
             None => {
                 let mut sink = CostSink::default();
-                self.cost.evaluate_into(x, &self.correspondences, &mut sink, &mut self.per_term);
+                self.cost
+                    .evaluate_into(x, &self.correspondences, &mut sink, &mut self.per_term);
                 sink.cost
             }
         };

@@ -39,17 +39,30 @@ fn bent_first_frame_gives_a_full_size_mesh() {
     let (w, h) = (0.32, 0.24);
     let frame = bent_sheet(w, h, 1.8, [0.0; 3], 0.004);
     let mut tracker = Tracker::new(CaptureOptions::default()).unwrap();
-    let result = tracker.track(0, "bent", &frame, StageTimes::default()).unwrap();
+    let result = tracker
+        .track(0, "bent", &frame, StageTimes::default())
+        .unwrap();
     let grid = result.grid.unwrap();
     let size = developed_size(&grid, &result.inlier);
-    eprintln!("{:#?}", result.summary);
     // The plane-projected rectangle is 2 r sin(angle/2) = 0.278 m wide: 13% short of 0.32 m.
-    assert!((size[0] - w).abs() < 0.02 * w, "developed width {} vs {w}", size[0]);
-    assert!((size[1] - h).abs() < 0.02 * h, "developed height {} vs {h}", size[1]);
+    assert!(
+        (size[0] - w).abs() < 0.02 * w,
+        "developed width {} vs {w}",
+        size[0]
+    );
+    assert!(
+        (size[1] - h).abs() < 0.02 * h,
+        "developed height {} vs {h}",
+        size[1]
+    );
     let (edges, rest) = tracker.rest_lengths().unwrap();
     let row_rest = rest[edges.iter().position(|&(a, b)| b == a + 1).unwrap()];
     assert!((row_rest * (grid.cols - 1) as f64 - w).abs() < 0.02 * w);
-    assert!(result.summary.rms_residual < 0.002, "rms residual {}", result.summary.rms_residual);
+    assert!(
+        result.summary.rms_residual < 0.002,
+        "rms residual {}",
+        result.summary.rms_residual
+    );
 }
 
 #[test]
@@ -60,14 +73,22 @@ fn tracks_a_fast_translation_without_lag() {
     for k in 0..6 {
         let shift = [0.0, 0.0, -0.03 * k as f64];
         let frame = bent_sheet(w, h, 1.0, shift, 0.004);
-        let r = tracker.track(k, "f", &frame, StageTimes::default()).unwrap();
-        eprintln!("{k}: {:?} it {} inl {} {} rms {} before {:?} after {:?}", r.summary.termination, r.summary.iterations, r.summary.inlier_share, r.summary.boundary_inlier_share, r.summary.rms_residual, r.summary.cost_before, r.summary.cost_after);
+        let r = tracker
+            .track(k, "f", &frame, StageTimes::default())
+            .unwrap();
         last = Some((r, shift));
     }
     let (r, shift) = last.unwrap();
     let truth = bent_sheet(w, h, 1.0, shift, 0.004);
     let index = crate::geometry::closest::PointIndex::new(truth.all_points().copied().collect());
     let grid = r.grid.unwrap();
-    let worst = grid.positions.iter().map(|p| index.nearest(p).unwrap().1.sqrt()).fold(0.0f64, f64::max);
-    assert!(worst < 0.003, "largest vertex distance to the moved sheet {worst}");
+    let worst = grid
+        .positions
+        .iter()
+        .map(|p| index.nearest(p).unwrap().1.sqrt())
+        .fold(0.0f64, f64::max);
+    assert!(
+        worst < 0.003,
+        "largest vertex distance to the moved sheet {worst}"
+    );
 }

@@ -50,7 +50,12 @@ impl Tracker {
         options.validate()?;
         let workspace = Workspace::new(options.rows, options.cols)?;
         let pattern = workspace.pattern.clone();
-        Ok(Tracker { options, workspace, pattern, state: None })
+        Ok(Tracker {
+            options,
+            workspace,
+            pattern,
+            state: None,
+        })
     }
 
     /// The options in use.
@@ -65,7 +70,9 @@ impl Tracker {
 
     /// Rest lengths per edge of `Grid::edges()`, once initialised.
     pub fn rest_lengths(&self) -> Option<(&[(usize, usize)], &[f64])> {
-        self.state.as_ref().map(|s| (s.edges.as_slice(), s.rest.as_slice()))
+        self.state
+            .as_ref()
+            .map(|s| (s.edges.as_slice(), s.rest.as_slice()))
     }
 
     /// Forgets the sequence state: the next frame initialises again.
@@ -76,9 +83,19 @@ impl Tracker {
     /// Fits frame `index` (file stem `name`). `times` carries the read and boundary times.
     /// Fails only when the frame cannot be fitted at all (no plane, no area); the caller then
     /// treats it as unusable.
-    pub fn track(&mut self, index: usize, name: &str, frame: &Frame, mut times: StageTimes) -> Result<FrameResult> {
+    pub fn track(
+        &mut self,
+        index: usize,
+        name: &str,
+        frame: &Frame,
+        mut times: StageTimes,
+    ) -> Result<FrameResult> {
         let start = Instant::now();
-        let unusable = |message: String| DrapeError::Unusable { path: name.into(), frame: index, message };
+        let unusable = |message: String| DrapeError::Unusable {
+            path: name.into(),
+            frame: index,
+            message,
+        };
         if frame.interior.len() < 10 || frame.boundary.len() < 3 {
             return Err(unusable(format!(
                 "too few points to fit ({} surface, {} boundary)",
@@ -98,19 +115,29 @@ impl Tracker {
                 let mut x = s.grid.positions.clone();
                 let t = Instant::now();
                 let mut corr = self.correspondences(s.spacing);
-                super::prealign::prealign(&mut x, &data, &mut corr, self.options.weights.boundary, s.spacing);
+                super::prealign::prealign(
+                    &mut x,
+                    &data,
+                    &mut corr,
+                    self.options.weights.boundary,
+                    s.spacing,
+                );
                 times.closest_points += t.elapsed().as_secs_f64();
                 (x, Some(s.grid.positions.clone()), s)
             }
             None => {
                 let placement = place_grid(frame, rows, cols).map_err(|m| unusable(m))?;
                 let mut x = placement.grid.positions.clone();
-                let spacing = 0.5 * (placement.rectangle.long / (cols - 1) as f64 + placement.rectangle.short / (rows - 1) as f64);
+                let spacing = 0.5
+                    * (placement.rectangle.long / (cols - 1) as f64
+                        + placement.rectangle.short / (rows - 1) as f64);
                 // Stage A: fit without inextensibility to measure the developed size.
                 let cost = build_cost(rows, cols, &self.options.weights, None, None);
                 let corr = self.correspondences(spacing);
                 let mut problem = FrameProblem::new(cost, &data, corr, &self.pattern);
-                let s = self.workspace.minimize(&mut problem, &mut x, &self.options.lm, spacing);
+                let s = self
+                    .workspace
+                    .minimize(&mut problem, &mut x, &self.options.lm, spacing);
                 iterations += s.iterations;
                 factorizations += s.factorizations;
                 lm_factorization += s.factorization_seconds;
@@ -123,16 +150,29 @@ impl Tracker {
                 let size = developed_size(&fitted, &inlier);
                 let rest = regular_rest_lengths(&fitted, size);
                 let spacing = 0.5 * (size[0] / (cols - 1) as f64 + size[1] / (rows - 1) as f64);
-                let tracked = Tracked { grid: placement.grid.clone(), edges: fitted.edges(), rest, spacing };
+                let tracked = Tracked {
+                    grid: placement.grid.clone(),
+                    edges: fitted.edges(),
+                    rest,
+                    spacing,
+                };
                 (x, None, tracked)
             }
         };
-        let cost = build_cost(rows, cols, &self.options.weights, previous.as_deref(), Some((&tracked.edges, &tracked.rest)));
+        let cost = build_cost(
+            rows,
+            cols,
+            &self.options.weights,
+            previous.as_deref(),
+            Some((&tracked.edges, &tracked.rest)),
+        );
         let corr = self.correspondences(tracked.spacing);
         let mut problem = FrameProblem::new(cost, &data, corr, &self.pattern);
         problem.evaluate(&x, None);
         let cost_before = problem.named_costs();
-        let s = self.workspace.minimize(&mut problem, &mut x, &self.options.lm, tracked.spacing);
+        let s = self
+            .workspace
+            .minimize(&mut problem, &mut x, &self.options.lm, tracked.spacing);
         iterations += s.iterations;
         factorizations += s.factorizations;
         lm_factorization += s.factorization_seconds;
@@ -142,7 +182,9 @@ impl Tracker {
         times.assembly += problem.assembly_seconds;
         times.factorization += lm_factorization;
         if x.iter().any(|p| p.iter().any(|v| !v.is_finite())) {
-            return Err(DrapeError::Solver(format!("frame {index}: the fit produced non-finite coordinates")));
+            return Err(DrapeError::Solver(format!(
+                "frame {index}: the fit produced non-finite coordinates"
+            )));
         }
         let n = rows * cols;
         let corr = &problem.correspondences;
@@ -155,7 +197,11 @@ impl Tracker {
                 count += 1;
             }
         }
-        let grid = Grid { rows, cols, positions: x };
+        let grid = Grid {
+            rows,
+            cols,
+            positions: x,
+        };
         times.total += start.elapsed().as_secs_f64();
         let summary = FrameSummary {
             index,
@@ -171,18 +217,40 @@ impl Tracker {
             inlier_share: corr.global.inlier_share(),
             boundary_inlier_share: corr.boundary.inlier_share(),
             outlier_vertices: (0..n).filter(|&v| !inlier[v]).collect(),
-            rms_residual: if count > 0 { (sum / count as f64).sqrt() } else { 0.0 },
+            rms_residual: if count > 0 {
+                (sum / count as f64).sqrt()
+            } else {
+                0.0
+            },
             times,
         };
-        self.state = Some(Tracked { grid: grid.clone(), ..tracked });
-        Ok(FrameResult { grid: Some(grid), inlier, distance, summary })
+        self.state = Some(Tracked {
+            grid: grid.clone(),
+            ..tracked
+        });
+        Ok(FrameResult {
+            grid: Some(grid),
+            inlier,
+            distance,
+            summary,
+        })
     }
 
     /// The result for a frame that could not be fitted: the previous mesh carried over, or
     /// nothing when there is none yet.
-    pub fn carry(&self, index: usize, name: &str, reason: String, times: StageTimes) -> FrameResult {
+    pub fn carry(
+        &self,
+        index: usize,
+        name: &str,
+        reason: String,
+        times: StageTimes,
+    ) -> FrameResult {
         let grid = self.current().cloned();
-        let status = if grid.is_some() { FrameStatus::Carried } else { FrameStatus::Skipped };
+        let status = if grid.is_some() {
+            FrameStatus::Carried
+        } else {
+            FrameStatus::Skipped
+        };
         FrameResult {
             grid,
             inlier: Vec::new(),
@@ -209,6 +277,10 @@ impl Tracker {
 
     fn correspondences(&self, spacing: f64) -> Correspondences {
         let g = Grid::zeros(self.options.rows, self.options.cols);
-        Correspondences::new(g.inner_vertices(), g.border_vertices(), self.options.x84_floor * spacing)
+        Correspondences::new(
+            g.inner_vertices(),
+            g.border_vertices(),
+            self.options.x84_floor * spacing,
+        )
     }
 }

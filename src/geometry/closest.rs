@@ -46,7 +46,10 @@ impl PointIndex {
     pub fn nearest(&self, q: &[f64; 3]) -> Option<(usize, f64)> {
         match &self.tree {
             Some(tree) => {
-                let nn = tree.query(q).nearest_one::<SquaredEuclidean<f64>>().execute();
+                let nn = tree
+                    .query(q)
+                    .nearest_one::<SquaredEuclidean<f64>>()
+                    .execute();
                 Some((nn.item as usize, nn.distance))
             }
             None => nearest_brute_force(&self.points, q),
@@ -74,7 +77,9 @@ mod tests {
     fn kd_tree_agrees_with_brute_force() {
         let mut s = 12345u64;
         let mut rnd = || {
-            s = s.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            s = s
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
             (s >> 11) as f64 / (1u64 << 53) as f64
         };
         let pts: Vec<[f64; 3]> = (0..5000).map(|_| [rnd(), rnd(), 0.1 * rnd()]).collect();

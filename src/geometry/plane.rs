@@ -33,7 +33,10 @@ impl Plane {
     pub fn from_plane(&self, uv: [f64; 2]) -> [f64; 3] {
         vec3::add(
             self.centroid,
-            vec3::add(vec3::scale(self.axis_u, uv[0]), vec3::scale(self.axis_v, uv[1])),
+            vec3::add(
+                vec3::scale(self.axis_u, uv[0]),
+                vec3::scale(self.axis_v, uv[1]),
+            ),
         )
     }
 }
@@ -67,7 +70,12 @@ pub fn fit_plane<'a>(points: impl IntoIterator<Item = &'a [f64; 3]> + Clone) -> 
     let normal = vecs[0];
     let axis_u = vecs[2];
     let axis_v = vec3::normalize(vec3::cross(normal, axis_u));
-    Some(Plane { centroid: c, normal, axis_u, axis_v })
+    Some(Plane {
+        centroid: c,
+        normal,
+        axis_u,
+        axis_v,
+    })
 }
 
 /// Robust plane: a least-median-of-squares start (the best of deterministic random triples, scored
@@ -81,12 +89,19 @@ pub fn fit_plane_robust(points: &[[f64; 3]]) -> Option<(Plane, Vec<bool>)> {
     // A floor at rounding level of the cloud's extent: exact planar data has a MAD of zero.
     let floor = 1e-9 * bounding_diagonal(points);
     for _ in 0..8 {
-        let d: Vec<f64> = points.iter().map(|p| plane.signed_distance(*p).abs()).collect();
+        let d: Vec<f64> = points
+            .iter()
+            .map(|p| plane.signed_distance(*p).abs())
+            .collect();
         let t = x84_threshold(&d, floor, &mut scratch);
         let next: Vec<bool> = d.iter().map(|&x| x <= t).collect();
         let changed = next != inlier;
         inlier = next;
-        let kept = points.iter().zip(&inlier).filter(|(_, &k)| k).map(|(p, _)| p);
+        let kept = points
+            .iter()
+            .zip(&inlier)
+            .filter(|(_, &k)| k)
+            .map(|(p, _)| p);
         plane = fit_plane(kept)?;
         if !changed {
             break;
@@ -120,12 +135,24 @@ fn least_median_plane(points: &[[f64; 3]]) -> Option<Plane> {
         }
         let normal = vec3::normalize(normal);
         d.clear();
-        d.extend(sample.iter().map(|p| vec3::dot(vec3::sub(*p, a), normal).abs()));
+        d.extend(
+            sample
+                .iter()
+                .map(|p| vec3::dot(vec3::sub(*p, a), normal).abs()),
+        );
         let med = crate::cost::x84::median_in_place(&mut d).unwrap_or(f64::INFINITY);
         if best.as_ref().is_none_or(|(m, _)| med < *m) {
             let axis_u = vec3::normalize(vec3::sub(b, a));
             let axis_v = vec3::normalize(vec3::cross(normal, axis_u));
-            best = Some((med, Plane { centroid: a, normal, axis_u, axis_v }));
+            best = Some((
+                med,
+                Plane {
+                    centroid: a,
+                    normal,
+                    axis_u,
+                    axis_v,
+                },
+            ));
         }
     }
     match best {
@@ -181,7 +208,11 @@ pub fn symmetric_eigen<const N: usize>(mut a: [[f64; N]; N]) -> ([f64; N], [[f64
                     continue;
                 }
                 let theta = (a[q][q] - a[p][p]) / (2.0 * a[p][q]);
-                let t = if theta == 0.0 { 1.0 } else { theta.signum() / (theta.abs() + (theta * theta + 1.0).sqrt()) };
+                let t = if theta == 0.0 {
+                    1.0
+                } else {
+                    theta.signum() / (theta.abs() + (theta * theta + 1.0).sqrt())
+                };
                 let c = 1.0 / (t * t + 1.0).sqrt();
                 let s = t * c;
                 for k in 0..N {
@@ -226,7 +257,11 @@ mod tests {
     #[test]
     fn eigen_of_known_matrix() {
         let (vals, vecs) = symmetric_eigen3([[2.0, 1.0, 0.0], [1.0, 2.0, 0.0], [0.0, 0.0, 5.0]]);
-        assert!((vals[0] - 1.0).abs() < 1e-12 && (vals[1] - 3.0).abs() < 1e-12 && (vals[2] - 5.0).abs() < 1e-12);
+        assert!(
+            (vals[0] - 1.0).abs() < 1e-12
+                && (vals[1] - 3.0).abs() < 1e-12
+                && (vals[2] - 5.0).abs() < 1e-12
+        );
         let e = vecs[0];
         assert!((e[0] + e[1]).abs() < 1e-9 && e[2].abs() < 1e-9);
     }

@@ -16,19 +16,31 @@ pub struct Rectangle {
 
 /// Convex hull (Andrew's monotone chain), counter-clockwise, without collinear points.
 pub fn convex_hull(points: &[[f64; 2]]) -> Vec<[f64; 2]> {
-    let mut p: Vec<[f64; 2]> = points.iter().copied().filter(|q| q[0].is_finite() && q[1].is_finite()).collect();
+    let mut p: Vec<[f64; 2]> = points
+        .iter()
+        .copied()
+        .filter(|q| q[0].is_finite() && q[1].is_finite())
+        .collect();
     p.sort_by(|a, b| a[0].total_cmp(&b[0]).then(a[1].total_cmp(&b[1])));
     p.dedup();
     if p.len() < 3 {
         return p;
     }
-    let cross = |o: [f64; 2], a: [f64; 2], b: [f64; 2]| (a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0]);
+    let cross = |o: [f64; 2], a: [f64; 2], b: [f64; 2]| {
+        (a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0])
+    };
     let mut hull: Vec<[f64; 2]> = Vec::with_capacity(2 * p.len());
     for pass in 0..2 {
         let start = hull.len();
-        let iter: Box<dyn Iterator<Item = &[f64; 2]>> = if pass == 0 { Box::new(p.iter()) } else { Box::new(p.iter().rev()) };
+        let iter: Box<dyn Iterator<Item = &[f64; 2]>> = if pass == 0 {
+            Box::new(p.iter())
+        } else {
+            Box::new(p.iter().rev())
+        };
         for &q in iter {
-            while hull.len() >= start + 2 && cross(hull[hull.len() - 2], hull[hull.len() - 1], q) <= 0.0 {
+            while hull.len() >= start + 2
+                && cross(hull[hull.len() - 2], hull[hull.len() - 1], q) <= 0.0
+            {
                 hull.pop();
             }
             hull.push(q);
@@ -55,7 +67,12 @@ pub fn min_area_rectangle(points: &[[f64; 2]]) -> Option<Rectangle> {
         }
         let e = [dx / len, dy / len];
         let f = [-e[1], e[0]];
-        let (mut lo_e, mut hi_e, mut lo_f, mut hi_f) = (f64::INFINITY, f64::NEG_INFINITY, f64::INFINITY, f64::NEG_INFINITY);
+        let (mut lo_e, mut hi_e, mut lo_f, mut hi_f) = (
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+        );
         for q in &hull {
             let (pe, pf) = (q[0] * e[0] + q[1] * e[1], q[0] * f[0] + q[1] * f[1]);
             lo_e = lo_e.min(pe);
@@ -71,9 +88,19 @@ pub fn min_area_rectangle(points: &[[f64; 2]]) -> Option<Rectangle> {
         let center = [me * e[0] + mf * f[0], me * e[1] + mf * f[1]];
         let (se, sf) = (hi_e - lo_e, hi_f - lo_f);
         let rect = if se >= sf {
-            Rectangle { center, long_axis: e, long: se, short: sf }
+            Rectangle {
+                center,
+                long_axis: e,
+                long: se,
+                short: sf,
+            }
         } else {
-            Rectangle { center, long_axis: f, long: sf, short: se }
+            Rectangle {
+                center,
+                long_axis: f,
+                long: sf,
+                short: se,
+            }
         };
         best = Some((area, rect));
     }
@@ -95,7 +122,10 @@ mod tests {
             }
         }
         let r = min_area_rectangle(&pts).unwrap();
-        assert!((r.long - 0.30).abs() < 1e-9 && (r.short - 0.20).abs() < 1e-9, "{r:?}");
+        assert!(
+            (r.long - 0.30).abs() < 1e-9 && (r.short - 0.20).abs() < 1e-9,
+            "{r:?}"
+        );
         assert!((r.center[0] - 1.0).abs() < 1e-9 && (r.center[1] + 2.0).abs() < 1e-9);
         assert!((r.long_axis[0] * c + r.long_axis[1] * s).abs() > 1.0 - 1e-9);
         assert!(min_area_rectangle(&[[0.0, 0.0], [1.0, 1.0], [2.0, 2.0]]).is_none());

@@ -14,12 +14,18 @@ pub struct Rigid {
 
 impl Rigid {
     /// The identity motion.
-    pub const IDENTITY: Rigid = Rigid { rotation: [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]], translation: [0.0; 3] };
+    pub const IDENTITY: Rigid = Rigid {
+        rotation: [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]],
+        translation: [0.0; 3],
+    };
 
     /// Applies the motion to `p`.
     pub fn apply(&self, p: [f64; 3]) -> [f64; 3] {
         let r = &self.rotation;
-        vec3::add([vec3::dot(r[0], p), vec3::dot(r[1], p), vec3::dot(r[2], p)], self.translation)
+        vec3::add(
+            [vec3::dot(r[0], p), vec3::dot(r[1], p), vec3::dot(r[2], p)],
+            self.translation,
+        )
     }
 }
 
@@ -46,8 +52,9 @@ pub fn align(a: &[[f64; 3]], b: &[[f64; 3]], w: &[f64]) -> Option<Rigid> {
             }
         }
     }
-    let (sxx, sxy, sxz, syx, syy, syz, szx, szy, szz) =
-        (s[0][0], s[0][1], s[0][2], s[1][0], s[1][1], s[1][2], s[2][0], s[2][1], s[2][2]);
+    let (sxx, sxy, sxz, syx, syy, syz, szx, szy, szz) = (
+        s[0][0], s[0][1], s[0][2], s[1][0], s[1][1], s[1][2], s[2][0], s[2][1], s[2][2],
+    );
     let n = [
         [sxx + syy + szz, syz - szy, szx - sxz, sxy - syx],
         [syz - szy, sxx - syy - szz, sxy + syx, szx + sxz],
@@ -57,13 +64,31 @@ pub fn align(a: &[[f64; 3]], b: &[[f64; 3]], w: &[f64]) -> Option<Rigid> {
     let (_, vecs) = symmetric_eigen(n);
     let [q0, qx, qy, qz] = vecs[3];
     let rotation = [
-        [q0 * q0 + qx * qx - qy * qy - qz * qz, 2.0 * (qx * qy - q0 * qz), 2.0 * (qx * qz + q0 * qy)],
-        [2.0 * (qy * qx + q0 * qz), q0 * q0 - qx * qx + qy * qy - qz * qz, 2.0 * (qy * qz - q0 * qx)],
-        [2.0 * (qz * qx - q0 * qy), 2.0 * (qz * qy + q0 * qx), q0 * q0 - qx * qx - qy * qy + qz * qz],
+        [
+            q0 * q0 + qx * qx - qy * qy - qz * qz,
+            2.0 * (qx * qy - q0 * qz),
+            2.0 * (qx * qz + q0 * qy),
+        ],
+        [
+            2.0 * (qy * qx + q0 * qz),
+            q0 * q0 - qx * qx + qy * qy - qz * qz,
+            2.0 * (qy * qz - q0 * qx),
+        ],
+        [
+            2.0 * (qz * qx - q0 * qy),
+            2.0 * (qz * qy + q0 * qx),
+            q0 * q0 - qx * qx - qy * qy + qz * qz,
+        ],
     ];
-    let r = Rigid { rotation, translation: [0.0; 3] };
+    let r = Rigid {
+        rotation,
+        translation: [0.0; 3],
+    };
     let translation = vec3::sub(cb, r.apply(ca));
-    Some(Rigid { rotation, translation })
+    Some(Rigid {
+        rotation,
+        translation,
+    })
 }
 
 #[cfg(test)]
@@ -73,8 +98,23 @@ mod tests {
     #[test]
     fn recovers_a_known_motion() {
         let (c, s) = (0.2f64.cos(), 0.2f64.sin());
-        let truth = Rigid { rotation: [[c, -s, 0.0], [s * 0.8, c * 0.8, 0.6], [-s * 0.6, -c * 0.6, 0.8]], translation: [0.1, -0.2, 0.3] };
-        let a: Vec<[f64; 3]> = (0..50).map(|i| [(i as f64 * 0.37).sin(), (i as f64 * 0.11).cos(), i as f64 * 0.01]).collect();
+        let truth = Rigid {
+            rotation: [
+                [c, -s, 0.0],
+                [s * 0.8, c * 0.8, 0.6],
+                [-s * 0.6, -c * 0.6, 0.8],
+            ],
+            translation: [0.1, -0.2, 0.3],
+        };
+        let a: Vec<[f64; 3]> = (0..50)
+            .map(|i| {
+                [
+                    (i as f64 * 0.37).sin(),
+                    (i as f64 * 0.11).cos(),
+                    i as f64 * 0.01,
+                ]
+            })
+            .collect();
         let b: Vec<[f64; 3]> = a.iter().map(|p| truth.apply(*p)).collect();
         let r = align(&a, &b, &vec![1.0; 50]).unwrap();
         for (p, q) in a.iter().zip(&b) {

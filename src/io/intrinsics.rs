@@ -43,11 +43,17 @@ impl Intrinsics {
         let raw: Open3dIntrinsics =
             serde_json::from_str(text).map_err(|e| format!("not Open3D intrinsics JSON: {e}"))?;
         if raw.width <= 0 || raw.height <= 0 || raw.width > 1 << 16 || raw.height > 1 << 16 {
-            return Err(format!("image size {}x{} out of range", raw.width, raw.height));
+            return Err(format!(
+                "image size {}x{} out of range",
+                raw.width, raw.height
+            ));
         }
         let m = &raw.intrinsic_matrix;
         if m.len() != 9 {
-            return Err(format!("intrinsic_matrix has {} entries, expected 9", m.len()));
+            return Err(format!(
+                "intrinsic_matrix has {} entries, expected 9",
+                m.len()
+            ));
         }
         if m.iter().any(|x| !x.is_finite()) {
             return Err("intrinsic_matrix holds a non-finite number".into());
@@ -61,7 +67,10 @@ impl Intrinsics {
             cy: m[7],
         };
         if k.fx <= 0.0 || k.fy <= 0.0 {
-            return Err(format!("focal lengths must be positive (fx {}, fy {})", k.fx, k.fy));
+            return Err(format!(
+                "focal lengths must be positive (fx {}, fy {})",
+                k.fx, k.fy
+            ));
         }
         Ok(k)
     }
@@ -88,7 +97,10 @@ impl Intrinsics {
         if p[2] <= 0.0 {
             return None;
         }
-        Some([self.fx * p[0] / p[2] + self.cx, self.fy * p[1] / p[2] + self.cy])
+        Some([
+            self.fx * p[0] / p[2] + self.cx,
+            self.fy * p[1] / p[2] + self.cy,
+        ])
     }
 }
 
@@ -98,7 +110,14 @@ mod tests {
 
     #[test]
     fn round_trip_and_projection() {
-        let k = Intrinsics { width: 640, height: 480, fx: 525.0, fy: 520.0, cx: 319.5, cy: 239.5 };
+        let k = Intrinsics {
+            width: 640,
+            height: 480,
+            fx: 525.0,
+            fy: 520.0,
+            cx: 319.5,
+            cy: 239.5,
+        };
         let k2 = Intrinsics::parse(&k.to_json()).unwrap();
         assert_eq!(k, k2);
         let p = k.back_project(100.0, 50.0, 1.5);
@@ -108,8 +127,13 @@ mod tests {
 
     #[test]
     fn rejects_bad_matrix() {
-        assert!(Intrinsics::parse(r#"{"width":640,"height":480,"intrinsic_matrix":[1,2]}"#).is_err());
-        assert!(Intrinsics::parse(r#"{"width":0,"height":480,"intrinsic_matrix":[1,0,0,0,1,0,0,0,1]}"#).is_err());
+        assert!(
+            Intrinsics::parse(r#"{"width":640,"height":480,"intrinsic_matrix":[1,2]}"#).is_err()
+        );
+        assert!(Intrinsics::parse(
+            r#"{"width":0,"height":480,"intrinsic_matrix":[1,0,0,0,1,0,0,0,1]}"#
+        )
+        .is_err());
         assert!(Intrinsics::parse("not json").is_err());
     }
 }

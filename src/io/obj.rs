@@ -27,7 +27,11 @@ pub fn grid_to_obj(grid: &Grid) -> String {
 /// Writes a grid as OBJ, atomically.
 pub fn write_grid(path: &Path, grid: &Grid) -> Result<()> {
     if !grid.is_finite() {
-        return Err(DrapeError::format(path, None, "refusing to write a mesh with non-finite coordinates"));
+        return Err(DrapeError::format(
+            path,
+            None,
+            "refusing to write a mesh with non-finite coordinates",
+        ));
     }
     crate::io::atomic::write_atomic(path, grid_to_obj(grid).as_bytes())
 }
@@ -47,8 +51,12 @@ fn parse_grid(text: &str) -> std::result::Result<Grid, String> {
             Some("#") => {
                 let w: Vec<&str> = it.collect();
                 if w.len() == 4 && w[0] == "drape" && w[1] == "grid" {
-                    let r = w[2].parse::<usize>().map_err(|_| format!("line {}: bad row count", n + 1))?;
-                    let c = w[3].parse::<usize>().map_err(|_| format!("line {}: bad column count", n + 1))?;
+                    let r = w[2]
+                        .parse::<usize>()
+                        .map_err(|_| format!("line {}: bad row count", n + 1))?;
+                    let c = w[3]
+                        .parse::<usize>()
+                        .map_err(|_| format!("line {}: bad column count", n + 1))?;
                     shape = Some((r, c));
                 }
             }
@@ -68,9 +76,16 @@ fn parse_grid(text: &str) -> std::result::Result<Grid, String> {
     }
     let (rows, cols) = shape.ok_or("no '# drape grid R C' header: not a drape grid mesh")?;
     if rows * cols != positions.len() {
-        return Err(format!("header says {rows}x{cols} but the file has {} vertices", positions.len()));
+        return Err(format!(
+            "header says {rows}x{cols} but the file has {} vertices",
+            positions.len()
+        ));
     }
-    Ok(Grid { rows, cols, positions })
+    Ok(Grid {
+        rows,
+        cols,
+        positions,
+    })
 }
 
 #[cfg(test)]
@@ -84,7 +99,10 @@ mod tests {
             *p = [i as f64 * 0.25, -(i as f64), 1.0 + i as f64 * 1e-3];
         }
         let text = grid_to_obj(&g);
-        assert_eq!(text.lines().filter(|l| l.starts_with("f ")).count(), 2 * 2 * 3);
+        assert_eq!(
+            text.lines().filter(|l| l.starts_with("f ")).count(),
+            2 * 2 * 3
+        );
         let back = parse_grid(&text).unwrap();
         assert_eq!(back.rows, 3);
         for (a, b) in g.positions.iter().zip(&back.positions) {

@@ -20,7 +20,12 @@ pub struct SparseCholesky {
 
 impl std::fmt::Debug for SparseCholesky {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        write!(f, "SparseCholesky(n = {}, factor nnz = {})", self.symbolic.nrows(), self.l_values.len())
+        write!(
+            f,
+            "SparseCholesky(n = {}, factor nnz = {})",
+            self.symbolic.nrows(),
+            self.l_values.len()
+        )
     }
 }
 
@@ -32,7 +37,8 @@ impl SparseCholesky {
     /// Analyses the pattern once (fill-reducing ordering and symbolic factor).
     pub fn analyse(pattern: &Pattern) -> Result<SparseCholesky> {
         let n = pattern.dim();
-        let a = SymbolicSparseColMatRef::new_checked(n, n, &pattern.col_ptr, None, &pattern.row_idx);
+        let a =
+            SymbolicSparseColMatRef::new_checked(n, n, &pattern.col_ptr, None, &pattern.row_idx);
         let symbolic = factorize_symbolic_cholesky(
             a,
             Side::Lower,
@@ -41,11 +47,16 @@ impl SparseCholesky {
         )
         .map_err(|e| DrapeError::Solver(format!("symbolic Cholesky failed: {e:?}")))?;
         let req = StackReq::any_of(&[
-            symbolic.factorize_numeric_llt_scratch::<f64>(Par::Seq, Spec::<LltParams, f64>::default()),
+            symbolic
+                .factorize_numeric_llt_scratch::<f64>(Par::Seq, Spec::<LltParams, f64>::default()),
             symbolic.solve_in_place_scratch::<f64>(1, Par::Seq),
         ]);
         let l_values = vec![0.0; symbolic.len_val()];
-        Ok(SparseCholesky { symbolic, l_values, buffer: MemBuffer::new(req) })
+        Ok(SparseCholesky {
+            symbolic,
+            l_values,
+            buffer: MemBuffer::new(req),
+        })
     }
 
     /// Factorizes the lower-triangular matrix with `values` (in `pattern` order) and solves
@@ -57,7 +68,8 @@ impl SparseCholesky {
         rhs: &mut [f64],
     ) -> std::result::Result<(), NotPositiveDefinite> {
         let n = pattern.dim();
-        let sym = SymbolicSparseColMatRef::new_checked(n, n, &pattern.col_ptr, None, &pattern.row_idx);
+        let sym =
+            SymbolicSparseColMatRef::new_checked(n, n, &pattern.col_ptr, None, &pattern.row_idx);
         let a = SparseColMatRef::new(sym, values);
         let stack = MemStack::new(&mut self.buffer);
         let llt = self

@@ -57,7 +57,10 @@ impl LmOptions {
     /// Checks the options' ranges, naming the offending field.
     pub fn validate(&self) -> Result<()> {
         let bad = |field: &'static str, message: &str| {
-            Err(crate::DrapeError::InvalidOption { field, message: message.into() })
+            Err(crate::DrapeError::InvalidOption {
+                field,
+                message: message.into(),
+            })
         };
         if self.max_iterations == 0 {
             return bad("max-iterations", "must be at least 1");
@@ -195,7 +198,9 @@ impl Workspace {
                     *s = -g;
                 }
                 let t = Instant::now();
-                let solved = self.cholesky.solve(&self.pattern, &self.damped, &mut self.step);
+                let solved = self
+                    .cholesky
+                    .solve(&self.pattern, &self.damped, &mut self.step);
                 summary.factorization_seconds += t.elapsed().as_secs_f64();
                 summary.factorizations += 1;
                 if solved.is_err() || self.step.iter().any(|v| !v.is_finite()) {
@@ -215,7 +220,8 @@ impl Workspace {
                 let mut predicted = 0.0;
                 for k in 0..n {
                     let dk = self.normal.h[self.pattern.col_ptr[k]].max(d_min);
-                    predicted += -self.normal.g[k] * self.step[k] + mu * dk * self.step[k] * self.step[k];
+                    predicted +=
+                        -self.normal.g[k] * self.step[k] + mu * dk * self.step[k] * self.step[k];
                 }
                 for (v, (xt, xv)) in self.x_trial.iter_mut().zip(x.iter()).enumerate() {
                     for d in 0..3 {
@@ -225,7 +231,11 @@ impl Workspace {
                 self.trial.clear();
                 let new_cost = problem.evaluate(&self.x_trial, Some(&mut self.trial));
                 summary.evaluations += 1;
-                let rho = if predicted > 0.0 { (cost - new_cost) / predicted } else { -1.0 };
+                let rho = if predicted > 0.0 {
+                    (cost - new_cost) / predicted
+                } else {
+                    -1.0
+                };
                 if new_cost.is_finite() && rho > 1e-4 {
                     x.copy_from_slice(&self.x_trial);
                     std::mem::swap(&mut self.normal, &mut self.trial);

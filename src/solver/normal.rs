@@ -18,7 +18,11 @@ pub struct NormalEquations {
 impl NormalEquations {
     /// Zeroed buffers for `pattern`.
     pub fn new(pattern: &Pattern) -> NormalEquations {
-        NormalEquations { h: vec![0.0; pattern.nnz()], g: vec![0.0; pattern.dim()], cost: 0.0 }
+        NormalEquations {
+            h: vec![0.0; pattern.nnz()],
+            g: vec![0.0; pattern.dim()],
+            cost: 0.0,
+        }
     }
 
     /// Resets to zero without reallocating.
@@ -30,7 +34,9 @@ impl NormalEquations {
 
     /// The diagonal of H, length 3*R*C.
     pub fn diagonal(&self, pattern: &Pattern) -> Vec<f64> {
-        (0..pattern.dim()).map(|k| self.h[pattern.col_ptr[k]]).collect()
+        (0..pattern.dim())
+            .map(|k| self.h[pattern.col_ptr[k]])
+            .collect()
     }
 
     /// `y = H x` using the stored lower triangle.
@@ -59,7 +65,10 @@ pub struct NormalSink<'a> {
 impl NormalSink<'_> {
     #[inline]
     fn add_scaled_identity(&mut self, p: usize, q: usize, s: f64) {
-        let slot = self.pattern.slot(p, q).expect("terms couple only stencil neighbours");
+        let slot = self
+            .pattern
+            .slot(p, q)
+            .expect("terms couple only stencil neighbours");
         for a in 0..3 {
             let k = self.pattern.value_index(slot, a, a);
             self.normal.h[k] += s;
@@ -69,7 +78,10 @@ impl NormalSink<'_> {
     #[inline]
     fn add_outer(&mut self, p: usize, q: usize, u: [f64; 3], v: [f64; 3], s: f64) {
         // Adds s * u v^T to block (p, q) of the full symmetric H, i.e. to the stored lower block.
-        let slot = self.pattern.slot(p, q).expect("terms couple only stencil neighbours");
+        let slot = self
+            .pattern
+            .slot(p, q)
+            .expect("terms couple only stencil neighbours");
         let (u, v) = if p >= q { (u, v) } else { (v, u) };
         for b in 0..3 {
             let first = if slot.i == slot.j { b } else { 0 };

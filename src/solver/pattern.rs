@@ -5,7 +5,8 @@
 //! compressed sparse columns; [`Pattern::slot`] gives where the 3x3 block of a vertex pair lives.
 
 /// Stencil offsets `(dr, dc)` of the vertices `i >= j` coupled with vertex `j` (self first).
-pub const HALF_STENCIL: [(isize, isize); 7] = [(0, 0), (0, 1), (0, 2), (1, -1), (1, 0), (1, 1), (2, 0)];
+pub const HALF_STENCIL: [(isize, isize); 7] =
+    [(0, 0), (0, 1), (0, 2), (1, -1), (1, 0), (1, 1), (2, 0)];
 
 /// Lower-triangular CSC pattern of the 3*R*C square normal matrix.
 #[derive(Debug, Clone)]
@@ -59,7 +60,13 @@ impl Pattern {
                 col_ptr.push(row_idx.len());
             }
         }
-        Pattern { rows, cols, col_ptr, row_idx, block_pos }
+        Pattern {
+            rows,
+            cols,
+            col_ptr,
+            row_idx,
+            block_pos,
+        }
     }
 
     /// Number of unknowns, 3*R*C.
@@ -79,7 +86,9 @@ impl Pattern {
         let (i, j) = if p >= q { (p, q) } else { (q, p) };
         let (ri, ci) = ((i / self.cols) as isize, (i % self.cols) as isize);
         let (rj, cj) = ((j / self.cols) as isize, (j % self.cols) as isize);
-        let o = HALF_STENCIL.iter().position(|&(dr, dc)| dr == ri - rj && dc == ci - cj)?;
+        let o = HALF_STENCIL
+            .iter()
+            .position(|&(dr, dc)| dr == ri - rj && dc == ci - cj)?;
         let pos = self.block_pos[j * HALF_STENCIL.len() + o];
         if pos == usize::MAX {
             return None;

@@ -4,15 +4,17 @@ use super::cholesky::SparseCholesky;
 use super::normal::{NormalEquations, NormalSink};
 use super::pattern::Pattern;
 use crate::cost::testing::DenseSink;
-use crate::fit::problem::build_cost;
 use crate::cost::{Correspondences, DataIndex, Weights};
+use crate::fit::problem::build_cost;
 use crate::frame::Frame;
 use crate::grid::Grid;
 
 fn dense_solve(mut a: Vec<Vec<f64>>, mut b: Vec<f64>) -> Vec<f64> {
     let n = b.len();
     for k in 0..n {
-        let p = (k..n).max_by(|&i, &j| a[i][k].abs().total_cmp(&a[j][k].abs())).unwrap();
+        let p = (k..n)
+            .max_by(|&i, &j| a[i][k].abs().total_cmp(&a[j][k].abs()))
+            .unwrap();
         a.swap(k, p);
         b.swap(k, p);
         for i in k + 1..n {
@@ -37,29 +39,58 @@ fn sparse_and_dense_agree() {
     let mut grid = Grid::zeros(rows, cols);
     for r in 0..rows {
         for c in 0..cols {
-            grid.positions[r * cols + c] = [c as f64 * 0.02, r as f64 * 0.02 + 0.001 * c as f64, 1.0 + 0.01 * ((r * c) as f64).sin()];
+            grid.positions[r * cols + c] = [
+                c as f64 * 0.02,
+                r as f64 * 0.02 + 0.001 * c as f64,
+                1.0 + 0.01 * ((r * c) as f64).sin(),
+            ];
         }
     }
     let mut interior = Vec::new();
     for i in 0..60 {
         for j in 0..40 {
-            interior.push([i as f64 * 0.002, j as f64 * 0.002, 1.0 + 0.003 * (i as f64 * 0.3).cos()]);
+            interior.push([
+                i as f64 * 0.002,
+                j as f64 * 0.002,
+                1.0 + 0.003 * (i as f64 * 0.3).cos(),
+            ]);
         }
     }
     let boundary = (0..60).map(|i| [i as f64 * 0.002, -0.001, 1.0]).collect();
     let data = DataIndex::new(&Frame { interior, boundary });
     let edges = grid.edges();
     let rest: Vec<f64> = edges.iter().map(|_| 0.019).collect();
-    let prev: Vec<[f64; 3]> = grid.positions.iter().map(|p| [p[0], p[1], p[2] + 0.004]).collect();
-    let cost = build_cost(rows, cols, &Weights::default(), Some(&prev), Some((&edges, &rest)));
+    let prev: Vec<[f64; 3]> = grid
+        .positions
+        .iter()
+        .map(|p| [p[0], p[1], p[2] + 0.004])
+        .collect();
+    let cost = build_cost(
+        rows,
+        cols,
+        &Weights::default(),
+        Some(&prev),
+        Some((&edges, &rest)),
+    );
     let mut corr = Correspondences::new(grid.inner_vertices(), grid.border_vertices(), 0.0);
     corr.refresh(&grid.positions, &data);
 
     let pattern = Pattern::new(rows, cols);
     let mut normal = NormalEquations::new(&pattern);
     let mut per_term = Vec::new();
-    cost.evaluate_into(&grid.positions, &corr, &mut NormalSink { pattern: &pattern, normal: &mut normal }, &mut per_term);
-    let mut dense = DenseSink { n: grid.len(), ..Default::default() };
+    cost.evaluate_into(
+        &grid.positions,
+        &corr,
+        &mut NormalSink {
+            pattern: &pattern,
+            normal: &mut normal,
+        },
+        &mut per_term,
+    );
+    let mut dense = DenseSink {
+        n: grid.len(),
+        ..Default::default()
+    };
     cost.evaluate_into(&grid.positions, &corr, &mut dense, &mut per_term);
 
     let n = pattern.dim();
@@ -88,7 +119,12 @@ fn sparse_and_dense_agree() {
     for i in 0..n {
         assert!((g[i] - normal.g[i]).abs() < 1e-12);
         for j in 0..n {
-            assert!((h[i][j] - sparse_full[i][j]).abs() < 1e-9, "H[{i}][{j}] {} vs {}", h[i][j], sparse_full[i][j]);
+            assert!(
+                (h[i][j] - sparse_full[i][j]).abs() < 1e-9,
+                "H[{i}][{j}] {} vs {}",
+                h[i][j],
+                sparse_full[i][j]
+            );
         }
     }
     let cost_dense: f64 = dense.residuals.iter().map(|r| r * r).sum();
@@ -100,7 +136,10 @@ fn sparse_and_dense_agree() {
         h[k][k] *= 1.01;
     }
     let mut x = g.clone();
-    SparseCholesky::analyse(&pattern).unwrap().solve(&pattern, &values, &mut x).unwrap();
+    SparseCholesky::analyse(&pattern)
+        .unwrap()
+        .solve(&pattern, &values, &mut x)
+        .unwrap();
     let y = dense_solve(h, g);
     let scale = y.iter().fold(0.0f64, |m, v| m.max(v.abs()));
     for (a, b) in x.iter().zip(&y) {

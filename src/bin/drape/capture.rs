@@ -70,9 +70,17 @@ pub enum LayoutArg {
 }
 
 fn parse_grid(s: &str) -> std::result::Result<(usize, usize), String> {
-    let (r, c) = s.split_once(['x', 'X']).ok_or_else(|| format!("'{s}' is not ROWSxCOLS, e.g. 15x20"))?;
-    let r = r.trim().parse::<usize>().map_err(|_| format!("bad row count in '{s}'"))?;
-    let c = c.trim().parse::<usize>().map_err(|_| format!("bad column count in '{s}'"))?;
+    let (r, c) = s
+        .split_once(['x', 'X'])
+        .ok_or_else(|| format!("'{s}' is not ROWSxCOLS, e.g. 15x20"))?;
+    let r = r
+        .trim()
+        .parse::<usize>()
+        .map_err(|_| format!("bad row count in '{s}'"))?;
+    let c = c
+        .trim()
+        .parse::<usize>()
+        .map_err(|_| format!("bad column count in '{s}'"))?;
     Ok((r, c))
 }
 
@@ -100,7 +108,10 @@ impl Args {
                 temporal: self.temporal_weight,
                 inextensibility: self.inextensibility_weight,
             },
-            lm: LmOptions { max_iterations: self.max_iterations, ..LmOptions::default() },
+            lm: LmOptions {
+                max_iterations: self.max_iterations,
+                ..LmOptions::default()
+            },
             ..CaptureOptions::default()
         };
         (read, fit)
@@ -115,15 +126,27 @@ pub fn run(args: Args) -> Result<CaptureReport> {
     let seq = Sequence::open(&args.sequence, read)?;
     let frames_dir = args.output.join("frames");
     let mut objs = ObjWriter::new(&frames_dir)?;
-    let bar = if args.quiet { ProgressBar::hidden() } else { ProgressBar::new(seq.len() as u64) };
+    let bar = if args.quiet {
+        ProgressBar::hidden()
+    } else {
+        ProgressBar::new(seq.len() as u64)
+    };
     bar.set_style(
-        ProgressStyle::with_template("{spinner} capture [{bar:30}] {pos}/{len} frames {per_sec} eta {eta} {msg}")
-            .expect("static template")
-            .progress_chars("=> "),
+        ProgressStyle::with_template(
+            "{spinner} capture [{bar:30}] {pos}/{len} frames {per_sec} eta {eta} {msg}",
+        )
+        .expect("static template")
+        .progress_chars("=> "),
     );
     let mut progress = |s: &drape::fit::FrameSummary| {
         if s.status != FrameStatus::Fitted {
-            bar.println(format!("frame {} ({}): {:?}: {}", s.index, s.name, s.status, s.reason.as_deref().unwrap_or("")));
+            bar.println(format!(
+                "frame {} ({}): {:?}: {}",
+                s.index,
+                s.name,
+                s.status,
+                s.reason.as_deref().unwrap_or("")
+            ));
         }
         bar.inc(1);
     };
@@ -134,7 +157,13 @@ pub fn run(args: Args) -> Result<CaptureReport> {
         Ok(r) => r,
         Err((report, e)) => {
             capture::write_report(&report_path, &report)?;
-            return Err(e).with_context(|| format!("capture stopped after {} frames (partial report in {})", report.frames.len(), report_path.display()));
+            return Err(e).with_context(|| {
+                format!(
+                    "capture stopped after {} frames (partial report in {})",
+                    report.frames.len(),
+                    report_path.display()
+                )
+            });
         }
     };
     capture::write_report(&report_path, &report)?;
@@ -147,14 +176,35 @@ pub fn run(args: Args) -> Result<CaptureReport> {
 fn print_summary(r: &CaptureReport, args: &Args) {
     let t = &r.totals;
     let ms = |s: f64| s * 1e3;
-    println!("drape capture: {} ({} layout), grid {}x{}", r.sequence.display(), r.layout, r.options.rows, r.options.cols);
-    println!("  frames       {} fitted, {} carried, {} skipped of {}", t.fitted, t.carried, t.skipped, t.frames);
-    println!("  LM steps     {:.1} per frame; inner-vertex inliers {:.1}%", t.mean_iterations, 100.0 * t.mean_inlier_share);
+    println!(
+        "drape capture: {} ({} layout), grid {}x{}",
+        r.sequence.display(),
+        r.layout,
+        r.options.rows,
+        r.options.cols
+    );
+    println!(
+        "  frames       {} fitted, {} carried, {} skipped of {}",
+        t.fitted, t.carried, t.skipped, t.frames
+    );
+    println!(
+        "  LM steps     {:.1} per frame; inner-vertex inliers {:.1}%",
+        t.mean_iterations,
+        100.0 * t.mean_inlier_share
+    );
     let m = &t.mean_times;
     println!(
         "  ms per frame {:.2} total = read {:.2} + boundary {:.2} + closest {:.2} + assembly {:.2} + factorization {:.2} + write {:.2}",
         ms(m.total), ms(m.read), ms(m.boundary), ms(m.closest_points), ms(m.assembly), ms(m.factorization), ms(m.write)
     );
-    println!("  wall         {:.2} s ({:.1} frames/s, reading overlapped with fitting)", t.wall_seconds, t.frames as f64 / t.wall_seconds.max(1e-9));
-    println!("  output       {} and {}", args.output.join("frames").display(), args.output.join("report.json").display());
+    println!(
+        "  wall         {:.2} s ({:.1} frames/s, reading overlapped with fitting)",
+        t.wall_seconds,
+        t.frames as f64 / t.wall_seconds.max(1e-9)
+    );
+    println!(
+        "  output       {} and {}",
+        args.output.join("frames").display(),
+        args.output.join("report.json").display()
+    );
 }

@@ -44,6 +44,11 @@ pub fn run(args: Args) -> Result<()> {
         out.as_os_str(),
     ])?;
     crate::capture::run(wrap.capture)?;
-    crate::evaluate::run(crate::evaluate::Args { sequence: seq, output: out, threshold: 0.005, json: None })?;
+    crate::evaluate::run(crate::evaluate::Args {
+        sequence: seq,
+        output: out,
+        threshold: 0.005,
+        json: None,
+    })?;
     Ok(())
 }

@@ -21,7 +21,9 @@ pub struct Args {
 
 /// Scores and prints.
 pub fn run(args: Args) -> Result<EvalReport> {
-    let opts = EvalOptions { completeness_threshold: args.threshold };
+    let opts = EvalOptions {
+        completeness_threshold: args.threshold,
+    };
     let report = eval::evaluate(&args.sequence, &args.output, &opts)?;
     print!("{}", report.summary_text());
     if let Some(path) = &args.json {

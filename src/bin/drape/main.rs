@@ -9,7 +9,11 @@ mod synth;
 use clap::{Parser, Subcommand};
 
 #[derive(Parser)]
-#[command(name = "drape", version, about = "Capture the time-varying 3D shape of a deforming sheet from range images or point clouds")]
+#[command(
+    name = "drape",
+    version,
+    about = "Capture the time-varying 3D shape of a deforming sheet from range images or point clouds"
+)]
 struct Cli {
     #[command(subcommand)]
     command: Command,

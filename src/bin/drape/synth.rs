@@ -48,6 +48,11 @@ pub fn run(args: Args) -> Result<()> {
     opts.validate()?;
     let seq = synth::generate(args.kind, &opts)?;
     synth::write(&seq, &args.sequence)?;
-    println!("wrote {} frames of '{}' to {}", opts.frames, args.kind.name(), args.sequence.display());
+    println!(
+        "wrote {} frames of '{}' to {}",
+        opts.frames,
+        args.kind.name(),
+        args.sequence.display()
+    );
     Ok(())
 }
