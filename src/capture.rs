@@ -3,6 +3,7 @@
 //! boundary detection overlap the fit.
 
 use crate::error::{DrapeError, Result};
+use crate::frame::Frame;
 use crate::fit::problem::StageTimes;
 use crate::fit::{CaptureOptions, FrameResult, FrameStatus, FrameSummary, Tracker};
 use crate::io::sequence::{LoadedFrame, ReadOptions, Sequence};
@@ -12,8 +13,15 @@ use std::time::Instant;
 
 /// Receives every finished frame, in order (writers as sinks).
 pub trait FrameSink {
-    /// Handles one frame's result; an error stops the capture.
-    fn write_frame(&mut self, result: &FrameResult) -> Result<()>;
+    /// Handles one frame's result and, when the frame could be read, its data; an error stops
+    /// the capture.
+    fn write_frame(&mut self, result: &FrameResult, frame: Option<&Frame>) -> Result<()>;
+
+    /// Called once after the last frame with the complete report (for outputs that need the
+    /// whole sequence, such as an animation file).
+    fn finish(&mut self, _report: &CaptureReport) -> Result<()> {
+        Ok(())
+    }
 }
 
 /// Writes `DIR/NNNNNN.obj` for every frame with a mesh (fitted or carried).
@@ -38,7 +46,7 @@ impl ObjWriter {
 }
 
 impl FrameSink for ObjWriter {
-    fn write_frame(&mut self, result: &FrameResult) -> Result<()> {
+    fn write_frame(&mut self, result: &FrameResult, _frame: Option<&Frame>) -> Result<()> {
         match &result.grid {
             Some(grid) => {
                 crate::io::obj::write_grid(&Self::path(&self.dir, result.summary.index), grid)
@@ -87,6 +95,9 @@ pub struct CaptureReport {
     pub options: CaptureOptions,
     /// Reading options: depth scale (units per metre), pixel stride, mask use, jump ratio.
     pub read: ReadSettings,
+    /// The sheet's developed size `[width, height]` measured on the first fitted frame (data
+    /// units): the rest lengths are `width/(C-1)` along rows, `height/(R-1)` along columns.
+    pub developed_size: Option<[f64; 2]>,
     /// Totals.
     pub totals: Totals,
     /// One entry per input frame, in order.
@@ -139,6 +150,7 @@ pub fn run(
         error: None,
         options,
         read: ReadSettings::from(&seq.options),
+        developed_size: None,
         totals: Totals {
             frames: seq.len(),
             ..Default::default()
@@ -160,6 +172,7 @@ pub fn run(
         });
         for (k, loaded) in rx {
             let name = &seq.frames[k].name;
+            let mut data = None;
             let result = match loaded {
                 Ok(l) => {
                     let times = StageTimes {
@@ -167,7 +180,7 @@ pub fn run(
                         boundary: l.boundary_seconds,
                         ..Default::default()
                     };
-                    match tracker.track(k, name, &l.frame, times) {
+                    let r = match tracker.track(k, name, &l.frame, times) {
                         Ok(r) => r,
                         Err(e @ (DrapeError::Unusable { .. } | DrapeError::Solver(_))) => {
                             let mut r = tracker.carry(k, name, e.to_string(), times);
@@ -175,7 +188,9 @@ pub fn run(
                             r
                         }
                         Err(e) => return Err(e),
-                    }
+                    };
+                    data = Some(l.frame);
+                    r
                 }
                 Err(DrapeError::Unusable { message, .. }) => {
                     tracker.carry(k, name, message, StageTimes::default())
@@ -184,7 +199,7 @@ pub fn run(
             };
             let t = Instant::now();
             for sink in sinks.iter_mut() {
-                sink.write_frame(&result)?;
+                sink.write_frame(&result, data.as_ref())?;
             }
             let mut summary = result.summary;
             summary.times.write = t.elapsed().as_secs_f64();
@@ -195,10 +210,17 @@ pub fn run(
         }
         Ok(())
     });
+    report.developed_size = tracker.developed_size();
     report.totals = totals(&report.frames, seq.len(), start.elapsed().as_secs_f64());
     match outcome {
         Ok(()) if report.frames.len() == seq.len() => {
             report.complete = true;
+            for sink in sinks.iter_mut() {
+                if let Err(e) = sink.finish(&report) {
+                    report.complete = false;
+                    return Err(fail(report, e));
+                }
+            }
             Ok(report)
         }
         Ok(()) => {

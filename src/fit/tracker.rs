@@ -32,6 +32,7 @@ struct Tracked {
     grid: Grid,
     edges: Vec<(usize, usize)>,
     rest: Vec<f64>,
+    size: [f64; 2],
     spacing: f64,
 }
 
@@ -73,6 +74,12 @@ impl Tracker {
         self.state
             .as_ref()
             .map(|s| (s.edges.as_slice(), s.rest.as_slice()))
+    }
+
+    /// The sheet's developed size `[width, height]` (along the grid's columns and rows, data
+    /// units) measured on the first frame, from which the rest lengths were set.
+    pub fn developed_size(&self) -> Option<[f64; 2]> {
+        self.state.as_ref().map(|s| s.size)
     }
 
     /// Forgets the sequence state: the next frame initialises again.
@@ -154,6 +161,7 @@ impl Tracker {
                     grid: placement.grid.clone(),
                     edges: fitted.edges(),
                     rest,
+                    size,
                     spacing,
                 };
                 (x, None, tracked)
