@@ -8,7 +8,9 @@
 //!    2000 points to their nearest other point (a kd-tree over all points). The cell size of the
 //!    occupancy grid is twice that spacing, so a regularly sampled surface leaves no empty cell.
 //! 3. Rasterise the projected points into the grid. Points far outside the bulk of the cloud
-//!    (beyond one cloud extent past the 1st and 99th percentiles, per axis) are outliers.
+//!    (beyond one cloud extent past the 1st and 99th percentiles, per axis) are outliers. This
+//!    bounds the grid's size whatever the outliers; it would only cut into the sheet if 98% of
+//!    the points were packed into a small part of it.
 //! 4. Keep the 8-connected component of occupied cells holding the most points; the points of
 //!    every other component, and the outliers, are dropped from the frame (`keep == false`).
 //! 5. Flood-fill the cells that are not kept from the grid's border (4-connectivity): that is the
@@ -378,5 +380,13 @@ mod tests {
         with_nan.push([0.0, 1.0, f64::INFINITY]);
         let seg = cloud_segmentation(&with_nan);
         assert!(!seg.keep[20] && !seg.keep[21]);
+        // Many copies of one point next to a small sheet.
+        let mut piled: Vec<[f64; 3]> = (0..100)
+            .map(|i| [(i % 10) as f64, (i / 10) as f64, 0.0])
+            .collect();
+        piled.extend(std::iter::repeat_n([4.0, 4.0, 0.0], 300));
+        let seg = cloud_segmentation(&piled);
+        assert!(seg.keep.iter().all(|&k| k));
+        assert!(!seg.boundary[300] && seg.boundary[0]);
     }
 }

@@ -24,8 +24,9 @@
 //!    `u % stride == 0 && v % stride == 0`. Pixel (u, v) of raw depth d becomes
 //!    `Intrinsics::back_project(u, v, d / depth_scale)`, in metres.
 //!
-//! The work is a few passes over flat arrays padded by one pixel (no per-pixel allocation); a
-//! 640x480 frame takes a couple of milliseconds.
+//! Components are built from horizontal runs of pixels joined across rows by a union-find over
+//! runs, which gives the same regions as flood fills; with a few passes over flat arrays and no
+//! per-pixel allocation, a 640x480 frame takes 1 to 2 ms.
 
 use crate::frame::Frame;
 use crate::io::depth::DepthImage;
@@ -60,17 +61,15 @@ pub fn range_frame(
 ) -> RangeSegmentation {
     let (w, h) = (depth.width, depth.height);
     let pw = w + 2;
-    let n = pw * (h + 2);
     let mut out = RangeSegmentation::default();
     if w == 0 || h == 0 {
         return out;
     }
 
-    // 1. Candidates, as raw depth in a padded image (0 = not a candidate).
+    // 1. Candidates, as raw depth (0 = not a candidate), shape (h, w).
     let max_raw = max_raw_depth(opts);
-    let mut z = vec![0u16; n];
-    for v in 0..h {
-        let dst = &mut z[(v + 1) * pw + 1..(v + 1) * pw + 1 + w];
+    let mut z = vec![0u16; w * h];
+    for (v, dst) in z.chunks_exact_mut(w).enumerate() {
         let src = depth.data.get(v * w..).unwrap_or(&[]);
         let src = &src[..src.len().min(w)];
         match mask {
@@ -87,87 +86,134 @@ pub fn range_frame(
         }
     }
 
-    // 2. Depth-continuous 4-connected components.
+    // 2. Depth-continuous 4-connected components, as horizontal runs joined across rows.
     let jump = opts.jump_ratio as f32;
-    let mut labels = vec![0u32; n];
-    let mut uf = label_components(
-        pw,
-        &mut labels,
-        |p| z[p] > 0,
-        |p, q| {
-            let (a, b) = (z[p], z[q]);
-            (a.abs_diff(b) as f32) <= jump * a.min(b) as f32
+    let cont = |a: u16, b: u16| (a.abs_diff(b) as f32) <= jump * a.min(b) as f32;
+    let mut code = vec![0u8; w];
+    let candidates = Runs::build(
+        h,
+        |v, spans| {
+            run_codes(&z[v * w..(v + 1) * w], &mut code, jump);
+            let mut u = skip(&code, 0, 0);
+            while u < w {
+                let start = u;
+                u = skip(&code, u + 1, 2);
+                spans.push((start as u32, u as u32));
+                u = skip(&code, u, 0);
+            }
+        },
+        |v, x0, x1| {
+            let (above, row) = (&z[(v - 1) * w..v * w], &z[v * w..(v + 1) * w]);
+            above[x0..x1]
+                .iter()
+                .zip(&row[x0..x1])
+                .any(|(&a, &b)| cont(a, b))
         },
     );
-    let sizes = uf.root_sizes();
-    out.candidate_pixels = sizes.iter().sum::<u32>() as usize;
+    let sizes = candidates.root_sizes();
+    out.candidate_pixels = sizes.iter().sum();
     if out.candidate_pixels == 0 {
         return out;
     }
 
-    // 3. Choose the surface component (a root label).
-    let largest = (1..sizes.len()).max_by_key(|&r| sizes[r]).unwrap_or(1);
+    // 3. Choose the surface component (a root run).
+    let largest = (0..sizes.len()).max_by_key(|&r| sizes[r]).unwrap_or(0);
     let chosen = match mask {
         Some(_) => largest,
-        None => nearest_big_component(&z, &labels, &uf.parent, &sizes).unwrap_or(largest),
-    } as u32;
+        None => nearest_big_component(&z, w, &candidates, &sizes).unwrap_or(largest),
+    };
 
-    // 4. Surface with speckle removal: 3x3 counts from column sums.
-    let raw_surface: Vec<u8> = labels
-        .iter()
-        .map(|&l| (l != 0 && uf.parent[l as usize] == chosen) as u8)
-        .collect();
-    let mut surface = vec![0u8; n];
+    // 4. Surface, padded by one pixel, with speckle removal (3x3 counts from column sums).
+    let mut raw = vec![0u8; pw * (h + 2)];
+    for (v, r, (s, e)) in candidates.iter() {
+        if r == chosen {
+            raw[(v + 1) * pw + 1 + s..(v + 1) * pw + 1 + e].fill(1);
+        }
+    }
+    let mut surface = vec![0u8; pw * (h + 2)];
     let mut column = vec![0u8; pw];
     for v in 1..=h {
         let (above, row, below) = (
-            &raw_surface[(v - 1) * pw..v * pw],
-            &raw_surface[v * pw..(v + 1) * pw],
-            &raw_surface[(v + 1) * pw..(v + 2) * pw],
+            &raw[(v - 1) * pw..v * pw],
+            &raw[v * pw..(v + 1) * pw],
+            &raw[(v + 1) * pw..(v + 2) * pw],
         );
         for (((c, &a), &b), &d) in column.iter_mut().zip(above).zip(row).zip(below) {
-            *c = a + b + d;
+            *c = a.wrapping_add(b).wrapping_add(d);
         }
         let dst = &mut surface[v * pw + 1..(v + 1) * pw - 1];
-        for (x, d) in dst.iter_mut().enumerate() {
-            let count = column[x] + column[x + 1] + column[x + 2];
-            *d = row[x + 1] & (count >= 3) as u8;
+        for (((d, &l), (&c, &r)), &centre) in dst
+            .iter_mut()
+            .zip(&column)
+            .zip(column[1..].iter().zip(&column[2..]))
+            .zip(&row[1..])
+        {
+            *d = centre & (l.wrapping_add(c).wrapping_add(r) >= 3) as u8;
         }
     }
-    drop(raw_surface);
+    drop(raw);
 
-    // 5. Outside region: non-surface pixels 4-connected to the padding ring, which is all
-    // non-surface and connected, so its component is the one of pixel 0.
-    uf = label_components(pw, &mut labels, |p| surface[p] == 0, |_, _| true);
-    let outside_root = uf.parent[labels[0] as usize];
-    let outside = |q: usize| labels[q] != 0 && uf.parent[labels[q] as usize] == outside_root;
+    // 5. Outside region: runs of non-surface pixels of the padded image, 4-connected to the
+    // padding ring (one run per padding row, joined to every row through the padding columns).
+    let non_surface = Runs::build(
+        h + 2,
+        |v, spans| {
+            let row = &surface[v * pw..(v + 1) * pw];
+            let mut u = skip(row, 0, 1);
+            while u < pw {
+                let start = u;
+                u = skip(row, u, 0);
+                spans.push((start as u32, u as u32));
+                u = skip(row, u, 1);
+            }
+        },
+        |_, _, _| true,
+    );
+    let mut outside = vec![0u8; pw * (h + 2)];
+    let outside_root = non_surface.iter().next().map(|(_, r, _)| r);
+    for (v, r, (s, e)) in non_surface.iter() {
+        if Some(r) == outside_root {
+            outside[v * pw + s..v * pw + e].fill(1);
+        }
+    }
 
-    // 6. Points.
+    // 6. Points. Boundary flags are computed a row at a time (branch-free), then the rare
+    // boundary pixels and the strided interior pixels are collected.
     let stride = opts.stride.max(1);
-    out.surface_pixels = surface.iter().filter(|&&s| s != 0).count();
+    out.surface_pixels = surface.iter().map(|&s| s as usize).sum();
     out.frame
         .interior
         .reserve(out.surface_pixels / (stride * stride) + w + h);
+    let mut flags = vec![0u8; w];
+    let scale = opts.depth_scale;
     for v in 0..h {
-        let row = (v + 1) * pw + 1;
-        for (u, _) in surface[row..row + w]
-            .iter()
-            .enumerate()
-            .filter(|(_, &s)| s != 0)
-        {
-            let p = row + u;
-            let on_border = u == 0 || v == 0 || u + 1 == w || v + 1 == h;
-            let is_boundary = !on_border
-                && (outside(p - 1) || outside(p + 1) || outside(p - pw) || outside(p + pw));
-            if !is_boundary && (u % stride != 0 || v % stride != 0) {
-                continue;
-            }
-            let point = k.back_project(u as f64, v as f64, z[p] as f64 / opts.depth_scale);
-            if is_boundary {
-                out.frame.boundary.push(point);
-                out.boundary_pixels.push([u as u32, v as u32]);
-            } else {
-                out.frame.interior.push(point);
+        let row = (v + 1) * pw;
+        let s = &surface[row + 1..row + 1 + w];
+        flags.fill(0);
+        if v > 0 && v + 1 < h {
+            let rows = &outside[row - pw..row + 2 * pw];
+            boundary_flags(
+                &mut flags,
+                s,
+                &rows[..pw],
+                &rows[pw..2 * pw],
+                &rows[2 * pw..],
+            );
+        }
+        let zrow = &z[v * w..(v + 1) * w];
+        for (u, _) in flags.iter().enumerate().filter(|(_, &f)| f != 0) {
+            let point = k.back_project(u as f64, v as f64, zrow[u] as f64 / scale);
+            out.frame.boundary.push(point);
+            out.boundary_pixels.push([u as u32, v as u32]);
+        }
+        if v % stride != 0 {
+            continue;
+        }
+        for u in (0..w).step_by(stride) {
+            if s[u] != 0 && flags[u] == 0 {
+                out.frame
+                    .interior
+                    .push(k.back_project(u as f64, v as f64, zrow[u] as f64 / scale));
             }
         }
     }
@@ -189,14 +235,59 @@ fn max_raw_depth(opts: &ReadOptions) -> u16 {
     }
 }
 
-/// Union-find over provisional labels; label 0 is the background. A parent always has a smaller
-/// label than its child, so one ordered pass flattens the forest.
-struct UnionFind {
+/// Horizontal runs of pixels, row by row, joined into 4-connected components by a union-find
+/// over runs. A run's parent always has a smaller index, so one ordered pass flattens the forest.
+struct Runs {
+    /// Columns `[start, end)` of each run; rows in order.
+    span: Vec<(u32, u32)>,
+    /// Row of each run.
+    row: Vec<u32>,
+    /// Root run of each run's component (after `build`).
     parent: Vec<u32>,
-    count: Vec<u32>,
 }
 
-impl UnionFind {
+impl Runs {
+    /// `row_runs(v, spans)` appends the runs of row `v` (ascending, disjoint); `joined(v, x0, x1)`
+    /// says whether rows `v - 1` and `v` connect somewhere in columns `[x0, x1)`, where a run of
+    /// each row overlaps.
+    fn build(
+        rows: usize,
+        mut row_runs: impl FnMut(usize, &mut Vec<(u32, u32)>),
+        joined: impl Fn(usize, usize, usize) -> bool,
+    ) -> Runs {
+        let mut runs = Runs {
+            span: Vec::new(),
+            row: Vec::new(),
+            parent: Vec::new(),
+        };
+        let mut previous = 0..0;
+        for v in 0..rows {
+            let first = runs.span.len();
+            row_runs(v, &mut runs.span);
+            let current = first..runs.span.len();
+            runs.row.resize(current.end, v as u32);
+            runs.parent.extend(current.clone().map(|i| i as u32));
+            let (mut i, mut j) = (previous.start, current.start);
+            while i < previous.end && j < current.end {
+                let ((sa, ea), (sb, eb)) = (runs.span[i], runs.span[j]);
+                let (x0, x1) = (sa.max(sb), ea.min(eb));
+                if x0 < x1 && joined(v, x0 as usize, x1 as usize) {
+                    runs.union(i as u32, j as u32);
+                }
+                if ea <= eb {
+                    i += 1;
+                } else {
+                    j += 1;
+                }
+            }
+            previous = current;
+        }
+        for i in 0..runs.parent.len() {
+            runs.parent[i] = runs.parent[runs.parent[i] as usize];
+        }
+        runs
+    }
+
     fn find(&mut self, mut a: u32) -> u32 {
         while self.parent[a as usize] != a {
             let grand = self.parent[self.parent[a as usize] as usize];
@@ -208,143 +299,133 @@ impl UnionFind {
 
     fn union(&mut self, a: u32, b: u32) {
         let (ra, rb) = (self.find(a), self.find(b));
-        let (lo, hi) = if ra < rb { (ra, rb) } else { (rb, ra) };
-        self.parent[hi as usize] = lo;
+        self.parent[ra.max(rb) as usize] = ra.min(rb);
     }
 
-    /// Points every label straight at its root.
-    fn flatten(&mut self) {
-        for l in 0..self.parent.len() {
-            self.parent[l] = self.parent[self.parent[l] as usize];
-        }
+    /// `(row, root, (start, end))` of every run, columns as `usize`.
+    fn iter(&self) -> impl Iterator<Item = (usize, usize, (usize, usize))> + '_ {
+        let rows = self.row.iter().zip(&self.parent).zip(&self.span);
+        rows.map(|((&v, &r), &(s, e))| (v as usize, r as usize, (s as usize, e as usize)))
     }
 
-    /// Pixels per root label (0 for labels that are not roots); call after `flatten`.
-    fn root_sizes(&self) -> Vec<u32> {
-        let mut sizes = vec![0u32; self.parent.len()];
-        for (l, &c) in self.count.iter().enumerate().skip(1) {
-            sizes[self.parent[l] as usize] += c;
+    /// Pixels per root run (0 for runs that are not roots).
+    fn root_sizes(&self) -> Vec<usize> {
+        let mut sizes = vec![0usize; self.span.len()];
+        for (_, r, (s, e)) in self.iter() {
+            sizes[r] += e - s;
         }
         sizes
     }
 }
 
-/// Two-pass 4-connected labelling of the padded image (row length `pw`, `labels.len()` pixels):
-/// foreground pixels are those with `fg(p)`, and a foreground pixel joins its left or upper
-/// foreground neighbour `q` when `join(p, q)`. Writes provisional labels (0 = background) and
-/// returns the flattened union-find: `parent[labels[p]]` is the component's root label.
-fn label_components(
-    pw: usize,
-    labels: &mut [u32],
-    fg: impl Fn(usize) -> bool,
-    join: impl Fn(usize, usize) -> bool,
-) -> UnionFind {
-    let mut uf = UnionFind {
-        parent: vec![0],
-        count: vec![0],
-    };
-    for p in 0..labels.len() {
-        if !fg(p) {
-            labels[p] = 0;
-            continue;
-        }
-        let left = if p % pw != 0 && labels[p - 1] != 0 && join(p, p - 1) {
-            labels[p - 1]
-        } else {
-            0
-        };
-        let up = if p >= pw && labels[p - pw] != 0 && join(p, p - pw) {
-            labels[p - pw]
-        } else {
-            0
-        };
-        let l = match (left, up) {
-            (0, 0) => {
-                let l = uf.parent.len() as u32;
-                uf.parent.push(l);
-                uf.count.push(0);
-                l
-            }
-            (a, 0) | (0, a) => a,
-            (a, b) => {
-                if a != b {
-                    uf.union(a, b);
-                }
-                a
-            }
-        };
-        labels[p] = l;
-        uf.count[l as usize] += 1;
+/// Boundary flags of one image row that is neither the first nor the last: `flags[u]` = 1 when
+/// pixel u is a surface pixel, not in the first or last column, with a 4-neighbour in the
+/// outside region. `surface` and `flags` have the row's width w; `above`, `row` and `below` are
+/// the padded outside flags (width w + 2) of the rows around and of the pixel.
+fn boundary_flags(flags: &mut [u8], surface: &[u8], above: &[u8], row: &[u8], below: &[u8]) {
+    let w = flags.len();
+    if w < 3 || surface.len() < w || [above, row, below].iter().any(|r| r.len() < w + 2) {
+        return;
     }
-    uf.flatten();
-    uf
+    let centre = flags[1..w - 1].iter_mut().zip(&surface[1..w - 1]);
+    let sides = row[1..].iter().zip(&row[3..]);
+    let vertical = above[2..].iter().zip(&below[2..]);
+    for (((f, &c), (&l, &r)), (&a, &b)) in centre.zip(sides).zip(vertical) {
+        *f = c & ((l | r | a | b) != 0) as u8;
+    }
 }
 
-/// Among components holding at least 5% of the candidates, the one of smallest median depth
-/// (exact, from two 256-bin histogram passes). `sizes` is indexed by root label.
-fn nearest_big_component(
-    z: &[u16],
-    labels: &[u32],
-    parent: &[u32],
-    sizes: &[u32],
-) -> Option<usize> {
-    let total: u64 = sizes.iter().map(|&s| s as u64).sum();
-    let min_size = ((MIN_COMPONENT_SHARE * total as f64).ceil() as u32).max(1);
-    let big: Vec<usize> = (1..sizes.len()).filter(|&r| sizes[r] >= min_size).collect();
-    if big.len() <= 1 {
-        return big.first().copied();
+/// Run codes of one row of candidate depths: `code[u]` = 0 when pixel u is not a candidate, 1
+/// when it starts a run, 2 when it continues the run of its left neighbour (depths continuous).
+/// A separate function over plain slices, so that the loop vectorises.
+fn run_codes(row: &[u16], code: &mut [u8], jump: f32) {
+    if let (Some(c), Some(&d)) = (code.first_mut(), row.first()) {
+        *c = (d != 0) as u8;
     }
-    let mut slot = vec![u8::MAX; sizes.len()];
-    for (s, &r) in big.iter().enumerate() {
-        slot[r] = s as u8;
+    for ((c, &a), &b) in code.iter_mut().skip(1).zip(row).zip(row.iter().skip(1)) {
+        let continuous = (a.abs_diff(b) as f32) <= jump * a.min(b) as f32;
+        *c = (b != 0) as u8 * (1 + continuous as u8);
     }
-    let slot_of = |p: usize| -> Option<usize> {
-        let l = *labels.get(p)? as usize;
-        let s = *slot.get(*parent.get(l)? as usize)?;
-        (l != 0 && s != u8::MAX).then_some(s as usize)
-    };
-    // Coarse pass on the high byte, then a fine pass inside each component's median bucket.
-    let mut coarse = vec![0u32; big.len() * 256];
-    for (p, &d) in z.iter().enumerate() {
-        if let Some(s) = slot_of(p) {
-            coarse[s * 256 + (d >> 8) as usize] += 1;
+}
+
+/// First index from `u` on where `buf` differs from `byte` (or `buf.len()`), 8 bytes at a time.
+fn skip(buf: &[u8], mut u: usize, byte: u8) -> usize {
+    let word = u64::from_ne_bytes([byte; 8]);
+    while let Some(chunk) = buf.get(u..u + 8) {
+        let mut bytes = [0u8; 8];
+        bytes.copy_from_slice(chunk);
+        if u64::from_ne_bytes(bytes) != word {
+            break;
         }
+        u += 8;
     }
-    let rank = |s: usize| sizes[big[s]] / 2;
-    let mut bucket = vec![(0usize, 0u32); big.len()];
-    for (s, b) in bucket.iter_mut().enumerate() {
-        let mut seen = 0;
-        for (i, &c) in coarse[s * 256..(s + 1) * 256].iter().enumerate() {
-            if seen + c > rank(s) {
-                *b = (i, seen);
-                break;
+    while buf.get(u) == Some(&byte) {
+        u += 1;
+    }
+    u
+}
+
+/// Among components holding at least 5% of the candidates, the one of smallest median depth.
+/// `sizes` is indexed by root run.
+fn nearest_big_component(z: &[u16], w: usize, runs: &Runs, sizes: &[usize]) -> Option<usize> {
+    let total: usize = sizes.iter().sum();
+    let min_size = ((MIN_COMPONENT_SHARE * total as f64).ceil() as usize).max(1);
+    let big = (0..sizes.len()).filter(|&r| sizes[r] >= min_size);
+    let medians = big.filter_map(|r| Some((median_depth(z, w, runs, r, sizes[r])?, r)));
+    medians.min().map(|(_, r)| r)
+}
+
+/// Exact median raw depth of the component of root run `root` (`size` pixels): a histogram of
+/// the high byte, then one of the low byte inside the median's bucket.
+fn median_depth(z: &[u16], w: usize, runs: &Runs, root: usize, size: usize) -> Option<u16> {
+    let spans = || runs.iter().filter(move |&(_, r, _)| r == root);
+    let mut lanes = [[0u32; 256]; 4];
+    for (v, _, (s, e)) in spans() {
+        count_bytes(&z[v * w + s..v * w + e], &mut lanes, |d| {
+            Some((d >> 8) as u8)
+        });
+    }
+    let (bucket, below) = rank_bucket(&lanes, size / 2)?;
+    let mut lanes = [[0u32; 256]; 4];
+    for (v, _, (s, e)) in spans() {
+        let in_bucket = |d: u16| (d >> 8 == bucket as u16).then_some(d as u8);
+        count_bytes(&z[v * w + s..v * w + e], &mut lanes, in_bucket);
+    }
+    let (low, _) = rank_bucket(&lanes, size / 2 - below)?;
+    Some(((bucket as u16) << 8) | low as u16)
+}
+
+/// Adds `key(d)` of every value to four interleaved byte histograms (so that runs of equal
+/// values do not serialise the counting); values whose key is `None` are skipped.
+fn count_bytes(values: &[u16], lanes: &mut [[u32; 256]; 4], key: impl Fn(u16) -> Option<u8>) {
+    let [l0, l1, l2, l3] = lanes;
+    let mut chunks = values.chunks_exact(4);
+    for c in &mut chunks {
+        for (lane, &d) in [&mut *l0, &mut *l1, &mut *l2, &mut *l3].into_iter().zip(c) {
+            if let Some(b) = key(d) {
+                lane[b as usize] += 1;
             }
-            seen += c;
         }
     }
-    let mut fine = vec![0u32; big.len() * 256];
-    for (p, &d) in z.iter().enumerate() {
-        if let Some(s) = slot_of(p) {
-            if (d >> 8) as usize == bucket[s].0 {
-                fine[s * 256 + (d & 255) as usize] += 1;
-            }
+    for &d in chunks.remainder() {
+        if let Some(b) = key(d) {
+            l0[b as usize] += 1;
         }
     }
-    let mut best: Option<(u32, usize)> = None;
-    for (s, &(b, below)) in bucket.iter().enumerate() {
-        let mut seen = below;
-        for (i, &c) in fine[s * 256..(s + 1) * 256].iter().enumerate() {
-            if seen + c > rank(s) {
-                let median = (b * 256 + i) as u32;
-                if best.is_none_or(|(m, _)| median < m) {
-                    best = Some((median, big[s]));
-                }
-                break;
-            }
-            seen += c;
+}
+
+/// The bin holding the value of rank `rank` (from 0) in the summed histograms, and the count
+/// of values in the bins before it.
+fn rank_bucket(lanes: &[[u32; 256]; 4], rank: usize) -> Option<(u8, usize)> {
+    let mut seen = 0usize;
+    for b in 0..256 {
+        let c: usize = lanes.iter().map(|l| l[b] as usize).sum();
+        if seen + c > rank {
+            return Some((b as u8, seen));
         }
+        seen += c;
     }
-    best.map(|(_, r)| r)
+    None
 }
 
 #[cfg(test)]
@@ -414,6 +495,14 @@ mod tests {
         Scene { depth, mask }
     }
 
+    /// Default options but every pixel kept (the default stride thins the interior).
+    fn full() -> ReadOptions {
+        ReadOptions {
+            stride: 1,
+            ..ReadOptions::default()
+        }
+    }
+
     fn camera() -> Intrinsics {
         Intrinsics {
             width: W,
@@ -467,14 +556,14 @@ mod tests {
     #[test]
     fn sheet_with_spilling_mask_and_flying_pixels() {
         let s = scene();
-        let seg = range_frame(&s.depth, Some(&s.mask), &camera(), &ReadOptions::default());
+        let seg = range_frame(&s.depth, Some(&s.mask), &camera(), &full());
         check_sheet(&seg);
     }
 
     #[test]
     fn without_mask_the_sheet_wins_over_the_wall() {
         let s = scene();
-        let seg = range_frame(&s.depth, None, &camera(), &ReadOptions::default());
+        let seg = range_frame(&s.depth, None, &camera(), &full());
         check_sheet(&seg);
     }
 
@@ -482,10 +571,10 @@ mod tests {
     fn stride_thins_the_interior_only() {
         let s = scene();
         let k = camera();
-        let all = range_frame(&s.depth, Some(&s.mask), &k, &ReadOptions::default());
+        let all = range_frame(&s.depth, Some(&s.mask), &k, &full());
         let opts = ReadOptions {
             stride: 3,
-            ..ReadOptions::default()
+            ..full()
         };
         let thin = range_frame(&s.depth, Some(&s.mask), &k, &opts);
         assert_eq!(thin.boundary_pixels, all.boundary_pixels);
@@ -513,7 +602,7 @@ mod tests {
         };
         let opts = ReadOptions {
             max_depth: Some(1.5),
-            ..ReadOptions::default()
+            ..full()
         };
         let seg = range_frame(&depth, None, &k, &opts);
         assert_eq!(seg.candidate_pixels, 30 * 30);
@@ -525,7 +614,7 @@ mod tests {
         assert_eq!(seg.boundary_pixels.len(), 29 + 29 + 28);
         let none = ReadOptions {
             max_depth: Some(0.5),
-            ..ReadOptions::default()
+            ..full()
         };
         assert!(range_frame(&depth, None, &k, &none).frame.is_empty());
     }
@@ -549,9 +638,9 @@ mod tests {
             cx: 9.5,
             cy: 9.5,
         };
-        let seg = range_frame(&depth, Some(&[1; 7]), &k, &ReadOptions::default());
+        let seg = range_frame(&depth, Some(&[1; 7]), &k, &full());
         assert!(seg.frame.is_empty());
-        let seg = range_frame(&depth, None, &k, &ReadOptions::default());
+        let seg = range_frame(&depth, None, &k, &full());
         assert_eq!(seg.surface_pixels, 100 + 1);
         assert!(!seg.boundary_pixels.contains(&[16, 10]));
         let short = DepthImage {
@@ -559,115 +648,8 @@ mod tests {
             height: 20,
             data: vec![500; 10],
         };
-        assert_eq!(
-            range_frame(&short, None, &k, &ReadOptions::default()).candidate_pixels,
-            10
-        );
+        assert_eq!(range_frame(&short, None, &k, &full()).candidate_pixels, 10);
         let empty = DepthImage::new(0, 0);
-        assert!(range_frame(&empty, None, &k, &ReadOptions::default())
-            .frame
-            .is_empty());
-    }
-}
-#[cfg(test)]
-mod scratch_timing {
-    use super::*;
-    #[test]
-    fn scratch_timing() {
-        let (w, h) = (640usize, 480usize);
-        let mut depth = DepthImage::new(w, h);
-        let mut mask = vec![0u8; w * h];
-        for v in 0..h {
-            for u in 0..w {
-                let inside = (120..520).contains(&u) && (90..390).contains(&v);
-                let hole = (300..340).contains(&u) && (220..260).contains(&v);
-                depth.data[v * w + u] = if inside && !hole {
-                    (1000 + u / 4 + v / 8) as u16
-                } else if hole {
-                    0
-                } else {
-                    2000
-                };
-                mask[v * w + u] = ((115..525).contains(&u) && (85..395).contains(&v)) as u8;
-            }
-        }
-        let k = Intrinsics {
-            width: w,
-            height: h,
-            fx: 525.0,
-            fy: 525.0,
-            cx: 319.5,
-            cy: 239.5,
-        };
-        for (name, m) in [("mask", Some(&mask[..])), ("no mask", None)] {
-            let mut t = Vec::new();
-            let mut n = 0;
-            for _ in 0..30 {
-                let s = std::time::Instant::now();
-                let seg = range_frame(&depth, m, &k, &ReadOptions::default());
-                t.push(s.elapsed().as_secs_f64() * 1e3);
-                n = seg.frame.len();
-            }
-            t.sort_by(f64::total_cmp);
-            eprintln!(
-                "{name}: median {:.2} ms, min {:.2} ms, {n} points",
-                t[15], t[0]
-            );
-        }
-        let dir = tempfile::tempdir().unwrap();
-        let p = dir.path().join("d.png");
-        depth.write(&p).unwrap();
-        let s = std::time::Instant::now();
-        for _ in 0..10 {
-            crate::io::depth::read_depth(&p, &k).unwrap();
-        }
-        eprintln!("read_depth {:.2} ms", s.elapsed().as_secs_f64() * 1e2);
-        // 300k-point cloud
-        let pts: Vec<[f64; 3]> = (0..300_000)
-            .map(|i| {
-                let (a, b) = ((i % 600) as f64 * 0.002, (i / 600) as f64 * 0.002);
-                [a, b, 0.1 * (a * 3.0).sin()]
-            })
-            .collect();
-        let pp = dir.path().join("c.ply");
-        crate::io::ply::write_cloud(&pp, &pts, None).unwrap();
-        let s = std::time::Instant::now();
-        for _ in 0..10 {
-            crate::io::ply::read_cloud(&pp).unwrap();
-        }
-        eprintln!(
-            "read_cloud 300k binary {:.2} ms",
-            s.elapsed().as_secs_f64() * 1e2
-        );
-        let s = std::time::Instant::now();
-        let seg = crate::boundary::cloud::cloud_segmentation(&pts);
-        eprintln!(
-            "cloud_segmentation 300k {:.2} ms, {} boundary",
-            s.elapsed().as_secs_f64() * 1e3,
-            seg.boundary.iter().filter(|&&b| b).count()
-        );
-        let s = std::time::Instant::now();
-        let _ = crate::geometry::plane::fit_plane_robust(&pts);
-        eprintln!(
-            "  of which fit_plane_robust {:.2} ms",
-            s.elapsed().as_secs_f64() * 1e3
-        );
-        let uv: Vec<[f64; 2]> = pts.iter().map(|p| [p[0], p[1]]).collect();
-        let s = std::time::Instant::now();
-        let _ = crate::boundary::cloud::median_spacing(&uv);
-        eprintln!(
-            "  of which median_spacing {:.2} ms",
-            s.elapsed().as_secs_f64() * 1e3
-        );
-        let small: Vec<_> = pts.iter().step_by(30).copied().collect();
-        crate::io::ply::write_cloud(&pp, &small, None).unwrap();
-        let s = std::time::Instant::now();
-        for _ in 0..10 {
-            crate::io::ply::read_cloud(&pp).unwrap();
-        }
-        eprintln!(
-            "read_cloud 10k binary {:.3} ms",
-            s.elapsed().as_secs_f64() * 1e2
-        );
+        assert!(range_frame(&empty, None, &k, &full()).frame.is_empty());
     }
 }

@@ -276,37 +276,54 @@ mod tests {
         assert!(write_cloud(&path, &PTS, Some(&[true])).is_err());
     }
 
+    /// A header for `n` vertices with the given property lines.
+    fn head(format: &str, n: usize, props: &[&str]) -> Vec<u8> {
+        let props: String = props.iter().map(|p| format!("property {p}\n")).collect();
+        format!("ply\nformat {format} 1.0\nelement vertex {n}\n{props}end_header\n").into_bytes()
+    }
+
     #[test]
     fn bad_files_are_errors() {
-        let missing_z = b"ply\nformat ascii 1.0\nelement vertex 1\nproperty float x\nproperty float y\nend_header\n1 2\n";
-        assert!(parse_cloud(missing_z).unwrap_err().contains("'z'"));
+        let mut missing_z = head("ascii", 1, &["float x", "float y"]);
+        missing_z.extend(b"1 2\n");
+        assert!(parse_cloud(&missing_z).unwrap_err().contains("'z'"));
+        let mut list_x = head("ascii", 1, &["list uchar float x", "float y", "float z"]);
+        list_x.extend(b"1 1 2 3\n");
+        assert!(parse_cloud(&list_x).unwrap_err().contains("list"));
         let no_vertex =
             b"ply\nformat ascii 1.0\nelement point 1\nproperty float x\nend_header\n1\n";
         assert!(parse_cloud(no_vertex).unwrap_err().contains("vertex"));
+        let xyz = ["float x", "float y", "float z"];
         // The ascii grammar refuses "nan" and "inf" tokens; binary files can hold them.
-        let ascii_nan = b"ply\nformat ascii 1.0\nelement vertex 2\nproperty float x\nproperty float y\nproperty float z\nend_header\n1 2 3\n1 nan 3\n";
-        assert!(parse_cloud(ascii_nan).is_err());
-        let mut nan = b"ply\nformat binary_little_endian 1.0\nelement vertex 2\nproperty float x\nproperty float y\nproperty double z\nend_header\n".to_vec();
-        for v in [1.0f32, 2.0, 1.0, f32::NAN] {
-            nan.extend(v.to_le_bytes());
-            if v != 2.0 {
-                continue;
-            }
+        let mut ascii_nan = head("ascii", 2, &xyz);
+        ascii_nan.extend(b"1 2 3\n1 nan 3\n");
+        assert!(parse_cloud(&ascii_nan).is_err());
+        let mut nan = head(
+            "binary_little_endian",
+            2,
+            &["float x", "float y", "double z"],
+        );
+        for (x, y) in [(1.0f32, 2.0f32), (1.0, f32::NAN)] {
+            nan.extend(x.to_le_bytes().into_iter().chain(y.to_le_bytes()));
             nan.extend(3.0f64.to_le_bytes());
         }
-        nan.extend(3.0f64.to_le_bytes());
         let err = parse_cloud(&nan).unwrap_err();
         assert!(
             err.contains("vertex 1") && err.contains("non-finite"),
             "{err}"
         );
-        let mut inf = b"ply\nformat binary_little_endian 1.0\nelement vertex 1\nproperty double x\nproperty double y\nproperty double z\nend_header\n".to_vec();
+        let mut inf = head(
+            "binary_big_endian",
+            1,
+            &["double x", "double y", "double z"],
+        );
         for v in [1.0f64, f64::INFINITY, 3.0] {
-            inf.extend(v.to_le_bytes());
+            inf.extend(v.to_be_bytes());
         }
         assert!(parse_cloud(&inf).unwrap_err().contains("vertex 0"));
-        let garbage = b"ply\nformat ascii 1.0\nelement vertex 1\nproperty float x\nproperty float y\nproperty float z\nend_header\n1 two 3\n";
-        assert!(parse_cloud(garbage).is_err());
+        let mut garbage = head("ascii", 1, &xyz);
+        garbage.extend(b"1 two 3\n");
+        assert!(parse_cloud(&garbage).is_err());
         assert!(parse_cloud(b"not a ply file").is_err());
         assert!(parse_cloud(b"").is_err());
         for format in ["ascii", "binary_little_endian"] {

@@ -180,13 +180,14 @@ impl Sequence {
         let kind = match options.layout {
             Layout::Range | Layout::Auto if depth_dir.is_dir() => LayoutKind::Range,
             Layout::Clouds | Layout::Auto if clouds_dir.is_dir() => LayoutKind::Clouds,
-            Layout::Range => return Err(seq_err(&depth_dir, "no depth/ folder of range images".into())),
-            Layout::Clouds => return Err(seq_err(&clouds_dir, "no clouds/ folder of PLY files".into())),
+            Layout::Range => return Err(seq_err(&depth_dir, "no folder of range images".into())),
+            Layout::Clouds => return Err(seq_err(&clouds_dir, "no folder of PLY clouds".into())),
             Layout::Auto => {
+                let expected = "expected depth/*.png with intrinsics.json, or clouds/*.ply";
                 return Err(seq_err(
                     root,
-                    "no sequence layout found: expected depth/*.png with intrinsics.json, or clouds/*.ply".into(),
-                ))
+                    format!("no sequence layout found: {expected}"),
+                ));
             }
         };
         let (dir, ext) = match kind {
@@ -229,11 +230,12 @@ impl Sequence {
                 Some(by_stem) => match by_stem.get(&name) {
                     Some(m) => Some(m.clone()),
                     None => {
+                        let why = "mask/ exists, so every depth image needs a mask of its stem";
                         return Err(DrapeError::format(
                             mask_dir.join(format!("{name}.png")),
                             Some(index),
-                            "mask missing for this frame (mask/ exists, so every depth image needs a mask of the same file stem)",
-                        ))
+                            format!("mask missing for this frame ({why})"),
+                        ));
                     }
                 },
             };
@@ -432,6 +434,14 @@ mod tests {
         d
     }
 
+    /// Default options but every pixel kept (the default stride thins the interior).
+    fn full() -> ReadOptions {
+        ReadOptions {
+            stride: 1,
+            ..ReadOptions::default()
+        }
+    }
+
     fn intrinsics() -> Intrinsics {
         Intrinsics {
             width: W,
@@ -459,7 +469,7 @@ mod tests {
     fn range_layout_in_natural_order_with_masks() {
         let dir = range_folder(&["frame10", "frame2", "frame1"]);
         fs::write(dir.path().join("depth").join("notes.txt"), "ignored").unwrap();
-        let seq = Sequence::open(dir.path(), ReadOptions::default()).unwrap();
+        let seq = Sequence::open(dir.path(), full()).unwrap();
         assert_eq!(seq.kind, LayoutKind::Range);
         assert_eq!(seq.len(), 3);
         let names: Vec<_> = seq.frames.iter().map(|f| f.name.as_str()).collect();
@@ -482,7 +492,7 @@ mod tests {
         for name in ["frame1", "frame10"] {
             write_mask(&mask_dir.join(format!("{name}.png")), W, H, &left_half).unwrap();
         }
-        match Sequence::open(dir.path(), ReadOptions::default()) {
+        match Sequence::open(dir.path(), full()) {
             Err(DrapeError::Format {
                 path,
                 frame: Some(1),
@@ -491,12 +501,12 @@ mod tests {
             other => panic!("expected a missing-mask error, got {other:?}"),
         }
         write_mask(&mask_dir.join("frame2.png"), W, H, &left_half).unwrap();
-        let seq = Sequence::open(dir.path(), ReadOptions::default()).unwrap();
+        let seq = Sequence::open(dir.path(), full()).unwrap();
         let f = seq.load(0).unwrap();
         assert_eq!(f.frame.len(), 15 * 20);
         let no_mask = ReadOptions {
             use_mask: false,
-            ..ReadOptions::default()
+            ..full()
         };
         assert_eq!(
             Sequence::open(dir.path(), no_mask)
@@ -516,7 +526,7 @@ mod tests {
             &left_half[..W * H / 2],
         )
         .unwrap();
-        let seq = Sequence::open(dir.path(), ReadOptions::default()).unwrap();
+        let seq = Sequence::open(dir.path(), full()).unwrap();
         assert!(matches!(
             seq.load(1),
             Err(DrapeError::Format { frame: Some(1), .. })
@@ -529,7 +539,7 @@ mod tests {
         let depth = dir.path().join("depth");
         DepthImage::new(W, H).write(&depth.join("b.png")).unwrap();
         fs::write(depth.join("c.png"), b"truncated").unwrap();
-        let seq = Sequence::open(dir.path(), ReadOptions::default()).unwrap();
+        let seq = Sequence::open(dir.path(), full()).unwrap();
         assert!(seq.load(0).is_ok());
         match seq.load(1) {
             Err(DrapeError::Unusable { frame: 1, path, .. }) => assert!(path.ends_with("b.png")),
@@ -570,7 +580,7 @@ mod tests {
         let mut with_outlier = pts.clone();
         with_outlier.push([5.0, 5.0, 0.5]);
         write_cloud(&clouds.join("f0.ply"), &with_outlier, None).unwrap();
-        let seq = Sequence::open(dir.path(), ReadOptions::default()).unwrap();
+        let seq = Sequence::open(dir.path(), full()).unwrap();
         assert_eq!(seq.kind, LayoutKind::Clouds);
         assert!(seq.intrinsics.is_none());
         let f0 = seq.load(0).unwrap();
@@ -598,21 +608,19 @@ mod tests {
         fs::create_dir(both.path().join("clouds")).unwrap();
         write_cloud(&both.path().join("clouds").join("x.ply"), &pts, None).unwrap();
         assert_eq!(
-            Sequence::open(both.path(), ReadOptions::default())
-                .unwrap()
-                .kind,
+            Sequence::open(both.path(), full()).unwrap().kind,
             LayoutKind::Range
         );
         let clouds_opt = ReadOptions {
             layout: Layout::Clouds,
-            ..ReadOptions::default()
+            ..full()
         };
         let seq = Sequence::open(both.path(), clouds_opt).unwrap();
         assert_eq!(seq.kind, LayoutKind::Clouds);
         assert!(seq.intrinsics.is_some());
         let range_opt = ReadOptions {
             layout: Layout::Range,
-            ..ReadOptions::default()
+            ..full()
         };
         assert!(Sequence::open(dir.path(), range_opt).is_err());
     }
@@ -622,19 +630,19 @@ mod tests {
         let dir = tempfile::tempdir().unwrap();
         let msg = |r: Result<Sequence>| r.unwrap_err().to_string();
         let missing = dir.path().join("nope");
-        assert!(msg(Sequence::open(&missing, ReadOptions::default())).contains("nope"));
-        let root_msg = msg(Sequence::open(dir.path(), ReadOptions::default()));
+        assert!(msg(Sequence::open(&missing, full())).contains("nope"));
+        let root_msg = msg(Sequence::open(dir.path(), full()));
         assert!(root_msg.contains(&*dir.path().to_string_lossy()) && root_msg.contains("layout"));
         fs::create_dir(dir.path().join("depth")).unwrap();
-        let empty = msg(Sequence::open(dir.path(), ReadOptions::default()));
+        let empty = msg(Sequence::open(dir.path(), full()));
         assert!(empty.contains("depth") && empty.contains(".png"), "{empty}");
         depth_frame()
             .write(&dir.path().join("depth").join("f.png"))
             .unwrap();
-        let no_k = msg(Sequence::open(dir.path(), ReadOptions::default()));
+        let no_k = msg(Sequence::open(dir.path(), full()));
         assert!(no_k.contains("intrinsics.json"), "{no_k}");
         fs::write(dir.path().join("intrinsics.json"), "{\"width\": 3}").unwrap();
-        let bad_k = msg(Sequence::open(dir.path(), ReadOptions::default()));
+        let bad_k = msg(Sequence::open(dir.path(), full()));
         assert!(bad_k.contains("intrinsics.json"), "{bad_k}");
     }
 

@@ -46,7 +46,7 @@ impl Default for LmOptions {
         LmOptions {
             max_iterations: 50,
             initial_damping: 1e-3,
-            cost_tolerance: 1e-6,
+            cost_tolerance: 1e-3,
             step_tolerance: 1e-5,
             gradient_tolerance: 1e-12,
         }
