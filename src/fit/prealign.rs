@@ -8,18 +8,26 @@ use crate::cost::{Correspondences, DataIndex};
 use crate::geometry::rigid::align;
 use crate::grid::vec3;
 
-/// Moves `x` (shape (R*C, 3)) rigidly onto the data; returns the ICP iterations done.
+/// Moves `x` (shape (R*C, 3)) rigidly onto the data; returns the largest distance a vertex
+/// moved, in data units.
 pub fn prealign(
     x: &mut [[f64; 3]],
     data: &DataIndex,
     corr: &mut Correspondences,
     boundary_weight: f64,
     spacing: f64,
-) -> usize {
+) -> f64 {
+    let start = x.to_vec();
+    let moved_most = |x: &[[f64; 3]]| {
+        x.iter()
+            .zip(&start)
+            .map(|(p, q)| vec3::dist(*p, *q))
+            .fold(0.0, f64::max)
+    };
     let mut src = Vec::with_capacity(x.len());
     let mut dst = Vec::with_capacity(x.len());
     let mut w = Vec::with_capacity(x.len());
-    for it in 0..20 {
+    for _ in 0..20 {
         corr.refresh(x, data);
         src.clear();
         dst.clear();
@@ -34,10 +42,10 @@ pub fn prealign(
             }
         }
         if src.len() < 3 {
-            return it;
+            break;
         }
         let Some(motion) = align(&src, &dst, &w) else {
-            return it;
+            break;
         };
         let mut moved = 0.0f64;
         for p in x.iter_mut() {
@@ -46,8 +54,8 @@ pub fn prealign(
             *p = q;
         }
         if moved < 1e-3 * spacing {
-            return it + 1;
+            break;
         }
     }
-    20
+    moved_most(x)
 }

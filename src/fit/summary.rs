@@ -28,6 +28,9 @@ pub struct FrameSummary {
     /// Why the frame was carried or skipped.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub reason: Option<String>,
+    /// Set when tracking was lost and the grid was placed anew on this frame: why.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub reinitialised: Option<String>,
     /// Data points used: non-boundary and boundary.
     pub points: [usize; 2],
     /// LM termination reason (fitted frames).

@@ -1,6 +1,16 @@
 //! The sequence tracker: initialises on the first usable frame, then fits every frame starting
-//! from the previous frame's result. Holds the per-sequence precomputation (sparsity pattern,
-//! symbolic Cholesky, rest lengths).
+//! from the previous frame's result (moved rigidly onto the new data first). Holds the
+//! per-sequence precomputation (sparsity pattern, symbolic Cholesky, rest lengths).
+//!
+//! **Tracking health.** Every fitted frame is checked: it is *lost* when fewer than 80% of the
+//! inner vertices or 60% of the border vertices have a corresponding data point, or when its RMS
+//! residual exceeds three times the median of the last 20 good frames (once 3 are known). After
+//! [`MAX_MISSED`] consecutive frames without usable data, the stale mesh is not trusted either.
+//! In both cases the grid is placed anew on the frame (plane fit and rectangle, as on the first
+//! frame) and fitted with the sequence's rest lengths; the frame's summary says so. A *jump*
+//! (the rigid pre-alignment moves a vertex more than [`JUMP_SPACINGS`] grid spacings) is fitted
+//! from the moved mesh without the temporal term, which would otherwise hold the mesh back
+//! towards where the sheet was (by lambda_t / (1 + lambda_t) of the jump).
 
 use super::init::{developed_size, place_grid, regular_rest_lengths};
 use super::options::CaptureOptions;
@@ -10,8 +20,15 @@ use crate::cost::{Correspondences, DataIndex};
 use crate::error::{DrapeError, Result};
 use crate::frame::Frame;
 use crate::grid::Grid;
-use crate::solver::lm::{Problem, Workspace};
+use crate::solver::lm::{Problem, Termination, Workspace};
+use std::collections::VecDeque;
 use std::time::Instant;
+
+/// Consecutive frames without usable data after which the tracker re-initialises.
+pub const MAX_MISSED: usize = 3;
+
+/// A rigid pre-alignment moving some vertex farther than this many grid spacings is a jump.
+pub const JUMP_SPACINGS: f64 = 5.0;
 
 /// The outcome of one frame.
 #[derive(Debug, Clone)]
@@ -26,14 +43,29 @@ pub struct FrameResult {
     pub summary: FrameSummary,
 }
 
-/// Sequence state after initialisation.
+/// What survives a re-initialisation: the sheet's size and rest lengths.
 #[derive(Debug, Clone)]
-struct Tracked {
-    grid: Grid,
+struct Sheet {
     edges: Vec<(usize, usize)>,
     rest: Vec<f64>,
     size: [f64; 2],
     spacing: f64,
+}
+
+/// One fit of a frame: positions, LM outcome, costs and correspondences at the end.
+struct Fit {
+    x: Vec<[f64; 3]>,
+    termination: Termination,
+    cost_before: Vec<(String, f64)>,
+    cost_after: Vec<(String, f64)>,
+    correspondences: Correspondences,
+}
+
+/// Work counters of one frame.
+#[derive(Default)]
+struct Work {
+    iterations: usize,
+    factorizations: usize,
 }
 
 /// Fits a grid to a sequence of frames, one at a time.
@@ -42,7 +74,10 @@ pub struct Tracker {
     options: CaptureOptions,
     workspace: Workspace,
     pattern: crate::solver::pattern::Pattern,
-    state: Option<Tracked>,
+    sheet: Option<Sheet>,
+    current: Option<Grid>,
+    missed: usize,
+    residuals: VecDeque<f64>,
 }
 
 impl Tracker {
@@ -55,7 +90,10 @@ impl Tracker {
             options,
             workspace,
             pattern,
-            state: None,
+            sheet: None,
+            current: None,
+            missed: 0,
+            residuals: VecDeque::new(),
         })
     }
 
@@ -66,12 +104,12 @@ impl Tracker {
 
     /// The last fitted grid, if any.
     pub fn current(&self) -> Option<&Grid> {
-        self.state.as_ref().map(|s| &s.grid)
+        self.current.as_ref()
     }
 
     /// Rest lengths per edge of `Grid::edges()`, once initialised.
     pub fn rest_lengths(&self) -> Option<(&[(usize, usize)], &[f64])> {
-        self.state
+        self.sheet
             .as_ref()
             .map(|s| (s.edges.as_slice(), s.rest.as_slice()))
     }
@@ -79,17 +117,20 @@ impl Tracker {
     /// The sheet's developed size `[width, height]` (along the grid's columns and rows, data
     /// units) measured on the first frame, from which the rest lengths were set.
     pub fn developed_size(&self) -> Option<[f64; 2]> {
-        self.state.as_ref().map(|s| s.size)
+        self.sheet.as_ref().map(|s| s.size)
     }
 
-    /// Forgets the sequence state: the next frame initialises again.
+    /// Forgets the sequence state: the next frame initialises again, rest lengths included.
     pub fn reset(&mut self) {
-        self.state = None;
+        self.sheet = None;
+        self.current = None;
+        self.missed = 0;
+        self.residuals.clear();
     }
 
     /// Fits frame `index` (file stem `name`). `times` carries the read and boundary times.
-    /// Fails only when the frame cannot be fitted at all (no plane, no area); the caller then
-    /// treats it as unusable.
+    /// Fails only when the frame cannot be fitted at all (too few points, no plane, no area);
+    /// the caller then carries the previous mesh with [`Tracker::carry`].
     pub fn track(
         &mut self,
         index: usize,
@@ -112,103 +153,88 @@ impl Tracker {
         }
         let t = Instant::now();
         let data = DataIndex::new(frame);
-        let index_seconds = t.elapsed().as_secs_f64();
-        let (rows, cols) = (self.options.rows, self.options.cols);
-        let mut iterations = 0;
-        let mut factorizations = 0;
-        let mut lm_factorization = 0.0;
-        let (mut x, previous, tracked) = match self.state.take() {
-            Some(s) => {
-                let mut x = s.grid.positions.clone();
+        times.closest_points += t.elapsed().as_secs_f64();
+        let mut work = Work::default();
+        let mut reinitialised = None;
+        let (fit, sheet) = match (self.sheet.clone(), self.current.clone()) {
+            (Some(sheet), Some(grid)) if self.missed < MAX_MISSED => {
+                let mut x = grid.positions.clone();
                 let t = Instant::now();
-                let mut corr = self.correspondences(s.spacing);
-                super::prealign::prealign(
+                let mut corr = self.correspondences(sheet.spacing);
+                let moved = super::prealign::prealign(
                     &mut x,
                     &data,
                     &mut corr,
                     self.options.weights.boundary,
-                    s.spacing,
+                    sheet.spacing,
                 );
                 times.closest_points += t.elapsed().as_secs_f64();
-                (x, Some(s.grid.positions.clone()), s)
-            }
-            None => {
-                let placement = place_grid(frame, rows, cols).map_err(|m| unusable(m))?;
-                let mut x = placement.grid.positions.clone();
-                let spacing = 0.5
-                    * (placement.rectangle.long / (cols - 1) as f64
-                        + placement.rectangle.short / (rows - 1) as f64);
-                // Stage A: fit without inextensibility to measure the developed size.
-                let cost = build_cost(rows, cols, &self.options.weights, None, None);
-                let corr = self.correspondences(spacing);
-                let mut problem = FrameProblem::new(cost, &data, corr, &self.pattern);
-                let s = self
-                    .workspace
-                    .minimize(&mut problem, &mut x, &self.options.lm, spacing);
-                iterations += s.iterations;
-                factorizations += s.factorizations;
-                lm_factorization += s.factorization_seconds;
-                times.closest_points += problem.closest_seconds;
-                times.assembly += problem.assembly_seconds;
-                let mut fitted = placement.grid.clone();
-                fitted.positions.clone_from(&x);
-                problem.evaluate(&x, None);
-                let inlier = problem.correspondences.vertex_inliers(rows * cols);
-                let size = developed_size(&fitted, &inlier);
-                let rest = regular_rest_lengths(&fitted, size);
-                let spacing = 0.5 * (size[0] / (cols - 1) as f64 + size[1] / (rows - 1) as f64);
-                let tracked = Tracked {
-                    grid: placement.grid.clone(),
-                    edges: fitted.edges(),
-                    rest,
-                    size,
-                    spacing,
+                // A jump: the temporal term would hold the mesh back towards where the sheet
+                // was, so this frame is fitted without it, from the rigidly moved mesh.
+                let previous = if moved > JUMP_SPACINGS * sheet.spacing {
+                    reinitialised = Some(format!(
+                        "jump of {moved:.3} ({:.1} grid spacings); temporal term dropped for this frame",
+                        moved / sheet.spacing
+                    ));
+                    None
+                } else {
+                    Some(grid.positions.as_slice())
                 };
-                (x, None, tracked)
+                let fit = self.fit(x, previous, &sheet, &data, &mut work, &mut times);
+                match self.lost(&fit) {
+                    None => (fit, sheet),
+                    Some(why) => {
+                        let x = place_grid(frame, self.options.rows, self.options.cols)
+                            .map_err(unusable)?
+                            .grid
+                            .positions;
+                        reinitialised = Some(format!("tracking lost ({why}); placed anew"));
+                        (
+                            self.fit(x, None, &sheet, &data, &mut work, &mut times),
+                            sheet,
+                        )
+                    }
+                }
+            }
+            (Some(sheet), _) => {
+                let x = place_grid(frame, self.options.rows, self.options.cols)
+                    .map_err(unusable)?
+                    .grid
+                    .positions;
+                reinitialised = Some(format!(
+                    "{} frames without usable data; placed anew",
+                    self.missed
+                ));
+                (
+                    self.fit(x, None, &sheet, &data, &mut work, &mut times),
+                    sheet,
+                )
+            }
+            (None, _) => {
+                let (x, sheet) = self
+                    .initialise(frame, &data, &mut work, &mut times)
+                    .map_err(unusable)?;
+                (
+                    self.fit(x, None, &sheet, &data, &mut work, &mut times),
+                    sheet,
+                )
             }
         };
-        let cost = build_cost(
-            rows,
-            cols,
-            &self.options.weights,
-            previous.as_deref(),
-            Some((&tracked.edges, &tracked.rest)),
-        );
-        let corr = self.correspondences(tracked.spacing);
-        let mut problem = FrameProblem::new(cost, &data, corr, &self.pattern);
-        problem.evaluate(&x, None);
-        let cost_before = problem.named_costs();
-        let s = self
-            .workspace
-            .minimize(&mut problem, &mut x, &self.options.lm, tracked.spacing);
-        iterations += s.iterations;
-        factorizations += s.factorizations;
-        lm_factorization += s.factorization_seconds;
-        problem.evaluate(&x, None);
-        let cost_after = problem.named_costs();
-        times.closest_points += problem.closest_seconds + index_seconds;
-        times.assembly += problem.assembly_seconds;
-        times.factorization += lm_factorization;
-        if x.iter().any(|p| p.iter().any(|v| !v.is_finite())) {
+        if fit.x.iter().any(|p| p.iter().any(|v| !v.is_finite())) {
             return Err(DrapeError::Solver(format!(
                 "frame {index}: the fit produced non-finite coordinates"
             )));
         }
+        let (rows, cols) = (self.options.rows, self.options.cols);
         let n = rows * cols;
-        let corr = &problem.correspondences;
+        let corr = &fit.correspondences;
         let inlier = corr.vertex_inliers(n);
         let distance = corr.vertex_distances(n);
-        let (mut sum, mut count) = (0.0, 0usize);
-        for (d, &k) in distance.iter().zip(&inlier) {
-            if k {
-                sum += d * d;
-                count += 1;
-            }
-        }
+        let rms_residual = rms_of_inliers(&distance, &inlier);
         let grid = Grid {
             rows,
             cols,
-            positions: x,
+            positions: fit.x.clone(),
         };
         times.total += start.elapsed().as_secs_f64();
         let summary = FrameSummary {
@@ -216,26 +242,26 @@ impl Tracker {
             name: name.to_string(),
             status: FrameStatus::Fitted,
             reason: None,
+            reinitialised,
             points: [frame.interior.len(), frame.boundary.len()],
-            termination: Some(s.termination),
-            iterations,
-            factorizations,
-            cost_before,
-            cost_after,
+            termination: Some(fit.termination),
+            iterations: work.iterations,
+            factorizations: work.factorizations,
+            cost_before: fit.cost_before,
+            cost_after: fit.cost_after,
             inlier_share: corr.global.inlier_share(),
             boundary_inlier_share: corr.boundary.inlier_share(),
             outlier_vertices: (0..n).filter(|&v| !inlier[v]).collect(),
-            rms_residual: if count > 0 {
-                (sum / count as f64).sqrt()
-            } else {
-                0.0
-            },
+            rms_residual,
             times,
         };
-        self.state = Some(Tracked {
-            grid: grid.clone(),
-            ..tracked
-        });
+        self.residuals.push_back(rms_residual);
+        if self.residuals.len() > 20 {
+            self.residuals.pop_front();
+        }
+        self.sheet = Some(sheet);
+        self.current = Some(grid.clone());
+        self.missed = 0;
         Ok(FrameResult {
             grid: Some(grid),
             inlier,
@@ -245,15 +271,16 @@ impl Tracker {
     }
 
     /// The result for a frame that could not be fitted: the previous mesh carried over, or
-    /// nothing when there is none yet.
+    /// nothing when there is none yet. Counts towards [`MAX_MISSED`].
     pub fn carry(
-        &self,
+        &mut self,
         index: usize,
         name: &str,
         reason: String,
         times: StageTimes,
     ) -> FrameResult {
-        let grid = self.current().cloned();
+        self.missed += 1;
+        let grid = self.current.clone();
         let status = if grid.is_some() {
             FrameStatus::Carried
         } else {
@@ -268,6 +295,7 @@ impl Tracker {
                 name: name.to_string(),
                 status,
                 reason: Some(reason),
+                reinitialised: None,
                 points: [0, 0],
                 termination: None,
                 iterations: 0,
@@ -283,6 +311,119 @@ impl Tracker {
         }
     }
 
+    /// First-frame placement and rest lengths (see [`super::init`]): stage A fits without
+    /// inextensibility to measure the developed size. Returns the start of the full fit.
+    fn initialise(
+        &mut self,
+        frame: &Frame,
+        data: &DataIndex,
+        work: &mut Work,
+        times: &mut StageTimes,
+    ) -> std::result::Result<(Vec<[f64; 3]>, Sheet), String> {
+        let (rows, cols) = (self.options.rows, self.options.cols);
+        let placement = place_grid(frame, rows, cols)?;
+        let mut x = placement.grid.positions.clone();
+        let spacing = 0.5
+            * (placement.rectangle.long / (cols - 1) as f64
+                + placement.rectangle.short / (rows - 1) as f64);
+        let cost = build_cost(rows, cols, &self.options.weights, None, None);
+        let corr = self.correspondences(spacing);
+        let mut problem = FrameProblem::new(cost, data, corr, &self.pattern);
+        let s = self
+            .workspace
+            .minimize(&mut problem, &mut x, &self.options.lm, spacing);
+        work.iterations += s.iterations;
+        work.factorizations += s.factorizations;
+        times.factorization += s.factorization_seconds;
+        problem.evaluate(&x, None);
+        times.closest_points += problem.closest_seconds;
+        times.assembly += problem.assembly_seconds;
+        let inlier = problem.correspondences.vertex_inliers(rows * cols);
+        let fitted = Grid {
+            rows,
+            cols,
+            positions: x.clone(),
+        };
+        let size = developed_size(&fitted, &inlier);
+        let sheet = Sheet {
+            edges: fitted.edges(),
+            rest: regular_rest_lengths(&fitted, size),
+            size,
+            spacing: 0.5 * (size[0] / (cols - 1) as f64 + size[1] / (rows - 1) as f64),
+        };
+        Ok((x, sheet))
+    }
+
+    /// The full fit of eq. (1) from `x`, with the temporal term against `previous` if given.
+    fn fit(
+        &mut self,
+        mut x: Vec<[f64; 3]>,
+        previous: Option<&[[f64; 3]]>,
+        sheet: &Sheet,
+        data: &DataIndex,
+        work: &mut Work,
+        times: &mut StageTimes,
+    ) -> Fit {
+        let (rows, cols) = (self.options.rows, self.options.cols);
+        let cost = build_cost(
+            rows,
+            cols,
+            &self.options.weights,
+            previous,
+            Some((&sheet.edges, &sheet.rest)),
+        );
+        let corr = self.correspondences(sheet.spacing);
+        let mut problem = FrameProblem::new(cost, data, corr, &self.pattern);
+        problem.evaluate(&x, None);
+        let cost_before = problem.named_costs();
+        let s = self
+            .workspace
+            .minimize(&mut problem, &mut x, &self.options.lm, sheet.spacing);
+        problem.evaluate(&x, None);
+        work.iterations += s.iterations;
+        work.factorizations += s.factorizations;
+        times.factorization += s.factorization_seconds;
+        times.closest_points += problem.closest_seconds;
+        times.assembly += problem.assembly_seconds;
+        Fit {
+            x,
+            termination: s.termination,
+            cost_before,
+            cost_after: problem.named_costs(),
+            correspondences: problem.correspondences,
+        }
+    }
+
+    /// Why a tracked fit counts as lost, or `None` when it looks healthy (module docs).
+    fn lost(&self, fit: &Fit) -> Option<String> {
+        let c = &fit.correspondences;
+        if c.global.inlier_share() < 0.8 {
+            return Some(format!(
+                "{:.0}% of inner vertices matched",
+                100.0 * c.global.inlier_share()
+            ));
+        }
+        if c.boundary.inlier_share() < 0.6 {
+            return Some(format!(
+                "{:.0}% of border vertices matched",
+                100.0 * c.boundary.inlier_share()
+            ));
+        }
+        if self.residuals.len() >= 3 {
+            let mut recent: Vec<f64> = self.residuals.iter().copied().collect();
+            let typical = crate::cost::x84::median_in_place(&mut recent).unwrap_or(0.0);
+            let n = self.options.rows * self.options.cols;
+            let rms = rms_of_inliers(&c.vertex_distances(n), &c.vertex_inliers(n));
+            if typical > 0.0 && rms > 3.0 * typical {
+                return Some(format!(
+                    "residual {rms:.3e} is {:.1} times the recent median",
+                    rms / typical
+                ));
+            }
+        }
+        None
+    }
+
     fn correspondences(&self, spacing: f64) -> Correspondences {
         let g = Grid::zeros(self.options.rows, self.options.cols);
         Correspondences::new(
@@ -290,5 +431,21 @@ impl Tracker {
             g.border_vertices(),
             self.options.x84_floor * spacing,
         )
+    }
+}
+
+/// RMS of `distance` over the vertices flagged in `inlier` (0 when none).
+fn rms_of_inliers(distance: &[f64], inlier: &[bool]) -> f64 {
+    let (mut sum, mut count) = (0.0, 0usize);
+    for (d, &k) in distance.iter().zip(inlier) {
+        if k {
+            sum += d * d;
+            count += 1;
+        }
+    }
+    if count > 0 {
+        (sum / count as f64).sqrt()
+    } else {
+        0.0
     }
 }

@@ -1,0 +1,94 @@
+//! Tracking health: a sequence with a burst of 10 empty frames and, later, a sudden jump of the
+//! sheet. The empty frames are carried and reported, tracking re-initialises on the next usable
+//! frame, the jump is noticed (and fitted without the temporal term), and the frames after each
+//! event are accurate again.
+
+mod common;
+
+use common::*;
+use drape::fit::{CaptureOptions, FrameStatus};
+use drape::io::sequence::ReadOptions;
+use drape::synth::{self, SynthKind, SynthOptions, SynthSequence};
+
+#[test]
+fn empty_frames_and_a_jump_reinitialise_tracking() {
+    let opts = SynthOptions {
+        frames: 45,
+        ..SynthOptions::default()
+    };
+    let full = synth::generate(SynthKind::Flat, &opts).unwrap();
+    // Frames 0-9 as generated, 10-19 empty (no depth at all), 20-24 as generated, then a jump:
+    // 25-29 are generated frames 40-44, about 15 frames (30 cm, 40 degrees) of motion away.
+    let source: Vec<usize> = (0..25).chain(40..45).collect();
+    let mut frames = Vec::new();
+    for (k, &s) in source.iter().enumerate() {
+        let mut f = full.frames[s].clone();
+        f.index = k;
+        if (10..20).contains(&k) {
+            f.depth.iter_mut().for_each(|d| *d = 0);
+            f.points.clear();
+            f.boundary.clear();
+        }
+        frames.push(f);
+    }
+    let seq = SynthSequence {
+        frames,
+        options: SynthOptions { frames: 30, ..opts },
+        ..full
+    };
+    let dir = tempfile::tempdir().unwrap();
+    let (seq_dir, out) = (dir.path().join("seq"), dir.path().join("out"));
+    synth::write(&seq, &seq_dir).unwrap();
+
+    let report = capture_into(
+        &seq_dir,
+        &out,
+        ReadOptions::default(),
+        CaptureOptions::default(),
+    );
+    assert!(report.complete);
+    for k in 10..20 {
+        let f = &report.frames[k];
+        assert_eq!(f.status, FrameStatus::Carried, "frame {k}");
+        assert!(f.reason.as_deref().is_some_and(|r| !r.is_empty()));
+    }
+    let after_gap = &report.frames[20];
+    assert_eq!(after_gap.status, FrameStatus::Fitted);
+    assert!(
+        after_gap.reinitialised.is_some(),
+        "no re-initialisation after the empty frames"
+    );
+    let after_jump = &report.frames[25];
+    assert_eq!(after_jump.status, FrameStatus::Fitted);
+    assert!(
+        after_jump
+            .reinitialised
+            .as_deref()
+            .is_some_and(|r| r.contains("jump")),
+        "{after_jump:?}"
+    );
+    for (k, f) in report.frames.iter().enumerate() {
+        if f.reinitialised.is_some() {
+            assert!(
+                k == 20 || k == 25,
+                "healthy frame {k} re-initialised: {:?}",
+                f.reinitialised
+            );
+        }
+    }
+
+    let scores = score(&seq_dir, &out);
+    assert_eq!(scores.summary.lost_frames, 10);
+    for f in &scores.frames {
+        if let Some(rms) = f.rms {
+            assert!(
+                rms < 0.0015,
+                "frame {}: RMS {rms} m after tracking events",
+                f.index
+            );
+        }
+        if let Some(c) = f.completeness {
+            assert!(c > 0.95, "frame {}: completeness {c}", f.index);
+        }
+    }
+}
