@@ -3,9 +3,9 @@
 //! boundary detection overlap the fit.
 
 use crate::error::{DrapeError, Result};
-use crate::frame::Frame;
 use crate::fit::problem::StageTimes;
 use crate::fit::{CaptureOptions, FrameResult, FrameStatus, FrameSummary, Tracker};
+use crate::frame::Frame;
 use crate::io::sequence::{LoadedFrame, ReadOptions, Sequence};
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
@@ -141,6 +141,39 @@ pub fn run(
     sinks: &mut [&mut dyn FrameSink],
     progress: &mut dyn FnMut(&FrameSummary),
 ) -> std::result::Result<CaptureReport, (CaptureReport, DrapeError)> {
+    run_with(seq, options, sinks, progress, None)
+}
+
+/// Where a capture keeps its checkpoint (`DIR/progress.jsonl`: one frame summary per line;
+/// `DIR/state.json`: the tracker's state after the last complete frame, in full precision),
+/// and whether to resume from it.
+#[derive(Debug, Clone, Copy)]
+pub struct Checkpoint<'a> {
+    /// The output folder.
+    pub dir: &'a Path,
+    /// Continue after the last complete frame recorded there.
+    pub resume: bool,
+}
+
+#[derive(Serialize, Deserialize)]
+struct SavedState {
+    next_frame: usize,
+    frames: usize,
+    options: CaptureOptions,
+    tracker: crate::fit::tracker::TrackerState,
+}
+
+/// [`run`] with a checkpoint written after every frame. With `resume`, frames already recorded
+/// in the checkpoint are not fitted again: the tracker continues from its saved state and the
+/// result is the same as an uninterrupted run's. Resuming needs the same options and the same
+/// number of frames, else it is an error.
+pub fn run_with(
+    seq: &Sequence,
+    options: CaptureOptions,
+    sinks: &mut [&mut dyn FrameSink],
+    progress: &mut dyn FnMut(&FrameSummary),
+    checkpoint: Option<Checkpoint<'_>>,
+) -> std::result::Result<CaptureReport, (CaptureReport, DrapeError)> {
     let start = Instant::now();
     let mut report = CaptureReport {
         drape_version: env!("CARGO_PKG_VERSION").to_string(),
@@ -161,10 +194,17 @@ pub fn run(
         Ok(t) => t,
         Err(e) => return Err(fail(report, e)),
     };
+    let first = match checkpoint {
+        Some(c) => match open_checkpoint(c, seq, &options, &mut tracker, &mut report) {
+            Ok(first) => first,
+            Err(e) => return Err(fail(report, e)),
+        },
+        None => 0,
+    };
     let outcome = std::thread::scope(|scope| -> Result<()> {
         let (tx, rx) = std::sync::mpsc::sync_channel::<(usize, Result<LoadedFrame>)>(2);
         scope.spawn(move || {
-            for k in 0..seq.len() {
+            for k in first..seq.len() {
                 if tx.send((k, seq.load(k))).is_err() {
                     break;
                 }
@@ -205,6 +245,9 @@ pub fn run(
             summary.times.write = t.elapsed().as_secs_f64();
             summary.times.total +=
                 summary.times.read + summary.times.boundary + summary.times.write;
+            if let Some(c) = checkpoint {
+                save_checkpoint(c.dir, k + 1, seq.len(), &options, &tracker, &summary)?;
+            }
             progress(&summary);
             report.frames.push(summary);
         }
@@ -232,6 +275,92 @@ pub fn run(
         }
         Err(e) => Err(fail(report, e)),
     }
+}
+
+fn open_checkpoint(
+    c: Checkpoint<'_>,
+    seq: &Sequence,
+    options: &CaptureOptions,
+    tracker: &mut Tracker,
+    report: &mut CaptureReport,
+) -> Result<usize> {
+    let journal = c.dir.join("progress.jsonl");
+    let state_path = c.dir.join("state.json");
+    std::fs::create_dir_all(c.dir).map_err(|e| DrapeError::io(c.dir, e))?;
+    if !c.resume || !state_path.exists() {
+        std::fs::write(&journal, b"").map_err(|e| DrapeError::io(&journal, e))?;
+        return Ok(0);
+    }
+    let text = std::fs::read_to_string(&state_path).map_err(|e| DrapeError::io(&state_path, e))?;
+    let saved: SavedState = serde_json::from_str(&text).map_err(|e| {
+        DrapeError::format(&state_path, None, format!("not a drape checkpoint: {e}"))
+    })?;
+    let refuse = |m: String| DrapeError::format(&state_path, None, format!("cannot resume: {m}"));
+    if saved.frames != seq.len() {
+        return Err(refuse(format!(
+            "the checkpoint has {} frames, the sequence {}",
+            saved.frames,
+            seq.len()
+        )));
+    }
+    if saved.options != *options {
+        return Err(refuse(
+            "the fitting options differ from the interrupted run's".into(),
+        ));
+    }
+    let lines = std::fs::read_to_string(&journal).map_err(|e| DrapeError::io(&journal, e))?;
+    for (n, line) in lines.lines().take(saved.next_frame).enumerate() {
+        let summary: FrameSummary = serde_json::from_str(line)
+            .map_err(|e| DrapeError::format(&journal, Some(n), format!("unreadable entry: {e}")))?;
+        report.frames.push(summary);
+    }
+    if report.frames.len() != saved.next_frame {
+        return Err(refuse(format!(
+            "{} holds {} of {} frames",
+            journal.display(),
+            report.frames.len(),
+            saved.next_frame
+        )));
+    }
+    // Drop any partial line after the last complete frame.
+    let mut kept = String::new();
+    for line in lines.lines().take(saved.next_frame) {
+        kept.push_str(line);
+        kept.push('\n');
+    }
+    crate::io::atomic::write_atomic(&journal, kept.as_bytes())?;
+    tracker.restore(&saved.tracker)?;
+    Ok(saved.next_frame)
+}
+
+fn save_checkpoint(
+    dir: &Path,
+    next_frame: usize,
+    frames: usize,
+    options: &CaptureOptions,
+    tracker: &Tracker,
+    summary: &FrameSummary,
+) -> Result<()> {
+    use std::io::Write;
+    let journal = dir.join("progress.jsonl");
+    let line = serde_json::to_string(summary)
+        .map_err(|e| DrapeError::format(&journal, None, e.to_string()))?;
+    let mut f = std::fs::OpenOptions::new()
+        .append(true)
+        .create(true)
+        .open(&journal)
+        .map_err(|e| DrapeError::io(&journal, e))?;
+    writeln!(f, "{line}").map_err(|e| DrapeError::io(&journal, e))?;
+    let state = SavedState {
+        next_frame,
+        frames,
+        options: *options,
+        tracker: tracker.state(),
+    };
+    let path = dir.join("state.json");
+    let text = serde_json::to_string(&state)
+        .map_err(|e| DrapeError::format(&path, None, e.to_string()))?;
+    crate::io::atomic::write_atomic(&path, text.as_bytes())
 }
 
 fn fail(mut report: CaptureReport, e: DrapeError) -> (CaptureReport, DrapeError) {

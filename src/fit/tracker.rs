@@ -43,6 +43,20 @@ pub struct FrameResult {
     pub summary: FrameSummary,
 }
 
+/// Everything the tracker carries from one frame to the next, in full precision, so that a
+/// capture can stop after any frame and resume with the same result (see `capture::run_with`).
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct TrackerState {
+    /// The last fitted grid's positions (R*C, row-major), if any.
+    pub current: Option<Vec<[f64; 3]>>,
+    /// The sheet's developed size, once initialised.
+    pub developed_size: Option<[f64; 2]>,
+    /// Consecutive frames without usable data.
+    pub missed: usize,
+    /// RMS residuals of the last good frames, oldest first.
+    pub residuals: Vec<f64>,
+}
+
 /// What survives a re-initialisation: the sheet's size and rest lengths.
 #[derive(Debug, Clone)]
 struct Sheet {
@@ -50,6 +64,19 @@ struct Sheet {
     rest: Vec<f64>,
     size: [f64; 2],
     spacing: f64,
+}
+
+impl Sheet {
+    /// The rest lengths of a flat regular `rows x cols` grid of developed size `size`.
+    fn new(rows: usize, cols: usize, size: [f64; 2]) -> Sheet {
+        let g = Grid::zeros(rows, cols);
+        Sheet {
+            edges: g.edges(),
+            rest: regular_rest_lengths(&g, size),
+            size,
+            spacing: 0.5 * (size[0] / (cols - 1) as f64 + size[1] / (rows - 1) as f64),
+        }
+    }
 }
 
 /// One fit of a frame: positions, LM outcome, costs and correspondences at the end.
@@ -118,6 +145,46 @@ impl Tracker {
     /// units) measured on the first frame, from which the rest lengths were set.
     pub fn developed_size(&self) -> Option<[f64; 2]> {
         self.sheet.as_ref().map(|s| s.size)
+    }
+
+    /// The state to save for a later [`Tracker::restore`].
+    pub fn state(&self) -> TrackerState {
+        TrackerState {
+            current: self.current.as_ref().map(|g| g.positions.clone()),
+            developed_size: self.sheet.as_ref().map(|s| s.size),
+            missed: self.missed,
+            residuals: self.residuals.iter().copied().collect(),
+        }
+    }
+
+    /// Restores a saved state (from a tracker with the same options). Errors when the state
+    /// does not fit the grid size.
+    pub fn restore(&mut self, state: &TrackerState) -> Result<()> {
+        let (rows, cols) = (self.options.rows, self.options.cols);
+        let bad = |message: String| DrapeError::InvalidOption {
+            field: "resume",
+            message,
+        };
+        if let Some(c) = &state.current {
+            if c.len() != rows * cols || c.iter().any(|p| p.iter().any(|v| !v.is_finite())) {
+                return Err(bad(format!("saved mesh does not fit a {rows}x{cols} grid")));
+            }
+        }
+        self.current = state.current.as_ref().map(|p| Grid {
+            rows,
+            cols,
+            positions: p.clone(),
+        });
+        self.sheet = match state.developed_size {
+            Some(size) if size.iter().all(|v| v.is_finite() && *v > 0.0) => {
+                Some(Sheet::new(rows, cols, size))
+            }
+            Some(size) => return Err(bad(format!("saved sheet size {size:?} is not positive"))),
+            None => None,
+        };
+        self.missed = state.missed;
+        self.residuals = state.residuals.iter().copied().collect();
+        Ok(())
     }
 
     /// Forgets the sequence state: the next frame initialises again, rest lengths included.
@@ -345,13 +412,7 @@ impl Tracker {
             positions: x.clone(),
         };
         let size = developed_size(&fitted, &inlier);
-        let sheet = Sheet {
-            edges: fitted.edges(),
-            rest: regular_rest_lengths(&fitted, size),
-            size,
-            spacing: 0.5 * (size[0] / (cols - 1) as f64 + size[1] / (rows - 1) as f64),
-        };
-        Ok((x, sheet))
+        Ok((x, Sheet::new(rows, cols, size)))
     }
 
     /// The full fit of eq. (1) from `x`, with the temporal term against `previous` if given.
