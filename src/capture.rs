@@ -132,8 +132,9 @@ impl ReadSettings {
 }
 
 /// Runs the tracker over every frame of `seq`, pushing results to `sinks` and calling
-/// `progress` after each frame. A frame that cannot be read stops the capture with an error
-/// naming the file; a frame with too few points is carried (or skipped before the first fit).
+/// `progress` after each frame. A frame that cannot be read, or has too few points, is carried
+/// (the previous mesh, or skipped before the first fit) with the reason, naming the file and the
+/// frame, and the capture goes on (see [`RunOptions::strict`] to stop instead).
 /// The returned report is complete unless an error is returned alongside it in `Err`.
 pub fn run(
     seq: &Sequence,
@@ -141,7 +142,17 @@ pub fn run(
     sinks: &mut [&mut dyn FrameSink],
     progress: &mut dyn FnMut(&FrameSummary),
 ) -> std::result::Result<CaptureReport, (CaptureReport, DrapeError)> {
-    run_with(seq, options, sinks, progress, None)
+    run_with(seq, options, sinks, progress, RunOptions::default())
+}
+
+/// How a capture runs beyond the fitting options.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct RunOptions<'a> {
+    /// Write a checkpoint after every frame (and maybe resume from it).
+    pub checkpoint: Option<Checkpoint<'a>>,
+    /// Stop at the first frame that cannot be read, instead of recording it as carried (or
+    /// skipped) with the reason and going on.
+    pub strict: bool,
 }
 
 /// Where a capture keeps its checkpoint (`DIR/progress.jsonl`: one frame summary per line;
@@ -163,17 +174,18 @@ struct SavedState {
     tracker: crate::fit::tracker::TrackerState,
 }
 
-/// [`run`] with a checkpoint written after every frame. With `resume`, frames already recorded
-/// in the checkpoint are not fitted again: the tracker continues from its saved state and the
-/// result is the same as an uninterrupted run's. Resuming needs the same options and the same
-/// number of frames, else it is an error.
+/// [`run`] with [`RunOptions`]: with a checkpoint, one is written after every frame, and with
+/// `resume`, frames already recorded in it are not fitted again: the tracker continues from its
+/// saved state and the result is the same as an uninterrupted run's. Resuming needs the same
+/// options and the same number of frames, else it is an error.
 pub fn run_with(
     seq: &Sequence,
     options: CaptureOptions,
     sinks: &mut [&mut dyn FrameSink],
     progress: &mut dyn FnMut(&FrameSummary),
-    checkpoint: Option<Checkpoint<'_>>,
+    run: RunOptions<'_>,
 ) -> std::result::Result<CaptureReport, (CaptureReport, DrapeError)> {
+    let checkpoint = run.checkpoint;
     let start = Instant::now();
     let mut report = CaptureReport {
         drape_version: env!("CARGO_PKG_VERSION").to_string(),
@@ -235,7 +247,8 @@ pub fn run_with(
                 Err(DrapeError::Unusable { message, .. }) => {
                     tracker.carry(k, name, message, StageTimes::default())
                 }
-                Err(e) => return Err(e),
+                Err(e) if run.strict => return Err(e),
+                Err(e) => tracker.carry(k, name, format!("unreadable: {e}"), StageTimes::default()),
             };
             let t = Instant::now();
             for sink in sinks.iter_mut() {

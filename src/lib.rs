@@ -11,11 +11,14 @@ pub mod capture;
 pub mod cost;
 pub mod error;
 pub mod eval;
+pub mod export;
 pub mod fit;
 pub mod frame;
 pub mod geometry;
 pub mod grid;
+pub mod interpolate;
 pub mod io;
+pub mod render;
 pub mod solver;
 pub mod synth;
 

@@ -118,11 +118,22 @@ fn bad_input_gives_clear_errors() {
     let o = drape(&["capture", seq.to_str().unwrap(), "-o", out_s]);
     assert!(!o.status.success());
     assert!(text(&o).contains("intrinsics.json"), "{}", text(&o));
-    // A depth frame that is not a PNG: the error names the file.
+    // A depth frame that is not a PNG: recorded as carried with a reason naming the file, the
+    // run goes on; with --strict it stops with an error naming the file.
     let seq = tmp.path().join("seq2");
-    synth(&seq, 2);
+    synth(&seq, 3);
     std::fs::write(seq.join("depth/000001.png"), b"not a png at all").unwrap();
     let o = drape(&["capture", seq.to_str().unwrap(), "-o", out_s]);
+    assert!(o.status.success(), "{}", text(&o));
+    let report: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("report.json")).unwrap()).unwrap();
+    assert_eq!(report["frames"][1]["status"], "carried");
+    assert!(report["frames"][1]["reason"]
+        .as_str()
+        .unwrap()
+        .contains("000001.png"));
+    assert_eq!(report["frames"][2]["status"], "fitted");
+    let o = drape(&["capture", seq.to_str().unwrap(), "-o", out_s, "--strict"]);
     assert!(!o.status.success());
     assert!(text(&o).contains("000001.png"), "{}", text(&o));
     assert!(!text(&o).contains("panicked"), "{}", text(&o));

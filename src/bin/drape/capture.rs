@@ -1,8 +1,10 @@
 //! `drape capture SEQ -o OUT`.
 
 use anyhow::{Context, Result};
-use drape::capture::{self, CaptureReport, ObjWriter};
+use drape::capture::{self, CaptureReport, FrameSink, ObjWriter};
 use drape::cost::Weights;
+use drape::export::sinks::{GlbWriter, PlyMeshWriter, RegisteredWriter};
+use drape::export::GlbOptions;
 use drape::fit::{CaptureOptions, FrameStatus};
 use drape::io::sequence::{Layout, ReadOptions, Sequence};
 use drape::solver::lm::LmOptions;
@@ -56,6 +58,23 @@ pub struct Args {
     /// No progress bar and no summary (errors are still printed).
     #[arg(short, long)]
     pub quiet: bool,
+    /// Continue an interrupted capture into the same OUT after its last complete frame (same
+    /// options needed); without a checkpoint in OUT it starts from the first frame.
+    #[arg(long)]
+    pub resume: bool,
+    /// Stop at the first frame that cannot be read (default: record it as carried and go on).
+    #[arg(long)]
+    pub strict: bool,
+    /// Also write OUT/sequence.glb: the sequence as an animated glTF binary at 25 fps (see
+    /// `drape export` for a texture or another frame rate).
+    #[arg(long)]
+    pub glb: bool,
+    /// Also write OUT/meshes/NNNNNN.ply: meshes with per-vertex inlier flag, distance, stretch.
+    #[arg(long)]
+    pub ply: bool,
+    /// Also write OUT/registered/NNNNNN.ply: every data point with its (u, v) on the sheet.
+    #[arg(long)]
+    pub registered: bool,
 }
 
 /// `--layout` values.
@@ -126,6 +145,30 @@ pub fn run(args: Args) -> Result<CaptureReport> {
     let seq = Sequence::open(&args.sequence, read)?;
     let frames_dir = args.output.join("frames");
     let mut objs = ObjWriter::new(&frames_dir)?;
+    let mut meshes = args
+        .ply
+        .then(|| PlyMeshWriter::new(&args.output.join("meshes")))
+        .transpose()?;
+    let mut registered = args
+        .registered
+        .then(|| RegisteredWriter::new(&args.output.join("registered")))
+        .transpose()?;
+    let glb_path = args.output.join("sequence.glb");
+    let mut glb = args
+        .glb
+        .then(|| GlbWriter::new(&glb_path, GlbOptions::default()))
+        .transpose()?
+        .map(|w| w.with_frames_dir(&frames_dir));
+    let mut sinks: Vec<&mut dyn FrameSink> = vec![&mut objs];
+    if let Some(s) = meshes.as_mut() {
+        sinks.push(s);
+    }
+    if let Some(s) = registered.as_mut() {
+        sinks.push(s);
+    }
+    if let Some(s) = glb.as_mut() {
+        sinks.push(s);
+    }
     let bar = if args.quiet {
         ProgressBar::hidden()
     } else {
@@ -150,7 +193,14 @@ pub fn run(args: Args) -> Result<CaptureReport> {
         }
         bar.inc(1);
     };
-    let outcome = capture::run(&seq, fit, &mut [&mut objs], &mut progress);
+    let run = capture::RunOptions {
+        checkpoint: Some(capture::Checkpoint {
+            dir: &args.output,
+            resume: args.resume,
+        }),
+        strict: args.strict,
+    };
+    let outcome = capture::run_with(&seq, fit, &mut sinks, &mut progress, run);
     bar.finish_and_clear();
     let report_path = args.output.join("report.json");
     let report = match outcome {
@@ -169,6 +219,21 @@ pub fn run(args: Args) -> Result<CaptureReport> {
     capture::write_report(&report_path, &report)?;
     if !args.quiet {
         print_summary(&report, &args);
+        for (on, dir) in [(args.ply, "meshes"), (args.registered, "registered")] {
+            if on {
+                println!("               {}", args.output.join(dir).display());
+            }
+        }
+        if let Some(g) = glb.as_ref().and_then(|g| g.summary.as_ref()) {
+            println!("  {}", crate::export::describe(g, &report));
+        }
+    }
+    if report.totals.fitted == 0 {
+        anyhow::bail!(
+            "no frame of {} could be fitted (reasons per frame in {})",
+            args.sequence.display(),
+            report_path.display()
+        );
     }
     Ok(report)
 }

@@ -4,6 +4,10 @@
 mod capture;
 mod demo;
 mod evaluate;
+mod export;
+mod interpolate;
+mod overlay;
+mod render;
 mod synth;
 
 use clap::{Parser, Subcommand};
@@ -29,6 +33,14 @@ enum Command {
     Eval(evaluate::Args),
     /// Generate a sequence, capture it and print the accuracy reached (no data needed).
     Demo(demo::Args),
+    /// Write a capture as an animated glTF binary (OUT/sequence.glb), missing frames filled.
+    Export(export::Args),
+    /// Write in-between meshes of a capture (linear or isometric), missing frames filled.
+    Interpolate(interpolate::Args),
+    /// Render the textured surface of every frame (PNG per frame, contact sheet, GIF).
+    Render(render::Args),
+    /// Draw every frame's grid wireframe and boundary points over the input image.
+    Overlay(overlay::Args),
 }
 
 fn main() -> std::process::ExitCode {
@@ -38,6 +50,10 @@ fn main() -> std::process::ExitCode {
         Command::Synth(a) => synth::run(a),
         Command::Eval(a) => evaluate::run(a).map(|_| ()),
         Command::Demo(a) => demo::run(a),
+        Command::Export(a) => export::run(a),
+        Command::Interpolate(a) => interpolate::run(a),
+        Command::Render(a) => render::run(a),
+        Command::Overlay(a) => overlay::run(a),
     };
     match result {
         Ok(()) => std::process::ExitCode::SUCCESS,

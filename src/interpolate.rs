@@ -1,0 +1,310 @@
+//! In-between meshes: blends of two captured meshes.
+//!
+//! Every captured mesh is the same R x C grid of material points, so any two frames are in
+//! correspondence vertex by vertex and a mesh between them is a blend of the two (the paper's
+//! figure 4). [`linear`] blends vertex positions; [`Isometric`] is the "more sophisticated scheme"
+//! the paper leaves open: it starts from the linear blend and minimises inextensibility and
+//! bending with the blend as a soft target, so edges keep their rest lengths where the linear
+//! blend shortens them (a sheet turning through 90 degrees loses 29% of its width half-way).
+//!
+//! Missing frames (gaps in the numbering, carried or skipped frames) are filled with the same
+//! blends between their nearest fitted neighbours: see [`Timeline`] (re-exported from
+//! [`crate::export::timeline`]).
+
+use crate::cost::bending::Bending;
+use crate::cost::inextensibility::Inextensibility;
+use crate::cost::temporal::Temporal;
+use crate::cost::{Correspondences, Cost, DataIndex};
+use crate::error::{DrapeError, Result};
+pub use crate::export::timeline::{time_steps, Sample, SampleKind, Timeline};
+use crate::fit::init::regular_rest_lengths;
+use crate::fit::problem::FrameProblem;
+use crate::frame::Frame;
+use crate::grid::Grid;
+use crate::solver::lm::{LmOptions, LmSummary, Workspace};
+use serde::{Deserialize, Serialize};
+
+/// The linear blend `(1 - t) a + t b` of two grids of the same size, vertex by vertex.
+///
+/// # Panics
+/// When the grids differ in size (a programming error: a [`Timeline`] checks sizes on input).
+pub fn linear(a: &Grid, b: &Grid, t: f64) -> Grid {
+    assert_eq!(
+        (a.rows, a.cols),
+        (b.rows, b.cols),
+        "grids of different sizes"
+    );
+    let positions = a
+        .positions
+        .iter()
+        .zip(&b.positions)
+        .map(|(p, q)| [0, 1, 2].map(|k| (1.0 - t) * p[k] + t * q[k]))
+        .collect();
+    Grid {
+        rows: a.rows,
+        cols: a.cols,
+        positions,
+    }
+}
+
+/// Weights and solver settings of the isometric interpolation. Every residual is a length, so
+/// the weights are pure numbers, as in the capture's cost.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct IsometricOptions {
+    /// Weight of the bending energy (the capture's lambda_s).
+    pub bending: f64,
+    /// Weight of the inextensibility against the rest lengths (the capture's lambda_x).
+    pub inextensibility: f64,
+    /// Weight of the soft target `|M - blend|^2`. Small, so that it fixes the rigid motion and
+    /// the overall shape while the edge lengths are kept.
+    pub target: f64,
+    /// Levenberg-Marquardt settings.
+    pub lm: LmOptions,
+}
+
+impl Default for IsometricOptions {
+    fn default() -> Self {
+        IsometricOptions {
+            bending: 1.0,
+            inextensibility: 10.0,
+            target: 1e-3,
+            lm: LmOptions {
+                max_iterations: 100,
+                ..LmOptions::default()
+            },
+        }
+    }
+}
+
+/// The isometric interpolation for one grid size and one set of rest lengths: the solver's
+/// pattern and symbolic factorization are built once, then [`Isometric::blend`] runs per mesh.
+#[derive(Debug)]
+pub struct Isometric {
+    options: IsometricOptions,
+    edges: Vec<(usize, usize)>,
+    rest: Vec<f64>,
+    spacing: f64,
+    workspace: Workspace,
+    no_data: DataIndex,
+    rows: usize,
+    cols: usize,
+}
+
+impl Isometric {
+    /// Precomputes for `rows x cols` grids of developed size `[width, height]` (data units; the
+    /// rest lengths are `width/(C-1)` along rows, `height/(R-1)` along columns, as in the capture).
+    pub fn new(
+        rows: usize,
+        cols: usize,
+        size: [f64; 2],
+        options: IsometricOptions,
+    ) -> Result<Self> {
+        let bad = |field, message: String| Err(DrapeError::InvalidOption { field, message });
+        if rows < 2 || cols < 2 {
+            return bad("grid", format!("{rows}x{cols}: each side needs 2 vertices"));
+        }
+        if !size.iter().all(|s| s.is_finite() && *s > 0.0) {
+            return bad("developed-size", format!("{size:?} must be positive"));
+        }
+        for (field, w) in [
+            ("bending-weight", options.bending),
+            ("inextensibility-weight", options.inextensibility),
+            ("target-weight", options.target),
+        ] {
+            if !(w.is_finite() && w >= 0.0) {
+                return bad(field, format!("must be a finite number >= 0, got {w}"));
+            }
+        }
+        options.lm.validate()?;
+        let grid = Grid::zeros(rows, cols);
+        Ok(Isometric {
+            options,
+            edges: grid.edges(),
+            rest: regular_rest_lengths(&grid, size),
+            spacing: 0.5 * (size[0] / (cols - 1) as f64 + size[1] / (rows - 1) as f64),
+            workspace: Workspace::new(rows, cols)?,
+            no_data: DataIndex::new(&Frame::default()),
+            rows,
+            cols,
+        })
+    }
+
+    /// The mesh at `t` in [0, 1] between `a` and `b`: the inputs themselves at `t = 0` and
+    /// `t = 1`, otherwise the minimiser of
+    /// `ls*e_s + lx*e_x + target*|M - linear(a, b, t)|^2` started from the linear blend.
+    pub fn blend(&mut self, a: &Grid, b: &Grid, t: f64) -> Result<(Grid, Option<LmSummary>)> {
+        for g in [a, b] {
+            if (g.rows, g.cols) != (self.rows, self.cols) {
+                return Err(DrapeError::InvalidOption {
+                    field: "grid",
+                    message: format!(
+                        "a {}x{} mesh given to an interpolation set up for {}x{}",
+                        g.rows, g.cols, self.rows, self.cols
+                    ),
+                });
+            }
+        }
+        if t <= 0.0 {
+            return Ok((a.clone(), None));
+        }
+        if t >= 1.0 {
+            return Ok((b.clone(), None));
+        }
+        let mut grid = linear(a, b, t);
+        let o = &self.options;
+        let cost = Cost {
+            terms: vec![
+                Box::new(Bending {
+                    rows: self.rows,
+                    cols: self.cols,
+                    weight: o.bending,
+                }),
+                Box::new(Inextensibility {
+                    edges: self.edges.clone(),
+                    rest: self.rest.clone(),
+                    weight: o.inextensibility,
+                }),
+                Box::new(Temporal {
+                    previous: grid.positions.clone(),
+                    weight: o.target,
+                }),
+            ],
+        };
+        let corr = Correspondences::new(Vec::new(), Vec::new(), 0.0);
+        let pattern = self.workspace.pattern.clone();
+        let mut problem = FrameProblem::new(cost, &self.no_data, corr, &pattern);
+        let summary =
+            self.workspace
+                .minimize(&mut problem, &mut grid.positions, &o.lm, self.spacing);
+        if !grid.is_finite() {
+            return Err(DrapeError::Solver(format!(
+                "isometric interpolation at t = {t} produced non-finite coordinates"
+            )));
+        }
+        Ok((grid, Some(summary)))
+    }
+}
+
+/// How a mesh between captured frames is computed.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Method {
+    /// Vertex positions blended linearly (the paper's figure 4).
+    Linear,
+    /// The linear blend made isometric ([`Isometric`]).
+    Isometric,
+}
+
+/// One mesh written by [`write_interpolated`], as listed in `index.json`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct IndexEntry {
+    /// Position in the output, from 0 (the file is `NNNNNN.obj`).
+    pub index: usize,
+    /// File name in the output folder.
+    pub file: String,
+    /// Time in time steps of the capture (fractional for in-betweens).
+    pub time: f64,
+    /// Captured, filled or in between.
+    pub kind: SampleKind,
+    /// True when the mesh stands for a time step whose frame is missing from the capture.
+    pub filled: bool,
+    /// The capture's frame indices the mesh was blended from (equal for a captured mesh).
+    pub frames: [usize; 2],
+    /// Blend parameter between them.
+    pub t: f64,
+    /// Mean over vertices of |stretch| against the rest lengths, when the developed size is known.
+    pub mean_abs_stretch: Option<f64>,
+}
+
+/// `index.json` of an interpolated sequence.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Index {
+    /// drape's version.
+    pub drape_version: String,
+    /// The capture folder read.
+    pub capture: std::path::PathBuf,
+    /// How in-betweens and missing frames were computed.
+    pub method: Method,
+    /// In-betweens per pair of consecutive time steps.
+    pub steps: usize,
+    /// Grid rows.
+    pub rows: usize,
+    /// Grid columns.
+    pub cols: usize,
+    /// Time steps of the capture.
+    pub time_steps: usize,
+    /// Time steps without a fitted mesh, filled.
+    pub filled_time_steps: Vec<usize>,
+    /// Every mesh written, in order.
+    pub meshes: Vec<IndexEntry>,
+}
+
+/// Writes every time step of `timeline` and `steps` in-betweens after each (all but the last) as
+/// `dir/NNNNNN.obj`, numbered continuously, and `dir/index.json`. `size` is the developed size
+/// (needed by [`Method::Isometric`]; gives the stretch figures). `capture` is recorded only.
+pub fn write_interpolated(
+    dir: &std::path::Path,
+    capture: &std::path::Path,
+    timeline: &Timeline,
+    size: Option<[f64; 2]>,
+    steps: usize,
+    method: Method,
+    options: IsometricOptions,
+) -> Result<Index> {
+    if steps > 10_000 {
+        let message = format!("{steps} in-betweens per pair is more than 10000");
+        return Err(DrapeError::InvalidOption {
+            field: "steps",
+            message,
+        });
+    }
+    let (rows, cols) = timeline.shape();
+    let mut isometric = match (method, size) {
+        (Method::Linear, _) => None,
+        (Method::Isometric, Some(s)) => Some(Isometric::new(rows, cols, s, options)?),
+        (Method::Isometric, None) => {
+            let message = "the capture report has no developed size (rest lengths)".into();
+            return Err(DrapeError::InvalidOption {
+                field: "method",
+                message,
+            });
+        }
+    };
+    std::fs::create_dir_all(dir).map_err(|e| DrapeError::io(dir, e))?;
+    let mut index = Index {
+        drape_version: env!("CARGO_PKG_VERSION").to_string(),
+        capture: capture.to_path_buf(),
+        method,
+        steps,
+        rows,
+        cols,
+        time_steps: timeline.len(),
+        filled_time_steps: timeline.missing(),
+        meshes: Vec::new(),
+    };
+    for (k, s) in timeline.samples(steps).into_iter().enumerate() {
+        let grid = timeline.mesh(&s, isometric.as_mut())?;
+        let file = format!("{k:06}.obj");
+        crate::io::obj::write_grid(&dir.join(&file), &grid)?;
+        let stretch = size.map(|s| {
+            let v = crate::export::vertex_stretch(&grid, s);
+            v.iter().map(|x| x.abs()).sum::<f64>() / v.len() as f64
+        });
+        let frame = |step: usize| timeline.frames[step].expect("a fitted step has a frame");
+        index.meshes.push(IndexEntry {
+            index: k,
+            file,
+            time: s.time,
+            kind: s.kind,
+            filled: s.kind == SampleKind::Filled,
+            frames: [frame(s.before), frame(s.after)],
+            t: s.t,
+            mean_abs_stretch: stretch,
+        });
+    }
+    let path = dir.join("index.json");
+    let text = serde_json::to_string_pretty(&index)
+        .map_err(|e| DrapeError::format(&path, None, e.to_string()))?;
+    crate::io::atomic::write_atomic(&path, text.as_bytes())?;
+    Ok(index)
+}

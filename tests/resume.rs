@@ -1,0 +1,140 @@
+//! `drape capture --resume` after the run was killed gives the same meshes as an uninterrupted
+//! run, and nothing half-written is left under a final name.
+
+use std::path::Path;
+use std::process::{Command, Stdio};
+use std::time::{Duration, Instant};
+
+fn drape() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_drape"))
+}
+
+fn lines(path: &Path) -> usize {
+    std::fs::read_to_string(path)
+        .map(|t| t.lines().count())
+        .unwrap_or(0)
+}
+
+#[test]
+fn killed_then_resumed_equals_uninterrupted() {
+    let tmp = tempfile::tempdir().unwrap();
+    let seq = tmp.path().join("seq");
+    let (a, b) = (tmp.path().join("a"), tmp.path().join("b"));
+    let frames = 60;
+    let ok = drape()
+        .args(["synth", "flat"])
+        .arg(&seq)
+        .args(["--frames", &frames.to_string()])
+        .status()
+        .unwrap();
+    assert!(ok.success());
+    let ok = drape()
+        .arg("capture")
+        .arg(&seq)
+        .arg("-o")
+        .arg(&a)
+        .arg("-q")
+        .status()
+        .unwrap();
+    assert!(ok.success());
+
+    // Start a second run and kill it part-way.
+    let mut child = drape()
+        .arg("capture")
+        .arg(&seq)
+        .arg("-o")
+        .arg(&b)
+        .arg("-q")
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    let journal = b.join("progress.jsonl");
+    let t = Instant::now();
+    while lines(&journal) < 5 && t.elapsed() < Duration::from_secs(60) {
+        std::thread::sleep(Duration::from_millis(2));
+    }
+    child.kill().unwrap();
+    child.wait().unwrap();
+    let done = lines(&journal);
+    assert!(
+        done >= 5 && done < frames,
+        "the run was not interrupted part-way ({done} frames done)"
+    );
+    assert!(
+        !b.join("report.json").exists(),
+        "a killed run left a report that looks complete"
+    );
+    for entry in std::fs::read_dir(b.join("frames")).unwrap() {
+        let name = entry.unwrap().file_name().into_string().unwrap();
+        assert!(
+            !name.ends_with(".obj") || !name.starts_with('.'),
+            "temporary file {name} left"
+        );
+    }
+
+    let out = drape()
+        .arg("capture")
+        .arg(&seq)
+        .arg("-o")
+        .arg(&b)
+        .arg("-q")
+        .arg("--resume")
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let report: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(b.join("report.json")).unwrap()).unwrap();
+    assert_eq!(report["complete"], true);
+    assert_eq!(report["frames"].as_array().unwrap().len(), frames);
+    for k in 0..frames {
+        let name = format!("frames/{k:06}.obj");
+        let x = std::fs::read(a.join(&name)).unwrap();
+        let y = std::fs::read(b.join(&name)).unwrap();
+        assert!(
+            x == y,
+            "{name} differs between the uninterrupted and the resumed run"
+        );
+    }
+}
+
+#[test]
+fn resume_with_other_options_is_refused() {
+    let tmp = tempfile::tempdir().unwrap();
+    let seq = tmp.path().join("seq");
+    let out = tmp.path().join("out");
+    assert!(drape()
+        .args(["synth", "flat"])
+        .arg(&seq)
+        .args(["--frames", "3"])
+        .status()
+        .unwrap()
+        .success());
+    assert!(drape()
+        .arg("capture")
+        .arg(&seq)
+        .arg("-o")
+        .arg(&out)
+        .arg("-q")
+        .status()
+        .unwrap()
+        .success());
+    let o = drape()
+        .arg("capture")
+        .arg(&seq)
+        .arg("-o")
+        .arg(&out)
+        .args(["-q", "--resume", "--grid", "9x12"])
+        .output()
+        .unwrap();
+    assert!(!o.status.success());
+    assert!(
+        String::from_utf8_lossy(&o.stderr).contains("cannot resume"),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+}
