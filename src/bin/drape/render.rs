@@ -38,7 +38,7 @@ pub struct Args {
     /// Image size WIDTHxHEIGHT (default: the sensor's; 640x480 without one).
     #[arg(long, value_parser = parse_size)]
     pub size: Option<(usize, usize)>,
-    /// Vertical field of view of orbit and look-at views, degrees.
+    /// Vertical field of view of orbit and look-at views, degrees (default 50).
     #[arg(long)]
     pub fov: Option<f64>,
     /// Background colour R,G,B (0-255).
