@@ -46,10 +46,7 @@ fn frame_is_carried(layout: &str, file: &str, damage: impl Fn(&Path), words: &st
     assert_eq!(f["status"], "carried", "{file}: {f}");
     let reason = f["reason"].as_str().unwrap();
     let stem = Path::new(file).file_name().unwrap().to_str().unwrap();
-    assert!(
-        reason.contains(stem),
-        "{file}: {reason}"
-    );
+    assert!(reason.contains(stem), "{file}: {reason}");
     assert!(
         reason.to_lowercase().contains(&words.to_lowercase()),
         "{file}: '{reason}' lacks '{words}'"
