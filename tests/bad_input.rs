@@ -1,35 +1,17 @@
 //! Messy capture folders: each broken frame is recorded with a reason naming its file and the
 //! run goes on; what stops a run gives a non-zero exit and a message naming the problem.
 
+mod common;
+
+use common::{drape, synth_cli, text};
 use std::path::Path;
-use std::process::{Command, Output};
-
-fn drape(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_drape"))
-        .args(args)
-        .output()
-        .expect("run drape")
-}
-
-fn text(o: &Output) -> String {
-    format!(
-        "{}{}",
-        String::from_utf8_lossy(&o.stdout),
-        String::from_utf8_lossy(&o.stderr)
-    )
-}
-
-fn synth(dir: &Path) {
-    let o = drape(&["synth", "flat", dir.to_str().unwrap(), "--frames", "3"]);
-    assert!(o.status.success(), "{}", text(&o));
-}
 
 /// Corrupts frame 1 with `damage`, captures, and checks frame 1 is carried with a reason that
 /// names the file and contains `words`, while frames 0 and 2 are fitted.
 fn frame_is_carried(layout: &str, file: &str, damage: impl Fn(&Path), words: &str) {
     let tmp = tempfile::tempdir().unwrap();
     let (seq, out) = (tmp.path().join("seq"), tmp.path().join("out"));
-    synth(&seq);
+    synth_cli(&seq, 3);
     damage(&seq.join(file));
     let o = drape(&[
         "capture",
@@ -157,7 +139,7 @@ fn broken_clouds_are_carried_with_reasons() {
 fn runs_that_cannot_go_on_fail_clearly() {
     let tmp = tempfile::tempdir().unwrap();
     let seq = tmp.path().join("seq");
-    synth(&seq);
+    synth_cli(&seq, 3);
     // Intrinsics of another size than every depth frame: nothing can be fitted.
     let k = std::fs::read_to_string(seq.join("intrinsics.json")).unwrap();
     std::fs::write(seq.join("intrinsics.json"), k.replace("640", "800")).unwrap();
@@ -174,7 +156,7 @@ fn runs_that_cannot_go_on_fail_clearly() {
     assert!(text(&o).contains("no frame"), "{}", text(&o));
     // A mask folder with a frame's mask missing.
     let seq = tmp.path().join("seq2");
-    synth(&seq);
+    synth_cli(&seq, 3);
     std::fs::remove_file(seq.join("mask/000002.png")).unwrap();
     let o = drape(&[
         "capture",
@@ -189,7 +171,7 @@ fn runs_that_cannot_go_on_fail_clearly() {
     std::fs::write(&file, b"x").unwrap();
     let blocked = file.join("out");
     let seq = tmp.path().join("seq3");
-    synth(&seq);
+    synth_cli(&seq, 3);
     let o = drape(&[
         "capture",
         seq.to_str().unwrap(),
@@ -200,7 +182,7 @@ fn runs_that_cannot_go_on_fail_clearly() {
     assert!(text(&o).contains("a-file"), "{}", text(&o));
     // Frame names that do not sort as plain strings: natural order is used.
     let seq = tmp.path().join("seq4");
-    synth(&seq);
+    synth_cli(&seq, 3);
     for (from, to) in [("000000", "f2"), ("000001", "f10"), ("000002", "f9")] {
         for (dir, ext) in [("depth", "png"), ("mask", "png"), ("clouds", "ply")] {
             std::fs::rename(

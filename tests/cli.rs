@@ -1,40 +1,15 @@
 //! The `drape` command line on tiny sequences in temporary folders: the happy path, and bad
 //! input that must give a clear error and a non-zero exit, never a panic.
 
-use std::path::Path;
-use std::process::{Command, Output};
+mod common;
 
-fn drape(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_drape"))
-        .args(args)
-        .output()
-        .expect("run drape")
-}
-
-fn text(o: &Output) -> String {
-    format!(
-        "{}{}",
-        String::from_utf8_lossy(&o.stdout),
-        String::from_utf8_lossy(&o.stderr)
-    )
-}
-
-fn synth(dir: &Path, frames: usize) {
-    let o = drape(&[
-        "synth",
-        "flat",
-        dir.to_str().unwrap(),
-        "--frames",
-        &frames.to_string(),
-    ]);
-    assert!(o.status.success(), "{}", text(&o));
-}
+use common::{drape, synth_cli, text};
 
 #[test]
 fn synth_capture_eval() {
     let tmp = tempfile::tempdir().unwrap();
     let (seq, out) = (tmp.path().join("seq"), tmp.path().join("out"));
-    synth(&seq, 3);
+    synth_cli(&seq, 3);
     let o = drape(&[
         "capture",
         seq.to_str().unwrap(),
@@ -77,7 +52,7 @@ fn synth_capture_eval() {
 fn an_empty_depth_frame_is_carried_and_reported() {
     let tmp = tempfile::tempdir().unwrap();
     let (seq, out) = (tmp.path().join("seq"), tmp.path().join("out"));
-    synth(&seq, 3);
+    synth_cli(&seq, 3);
     let blank = image::ImageBuffer::<image::Luma<u16>, Vec<u16>>::new(640, 480);
     blank.save(seq.join("depth/000001.png")).unwrap();
     let o = drape(&[
@@ -113,7 +88,7 @@ fn bad_input_gives_clear_errors() {
     assert!(text(&o).contains("empty"), "{}", text(&o));
     // Malformed intrinsics.
     let seq = tmp.path().join("seq");
-    synth(&seq, 2);
+    synth_cli(&seq, 2);
     std::fs::write(seq.join("intrinsics.json"), "{\"width\": 640}").unwrap();
     let o = drape(&["capture", seq.to_str().unwrap(), "-o", out_s]);
     assert!(!o.status.success());
@@ -121,7 +96,7 @@ fn bad_input_gives_clear_errors() {
     // A depth frame that is not a PNG: recorded as carried with a reason naming the file, the
     // run goes on; with --strict it stops with an error naming the file.
     let seq = tmp.path().join("seq2");
-    synth(&seq, 3);
+    synth_cli(&seq, 3);
     std::fs::write(seq.join("depth/000001.png"), b"not a png at all").unwrap();
     let o = drape(&["capture", seq.to_str().unwrap(), "-o", out_s]);
     assert!(o.status.success(), "{}", text(&o));

@@ -52,3 +52,32 @@ pub fn figures(name: &str, r: &EvalReport) -> (f64, f64, f64, f64) {
         s.drift_max.unwrap(),
     )
 }
+
+/// Runs the `drape` binary with `args`.
+pub fn drape(args: &[&str]) -> std::process::Output {
+    std::process::Command::new(env!("CARGO_BIN_EXE_drape"))
+        .args(args)
+        .output()
+        .expect("run drape")
+}
+
+/// Everything a run printed, stdout then stderr.
+pub fn text(o: &std::process::Output) -> String {
+    format!(
+        "{}{}",
+        String::from_utf8_lossy(&o.stdout),
+        String::from_utf8_lossy(&o.stderr)
+    )
+}
+
+/// `drape synth flat DIR --frames N`, asserting success.
+pub fn synth_cli(dir: &Path, frames: usize) {
+    let o = drape(&[
+        "synth",
+        "flat",
+        dir.to_str().unwrap(),
+        "--frames",
+        &frames.to_string(),
+    ]);
+    assert!(o.status.success(), "{}", text(&o));
+}
