@@ -101,6 +101,9 @@ pub struct Tracker {
     options: CaptureOptions,
     workspace: Workspace,
     pattern: crate::solver::pattern::Pattern,
+    /// Inner vertices M \ E_M and border vertices E_M of the grid.
+    inner: Vec<usize>,
+    border: Vec<usize>,
     sheet: Option<Sheet>,
     current: Option<Grid>,
     missed: usize,
@@ -113,10 +116,13 @@ impl Tracker {
         options.validate()?;
         let workspace = Workspace::new(options.rows, options.cols)?;
         let pattern = workspace.pattern.clone();
+        let grid = Grid::zeros(options.rows, options.cols);
         Ok(Tracker {
             options,
             workspace,
             pattern,
+            inner: grid.inner_vertices(),
+            border: grid.border_vertices(),
             sheet: None,
             current: None,
             missed: 0,
@@ -486,10 +492,9 @@ impl Tracker {
     }
 
     fn correspondences(&self, spacing: f64) -> Correspondences {
-        let g = Grid::zeros(self.options.rows, self.options.cols);
         Correspondences::new(
-            g.inner_vertices(),
-            g.border_vertices(),
+            self.inner.clone(),
+            self.border.clone(),
             self.options.x84_floor * spacing,
         )
     }
