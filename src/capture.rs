@@ -301,6 +301,10 @@ fn open_checkpoint(
     let state_path = c.dir.join("state.json");
     std::fs::create_dir_all(c.dir).map_err(|e| DrapeError::io(c.dir, e))?;
     if !c.resume || !state_path.exists() {
+        // A fresh start: no state of an earlier run may be resumed with this run's journal.
+        if state_path.exists() {
+            std::fs::remove_file(&state_path).map_err(|e| DrapeError::io(&state_path, e))?;
+        }
         std::fs::write(&journal, b"").map_err(|e| DrapeError::io(&journal, e))?;
         return Ok(0);
     }
