@@ -67,16 +67,9 @@ fn main() {
     let dir = tempfile::tempdir().unwrap();
     let seq = dir.path().join("seq");
     let opts = drape::synth::SynthOptions {
-        frames,
-        width: 160,
-        height: 120,
-        fx: 131.25,
-        fy: 131.25,
-        cx: 79.5,
-        cy: 59.5,
         truth_rows: 7,
         truth_cols: 9,
-        ..Default::default()
+        ..drape::synth::SynthOptions::quarter_resolution(frames)
     };
     let t = Instant::now();
     for start in (0..frames).step_by(200) {

@@ -423,16 +423,7 @@ mod tests {
     #[test]
     fn evaluate_reads_a_sequence_and_a_capture() {
         use crate::synth::{generate, write, SynthOptions};
-        let opts = SynthOptions {
-            frames: 3,
-            width: 160,
-            height: 120,
-            fx: 131.25,
-            fy: 131.25,
-            cx: 79.5,
-            cy: 59.5,
-            ..SynthOptions::default()
-        };
+        let opts = SynthOptions::quarter_resolution(3);
         let seq = generate(SynthKind::Bend, &opts).unwrap();
         let tmp = tempfile::TempDir::new().unwrap();
         let (dir, out) = (tmp.path().join("seq"), tmp.path().join("out"));

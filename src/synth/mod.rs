@@ -199,6 +199,21 @@ impl SynthOptions {
         Ok(())
     }
 
+    /// The default scene seen by a quarter-resolution sensor (160x120, same field of view), with
+    /// `frames` frames: small sequences for tests and long runs.
+    pub fn quarter_resolution(frames: usize) -> SynthOptions {
+        SynthOptions {
+            frames,
+            width: 160,
+            height: 120,
+            fx: 131.25,
+            fy: 131.25,
+            cx: 79.5,
+            cy: 59.5,
+            ..SynthOptions::default()
+        }
+    }
+
     /// The camera of these options.
     pub fn intrinsics(&self) -> Intrinsics {
         Intrinsics {

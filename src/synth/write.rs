@@ -167,16 +167,7 @@ mod tests {
 
     #[test]
     fn round_trip() {
-        let opts = SynthOptions {
-            frames: 2,
-            width: 160,
-            height: 120,
-            fx: 131.25,
-            fy: 131.25,
-            cx: 79.5,
-            cy: 59.5,
-            ..SynthOptions::default()
-        };
+        let opts = SynthOptions::quarter_resolution(2);
         let seq = generate(SynthKind::Bend, &opts).unwrap();
         let tmp = tempfile::TempDir::new().unwrap();
         let dir = tmp.path().join("seq");
