@@ -92,3 +92,29 @@ fn stretching_wave_with_a_stretchable_setting() {
     );
     assert!(completeness > 0.9, "completeness {completeness} <= 90%");
 }
+
+#[test]
+fn isometric_bend_from_point_clouds_without_boundary_flags() {
+    // A cloud from a real sensor has no boundary flag: drape finds the outer boundary itself.
+    let dir = tempfile::tempdir().unwrap();
+    let (seq, out) = (dir.path().join("seq"), dir.path().join("out"));
+    synth_into(&seq, SynthKind::Bend, 6);
+    for k in 0..6 {
+        let path = seq.join(format!("clouds/{k:06}.ply"));
+        let cloud = drape::io::ply::read_cloud(&path).unwrap();
+        drape::io::ply::write_cloud(&path, &cloud.points, None).unwrap();
+    }
+    let read = ReadOptions {
+        layout: Layout::Clouds,
+        ..ReadOptions::default()
+    };
+    let report = capture_into(&seq, &out, read, CaptureOptions::default());
+    assert!(report.complete);
+    let (rms, completeness, drift, _) = figures("bend, clouds without flags", &score(&seq, &out));
+    assert!(
+        rms < 0.0015,
+        "RMS distance to the true surface {rms} m >= 1.5 mm"
+    );
+    assert!(completeness > 0.95, "completeness {completeness} <= 95%");
+    assert!(drift < 0.008, "mean drift {drift} m >= 8 mm");
+}
