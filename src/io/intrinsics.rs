@@ -85,6 +85,23 @@ impl Intrinsics {
         serde_json::to_string_pretty(&raw).expect("serialising plain numbers cannot fail")
     }
 
+    /// The same camera (same field of view) for an image of `width` x `height` pixels: each
+    /// pixel's cell maps onto the cells of the new pixels, with centres at integer coordinates.
+    pub fn resized(&self, width: usize, height: usize) -> Intrinsics {
+        let (sx, sy) = (
+            width as f64 / self.width as f64,
+            height as f64 / self.height as f64,
+        );
+        Intrinsics {
+            width,
+            height,
+            fx: self.fx * sx,
+            fy: self.fy * sy,
+            cx: (self.cx + 0.5) * sx - 0.5,
+            cy: (self.cy + 0.5) * sy - 0.5,
+        }
+    }
+
     /// Back-projects pixel `(u, v)` (column, row) at depth `z` to a camera-frame point.
     #[inline]
     pub fn back_project(&self, u: f64, v: f64, z: f64) -> [f64; 3] {

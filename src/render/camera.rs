@@ -13,18 +13,8 @@ use crate::io::intrinsics::Intrinsics;
 /// A pinhole camera placed in the capture's frame.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Camera {
-    /// Image width, pixels.
-    pub width: usize,
-    /// Image height, pixels.
-    pub height: usize,
-    /// Focal length along x, pixels.
-    pub fx: f64,
-    /// Focal length along y, pixels.
-    pub fy: f64,
-    /// Principal point x, pixels (pixel centres at integer coordinates).
-    pub cx: f64,
-    /// Principal point y, pixels.
-    pub cy: f64,
+    /// Image size, focal lengths and principal point (pixel centres at integer coordinates).
+    pub intrinsics: Intrinsics,
     /// Rows are the camera's x (right), y (down) and z (forward) axes in capture coordinates:
     /// `p_camera = rotation * (p - eye)`.
     pub rotation: [[f64; 3]; 3],
@@ -36,12 +26,7 @@ impl Camera {
     /// The sensor itself: its intrinsics, at the origin, looking along +z.
     pub fn sensor(k: &Intrinsics) -> Camera {
         Camera {
-            width: k.width,
-            height: k.height,
-            fx: k.fx,
-            fy: k.fy,
-            cx: k.cx,
-            cy: k.cy,
+            intrinsics: *k,
             rotation: [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]],
             eye: [0.0; 3],
         }
@@ -82,12 +67,14 @@ impl Camera {
         let y = vec3::cross(z, x);
         let f = 0.5 * height as f64 / (0.5 * fov_deg.to_radians()).tan();
         Ok(Camera {
-            width,
-            height,
-            fx: f,
-            fy: f,
-            cx: (width as f64 - 1.0) / 2.0,
-            cy: (height as f64 - 1.0) / 2.0,
+            intrinsics: Intrinsics {
+                width,
+                height,
+                fx: f,
+                fy: f,
+                cx: (width as f64 - 1.0) / 2.0,
+                cy: (height as f64 - 1.0) / 2.0,
+            },
             rotation: [x, y, z],
             eye,
         })
@@ -108,25 +95,15 @@ impl Camera {
     /// Pixel coordinates `(u, v)` of a camera-frame point; `None` at or behind the camera.
     #[inline]
     pub fn project(&self, p: [f64; 3]) -> Option<[f64; 2]> {
-        (p[2] > 0.0).then(|| {
-            [
-                self.fx * p[0] / p[2] + self.cx,
-                self.fy * p[1] / p[2] + self.cy,
-            ]
-        })
+        self.intrinsics.project(p)
     }
 
     /// The same view with every pixel split into `s` x `s` sub-pixels (for supersampling):
     /// sub-pixel centres land at the centres of the sub-pixel cells of the original pixels.
     pub fn supersampled(&self, s: usize) -> Camera {
-        let f = s as f64;
+        let k = &self.intrinsics;
         Camera {
-            width: self.width * s,
-            height: self.height * s,
-            fx: self.fx * f,
-            fy: self.fy * f,
-            cx: f * (self.cx + 0.5) - 0.5,
-            cy: f * (self.cy + 0.5) - 0.5,
+            intrinsics: k.resized(k.width * s, k.height * s),
             ..*self
         }
     }

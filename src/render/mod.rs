@@ -130,7 +130,7 @@ pub fn render(
     };
     let buf = rasterise(&cam, mesh, near);
     let background = options.background.map(f64::from);
-    let (w, h) = (camera.width, camera.height);
+    let (w, h) = (camera.intrinsics.width, camera.intrinsics.height);
     let mut out = Vec::with_capacity(w * h * 3);
     let weight = 1.0 / (s * s) as f64;
     for y in 0..h {
@@ -150,8 +150,8 @@ pub fn render(
                         let n = buf.normal[i].map(f64::from);
                         // Towards the eye: minus the pixel's ray (only its side matters).
                         let to_eye = [
-                            (cam.cx - px as f64) / cam.fx,
-                            (cam.cy - py as f64) / cam.fy,
+                            (cam.intrinsics.cx - px as f64) / cam.intrinsics.fx,
+                            (cam.intrinsics.cy - py as f64) / cam.intrinsics.fy,
                             -1.0,
                         ];
                         let light = options.lighting.intensity(n, to_eye);

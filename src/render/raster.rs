@@ -94,7 +94,7 @@ impl Vertex {
 /// Rasterises `mesh` seen by `camera` into a new buffer of the camera's size; surface closer
 /// than `near` (camera z, data units) is clipped away.
 pub fn rasterise(camera: &Camera, mesh: MeshRef<'_>, near: f64) -> GBuffer {
-    let mut buf = GBuffer::new(camera.width, camera.height);
+    let mut buf = GBuffer::new(camera.intrinsics.width, camera.intrinsics.height);
     let verts: Vec<Vertex> = (0..mesh.positions.len())
         .map(|i| Vertex {
             p: camera.to_camera(mesh.positions[i]),
@@ -142,8 +142,8 @@ fn edge(a: [f64; 2], b: [f64; 2], p: [f64; 2]) -> f64 {
 fn draw(buf: &mut GBuffer, cam: &Camera, v: [Vertex; 3]) {
     let s = v.map(|v| {
         [
-            cam.fx * v.p[0] / v.p[2] + cam.cx,
-            cam.fy * v.p[1] / v.p[2] + cam.cy,
+            cam.intrinsics.fx * v.p[0] / v.p[2] + cam.intrinsics.cx,
+            cam.intrinsics.fy * v.p[1] / v.p[2] + cam.intrinsics.cy,
         ]
     });
     let w = v.map(|v| 1.0 / v.p[2]);

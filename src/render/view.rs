@@ -188,7 +188,7 @@ mod tests {
         let top: View = "orbit:0,90,1".parse().unwrap();
         let cam = top.camera(None, centre, None, 50.0).unwrap();
         let p = cam.to_camera(centre);
-        assert!((p[2] - 1.0).abs() < 1e-9 && cam.width == 640);
+        assert!((p[2] - 1.0).abs() < 1e-9 && cam.intrinsics.width == 640);
         for r in cam.rotation {
             assert!((vec3::norm(r) - 1.0).abs() < 1e-9);
         }

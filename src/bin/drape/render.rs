@@ -2,7 +2,6 @@
 //! the contact sheet and GIF options shared with `drape overlay`.
 
 use anyhow::{bail, Context, Result};
-use drape::io::intrinsics::Intrinsics;
 use drape::render::folder::CaptureFolder;
 use drape::render::texture::Texture;
 use drape::render::view::{View, DEFAULT_FOV_DEG};
@@ -255,7 +254,7 @@ pub fn run(args: Args) -> Result<()> {
                 bail!("invalid option fov: the sensor view has the sensor's field of view; use it with --view orbit:... or lookat:...");
             }
             let k = intrinsics.expect("loaded above");
-            let k = args.size.map_or(k, |s| scaled(&k, s));
+            let k = args.size.map_or(k, |s| k.resized(s.0, s.1));
             drape::render::camera::Camera::sensor(&k)
         }
         v => v.camera(
@@ -296,25 +295,12 @@ pub fn run(args: Args) -> Result<()> {
         println!(
             "rendered {} frames ({}x{}) to {} in {seconds:.2} s",
             frames.len(),
-            camera.width,
-            camera.height,
+            camera.intrinsics.width,
+            camera.intrinsics.height,
             args.output.display()
         );
     }
     args.extras.finish(kept, args.quiet)
-}
-
-/// The sensor's intrinsics for another image size (the same field of view).
-fn scaled(k: &Intrinsics, (w, h): (usize, usize)) -> Intrinsics {
-    let (sx, sy) = (w as f64 / k.width as f64, h as f64 / k.height as f64);
-    Intrinsics {
-        width: w,
-        height: h,
-        fx: k.fx * sx,
-        fy: k.fy * sy,
-        cx: (k.cx + 0.5) * sx - 0.5,
-        cy: (k.cy + 0.5) * sy - 0.5,
-    }
 }
 
 fn mean(points: &[[f64; 3]]) -> [f64; 3] {
