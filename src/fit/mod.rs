@@ -5,10 +5,12 @@ pub mod init;
 pub mod options;
 pub mod prealign;
 pub mod problem;
+pub mod quality;
 pub mod summary;
 pub mod tracker;
 
 pub use options::CaptureOptions;
+pub use quality::FitQuality;
 pub use summary::{FrameStatus, FrameSummary};
 pub use tracker::{FrameResult, Tracker};
 

@@ -1,6 +1,7 @@
 //! Per-frame summaries, as written to `report.json`.
 
 use super::problem::StageTimes;
+use super::quality::FitQuality;
 use crate::solver::lm::Termination;
 use serde::{Deserialize, Serialize};
 
@@ -50,8 +51,20 @@ pub struct FrameSummary {
     pub boundary_inlier_share: f64,
     /// Indices of vertices without a corresponding data point.
     pub outlier_vertices: Vec<usize>,
-    /// RMS distance of the inlier vertices to their closest data points, data units.
+    /// RMS distance of the inlier vertices to their closest data *points* (inner vertices to
+    /// non-boundary points, border vertices to boundary points), data units: what the fit's data
+    /// terms see, and what the tracking-health rule watches. It includes the gaps between data
+    /// points and the boundary's jagged contour, so it is larger than the data's distance to the
+    /// mesh surface; see `fit_quality.data_to_mesh_rms` for that.
     pub rms_residual: f64,
     /// Time per stage, seconds.
     pub times: StageTimes,
+    /// How well the mesh explains the frame's data, without ground truth (fitted frames; see
+    /// [`super::quality`]).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub fit_quality: Option<FitQuality>,
+    /// Points of the input file dropped because a coordinate was NaN or infinite (invalid
+    /// pixels of a real camera's export); counted in no other field.
+    #[serde(default)]
+    pub non_finite_points: usize,
 }

@@ -309,6 +309,8 @@ impl Tracker {
             cols,
             positions: fit.x.clone(),
         };
+        let quality =
+            super::quality::measure(&grid, frame, &sheet.edges, &sheet.rest, sheet.spacing);
         times.total += start.elapsed().as_secs_f64();
         let summary = FrameSummary {
             index,
@@ -327,6 +329,8 @@ impl Tracker {
             outlier_vertices: (0..n).filter(|&v| !inlier[v]).collect(),
             rms_residual,
             times,
+            fit_quality: Some(quality),
+            non_finite_points: 0,
         };
         self.residuals.push_back(rms_residual);
         if self.residuals.len() > 20 {
@@ -380,6 +384,8 @@ impl Tracker {
                 outlier_vertices: Vec::new(),
                 rms_residual: 0.0,
                 times,
+                fit_quality: None,
+                non_finite_points: 0,
             },
         }
     }
