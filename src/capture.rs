@@ -41,7 +41,7 @@ impl ObjWriter {
 
     /// The path of frame `index`'s mesh.
     pub fn path(dir: &Path, index: usize) -> PathBuf {
-        dir.join(format!("{index:06}.obj"))
+        dir.join(crate::output_folder::frame_file(index, "obj"))
     }
 }
 
@@ -105,7 +105,7 @@ pub struct CaptureReport {
 }
 
 /// The reading options recorded in the report.
-#[derive(Debug, Clone, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct ReadSettings {
     /// Depth units per metre (1000 = millimetres).
     pub depth_scale: f64,
@@ -172,12 +172,56 @@ struct SavedState {
     frames: usize,
     options: CaptureOptions,
     tracker: crate::fit::tracker::TrackerState,
+    /// What the sequence was (absent in checkpoints of older drape versions, which are refused).
+    #[serde(default)]
+    identity: Option<SequenceIdentity>,
+}
+
+/// What makes a checkpoint's sequence the same one on `--resume`: its reading options, its
+/// camera, and a fingerprint of its frame list. The frames already done are compared one by one
+/// through each journal entry's `input_fingerprint`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+struct SequenceIdentity {
+    read: ReadSettings,
+    intrinsics: Option<crate::io::intrinsics::Intrinsics>,
+    /// Fingerprint of the frames' file paths relative to the sequence folder, in order.
+    frame_list: String,
+}
+
+impl SequenceIdentity {
+    fn of(seq: &Sequence) -> SequenceIdentity {
+        let mut list = String::new();
+        for f in &seq.frames {
+            for p in std::iter::once(&f.path).chain(f.mask.as_ref()) {
+                let rel = p.strip_prefix(&seq.root).unwrap_or(p);
+                list.push_str(&rel.to_string_lossy());
+                list.push('\n');
+            }
+        }
+        SequenceIdentity {
+            read: ReadSettings::from(&seq.options),
+            intrinsics: seq.intrinsics,
+            frame_list: format!(
+                "{:016x}",
+                crate::io::fingerprint::hash_bytes(list.as_bytes())
+            ),
+        }
+    }
+}
+
+/// The fingerprint of frame `k`'s input files; `None` when they cannot be read.
+fn frame_fingerprint(seq: &Sequence, k: usize) -> Option<String> {
+    let f = &seq.frames[k];
+    let mut paths = vec![f.path.as_path()];
+    paths.extend(f.mask.as_deref());
+    crate::io::fingerprint::fingerprint_files(&paths).ok()
 }
 
 /// [`run`] with [`RunOptions`]: with a checkpoint, one is written after every frame, and with
 /// `resume`, frames already recorded in it are not fitted again: the tracker continues from its
 /// saved state and the result is the same as an uninterrupted run's. Resuming needs the same
-/// options and the same number of frames, else it is an error.
+/// sequence (frame list, reading options, camera, and the same files for the frames already
+/// done) and the same options, else it is an error naming what differs.
 pub fn run_with(
     seq: &Sequence,
     options: CaptureOptions,
@@ -214,19 +258,24 @@ pub fn run_with(
         None => 0,
     };
     let outcome = std::thread::scope(|scope| -> Result<()> {
-        let (tx, rx) = std::sync::mpsc::sync_channel::<(usize, Result<LoadedFrame>)>(2);
+        type Loaded = (usize, Result<LoadedFrame>, Option<String>);
+        let (tx, rx) = std::sync::mpsc::sync_channel::<Loaded>(2);
         scope.spawn(move || {
             for k in first..seq.len() {
-                if tx.send((k, seq.load(k))).is_err() {
+                let fingerprint = checkpoint.and_then(|_| frame_fingerprint(seq, k));
+                if tx.send((k, seq.load(k), fingerprint)).is_err() {
                     break;
                 }
             }
         });
-        for (k, loaded) in rx {
+        let identity = SequenceIdentity::of(seq);
+        for (k, loaded, fingerprint) in rx {
             let name = &seq.frames[k].name;
             let mut data = None;
+            let mut non_finite = 0;
             let result = match loaded {
                 Ok(l) => {
+                    non_finite = l.non_finite_points;
                     let times = StageTimes {
                         read: l.read_seconds,
                         boundary: l.boundary_seconds,
@@ -255,11 +304,20 @@ pub fn run_with(
                 sink.write_frame(&result, data.as_ref())?;
             }
             let mut summary = result.summary;
+            summary.non_finite_points = non_finite;
+            summary.input_fingerprint = fingerprint;
             summary.times.write = t.elapsed().as_secs_f64();
             summary.times.total +=
                 summary.times.read + summary.times.boundary + summary.times.write;
             if let Some(c) = checkpoint {
-                save_checkpoint(c.dir, k + 1, seq.len(), &options, &tracker, &summary)?;
+                let saved = SavedState {
+                    next_frame: k + 1,
+                    frames: seq.len(),
+                    options,
+                    tracker: tracker.state(),
+                    identity: Some(identity.clone()),
+                };
+                save_checkpoint(c.dir, &saved, &summary)?;
             }
             progress(&summary);
             report.frames.push(summary);
@@ -297,8 +355,8 @@ fn open_checkpoint(
     tracker: &mut Tracker,
     report: &mut CaptureReport,
 ) -> Result<usize> {
-    let journal = c.dir.join("progress.jsonl");
-    let state_path = c.dir.join("state.json");
+    let folder = crate::output_folder::OutputFolder::new(c.dir);
+    let (journal, state_path) = (folder.progress(), folder.state());
     std::fs::create_dir_all(c.dir).map_err(|e| DrapeError::io(c.dir, e))?;
     if !c.resume || !state_path.exists() {
         // A fresh start: no state of an earlier run may be resumed with this run's journal.
@@ -325,6 +383,29 @@ fn open_checkpoint(
             "the fitting options differ from the interrupted run's".into(),
         ));
     }
+    let identity = SequenceIdentity::of(seq);
+    match &saved.identity {
+        None => {
+            return Err(refuse(
+                "the checkpoint has no fingerprint of its sequence (written by an older drape)"
+                    .into(),
+            ))
+        }
+        Some(i) if i.read != identity.read => {
+            return Err(refuse(format!(
+                "the reading options differ from the interrupted run's (then {}, now {})",
+                serde_json::to_string(&i.read).unwrap_or_default(),
+                serde_json::to_string(&identity.read).unwrap_or_default()
+            )))
+        }
+        Some(i) if i.intrinsics != identity.intrinsics => {
+            return Err(refuse(format!(
+                "intrinsics.json differs from the interrupted run's (then {:?}, now {:?})",
+                i.intrinsics, identity.intrinsics
+            )))
+        }
+        Some(_) => {}
+    }
     let lines = std::fs::read_to_string(&journal).map_err(|e| DrapeError::io(&journal, e))?;
     for (n, line) in lines.lines().take(saved.next_frame).enumerate() {
         let summary: FrameSummary = serde_json::from_str(line)
@@ -339,6 +420,30 @@ fn open_checkpoint(
             saved.next_frame
         )));
     }
+    for (k, done) in report.frames.iter().enumerate() {
+        let src = &seq.frames[k];
+        if done.name != src.name {
+            return Err(refuse(format!(
+                "frame {k} of the sequence is {}, the interrupted run's frame {k} was {}: \
+                 another frame list",
+                src.path.display(),
+                done.name
+            )));
+        }
+        if done.input_fingerprint != frame_fingerprint(seq, k) {
+            return Err(refuse(format!(
+                "frame {k} ({}) is not the file the interrupted run fitted (its bytes differ)",
+                src.path.display()
+            )));
+        }
+    }
+    if saved.identity.as_ref().map(|i| &i.frame_list) != Some(&identity.frame_list) {
+        return Err(refuse(
+            "the sequence's frame list differs from the interrupted run's (file names or masks \
+             of frames not yet done)"
+                .into(),
+        ));
+    }
     // Drop any partial line after the last complete frame.
     let mut kept = String::new();
     for line in lines.lines().take(saved.next_frame) {
@@ -350,16 +455,10 @@ fn open_checkpoint(
     Ok(saved.next_frame)
 }
 
-fn save_checkpoint(
-    dir: &Path,
-    next_frame: usize,
-    frames: usize,
-    options: &CaptureOptions,
-    tracker: &Tracker,
-    summary: &FrameSummary,
-) -> Result<()> {
+fn save_checkpoint(dir: &Path, state: &SavedState, summary: &FrameSummary) -> Result<()> {
     use std::io::Write;
-    let journal = dir.join("progress.jsonl");
+    let folder = crate::output_folder::OutputFolder::new(dir);
+    let journal = folder.progress();
     let line = serde_json::to_string(summary)
         .map_err(|e| DrapeError::format(&journal, None, e.to_string()))?;
     let mut f = std::fs::OpenOptions::new()
@@ -368,15 +467,9 @@ fn save_checkpoint(
         .open(&journal)
         .map_err(|e| DrapeError::io(&journal, e))?;
     writeln!(f, "{line}").map_err(|e| DrapeError::io(&journal, e))?;
-    let state = SavedState {
-        next_frame,
-        frames,
-        options: *options,
-        tracker: tracker.state(),
-    };
-    let path = dir.join("state.json");
-    let text = serde_json::to_string(&state)
-        .map_err(|e| DrapeError::format(&path, None, e.to_string()))?;
+    let path = folder.state();
+    let text =
+        serde_json::to_string(state).map_err(|e| DrapeError::format(&path, None, e.to_string()))?;
     crate::io::atomic::write_atomic(&path, text.as_bytes())
 }
 

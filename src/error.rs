@@ -31,6 +31,15 @@ pub enum DrapeError {
         /// What is missing or inconsistent.
         message: String,
     },
+    /// An output folder that already holds another run's files (a capture or a generated
+    /// sequence), refused so that two runs never mix.
+    #[error("{path}: {message}")]
+    FolderInUse {
+        /// The folder.
+        path: PathBuf,
+        /// What it holds and how to go on.
+        message: String,
+    },
     /// A frame that was read but cannot be fitted (too few points, no boundary).
     #[error("frame {frame} ({path}): {message}")]
     Unusable {

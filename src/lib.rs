@@ -18,6 +18,7 @@ pub mod geometry;
 pub mod grid;
 pub mod interpolate;
 pub mod io;
+pub mod output_folder;
 pub mod render;
 pub mod solver;
 pub mod synth;

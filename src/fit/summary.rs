@@ -67,4 +67,8 @@ pub struct FrameSummary {
     /// pixels of a real camera's export); counted in no other field.
     #[serde(default)]
     pub non_finite_points: usize,
+    /// Fingerprint of the frame's input files (16 hex digits, see `io::fingerprint`), which
+    /// `--resume` compares; `None` when they could not be read.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub input_fingerprint: Option<String>,
 }

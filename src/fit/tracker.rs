@@ -331,6 +331,7 @@ impl Tracker {
             times,
             fit_quality: Some(quality),
             non_finite_points: 0,
+            input_fingerprint: None,
         };
         self.residuals.push_back(rms_residual);
         if self.residuals.len() > 20 {
@@ -386,6 +387,7 @@ impl Tracker {
                 times,
                 fit_quality: None,
                 non_finite_points: 0,
+                input_fingerprint: None,
             },
         }
     }

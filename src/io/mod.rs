@@ -2,6 +2,7 @@
 
 pub mod atomic;
 pub mod depth;
+pub mod fingerprint;
 pub mod intrinsics;
 pub mod mask;
 pub mod natural_sort;

@@ -18,6 +18,8 @@ pub struct Cloud {
     pub points: Vec<[f64; 3]>,
     /// Per-vertex boundary flags, length n, when the file has a `boundary` property.
     pub boundary: Option<Vec<bool>>,
+    /// Vertices dropped because a coordinate was NaN or infinite (not in `points`).
+    pub non_finite: usize,
 }
 
 /// One vertex as the parser fills it; coordinates start as NaN so a missing value is caught.
@@ -75,8 +77,10 @@ impl PropertyAccess for Vertex {
 /// Reads the point cloud at `path` (see the module docs for what is read).
 ///
 /// Errors, each naming the file: not a PLY header, no `vertex` element, a missing or list-typed
-/// `x`/`y`/`z`, a truncated payload, more data than the header declares, unparsable ascii, and a
-/// NaN or infinite coordinate (naming the vertex index).
+/// `x`/`y`/`z`, a truncated payload, more data than the header declares, unparsable ascii.
+/// Vertices with a NaN or infinite coordinate (real cameras write them for invalid pixels; in
+/// ascii files as `nan`, `inf`, `-nan(ind)` and the like) are dropped and counted in
+/// [`Cloud::non_finite`].
 pub fn read_cloud(path: &Path) -> Result<Cloud> {
     let bytes = std::fs::read(path).map_err(|e| DrapeError::io(path, e))?;
     parse_cloud(&bytes).map_err(|m| DrapeError::format(path, None, m))
@@ -84,6 +88,8 @@ pub fn read_cloud(path: &Path) -> Result<Cloud> {
 
 /// Parses a PLY file held in memory; the error is a message for the user.
 pub fn parse_cloud(bytes: &[u8]) -> std::result::Result<Cloud, String> {
+    let rewritten = ascii_non_finite_as_overflow(bytes);
+    let bytes = rewritten.as_deref().unwrap_or(bytes);
     let parser = Parser::<Vertex>::new();
     let mut reader = Reader::new(bytes);
     let header = parser
@@ -128,18 +134,63 @@ pub fn parse_cloud(bytes: &[u8]) -> std::result::Result<Cloud, String> {
         ));
     }
 
-    let mut points = Vec::with_capacity(vertices.len());
-    for (i, v) in vertices.iter().enumerate() {
-        if !v.p.iter().all(|c| c.is_finite()) {
-            return Err(format!(
-                "vertex {i} has a non-finite coordinate ({}, {}, {})",
-                v.p[0], v.p[1], v.p[2]
-            ));
-        }
-        points.push(v.p);
+    let finite = |v: &&Vertex| v.p.iter().all(|c| c.is_finite());
+    let points: Vec<[f64; 3]> = vertices.iter().filter(finite).map(|v| v.p).collect();
+    let boundary =
+        has_boundary.then(|| vertices.iter().filter(finite).map(|v| v.boundary).collect());
+    Ok(Cloud {
+        non_finite: vertices.len() - points.len(),
+        points,
+        boundary,
+    })
+}
+
+/// For an ascii PLY whose payload holds non-finite tokens (`nan`, `-nan`, `inf`, `infinity`,
+/// `nan(ind)`, any case and sign), which the ascii grammar refuses, a copy with each replaced by
+/// `1e999` (with its sign), which parses as an infinite float or double; `None` when nothing
+/// needs replacing.
+fn ascii_non_finite_as_overflow(bytes: &[u8]) -> Option<Vec<u8>> {
+    let end = bytes.windows(10).position(|w| w == b"end_header")? + 10;
+    let header = &bytes[..end];
+    if !header.windows(12).any(|w| w == b"format ascii") {
+        return None;
     }
-    let boundary = has_boundary.then(|| vertices.iter().map(|v| v.boundary).collect());
-    Ok(Cloud { points, boundary })
+    let payload = &bytes[end..];
+    let non_finite = |token: &[u8]| {
+        let t = token
+            .strip_prefix(b"-")
+            .or(token.strip_prefix(b"+"))
+            .unwrap_or(token);
+        let t = t.to_ascii_lowercase();
+        t.starts_with(b"nan") || t == b"inf" || t == b"infinity"
+    };
+    let mut tokens = payload
+        .split(|b| b.is_ascii_whitespace())
+        .filter(|t| !t.is_empty());
+    if !tokens.any(non_finite) {
+        return None;
+    }
+    let mut out = Vec::with_capacity(bytes.len() + 64);
+    out.extend_from_slice(header);
+    let mut start = 0;
+    for i in 0..=payload.len() {
+        if i == payload.len() || payload[i].is_ascii_whitespace() {
+            let token = &payload[start..i];
+            if !token.is_empty() && non_finite(token) {
+                if token[0] == b'-' {
+                    out.push(b'-');
+                }
+                out.extend_from_slice(b"1e999");
+            } else {
+                out.extend_from_slice(token);
+            }
+            if i < payload.len() {
+                out.push(payload[i]);
+            }
+            start = i + 1;
+        }
+    }
+    Some(out)
 }
 
 /// Writes points as a binary little-endian PLY with float x, y, z and, when given, a uchar
@@ -294,10 +345,14 @@ mod tests {
             b"ply\nformat ascii 1.0\nelement point 1\nproperty float x\nend_header\n1\n";
         assert!(parse_cloud(no_vertex).unwrap_err().contains("vertex"));
         let xyz = ["float x", "float y", "float z"];
-        // The ascii grammar refuses "nan" and "inf" tokens; binary files can hold them.
-        let mut ascii_nan = head("ascii", 2, &xyz);
-        ascii_nan.extend(b"1 2 3\n1 nan 3\n");
-        assert!(parse_cloud(&ascii_nan).is_err());
+        // Non-finite vertices are dropped and counted, in ascii and binary files.
+        let mut ascii_nan = head("ascii", 5, &xyz);
+        ascii_nan.extend(b"1 2 3\n1 nan 3\n-inf 0 0\n4 5 -NaN(ind)\n7 8 9\n");
+        let c = parse_cloud(&ascii_nan).unwrap();
+        assert_eq!(
+            (c.points, c.non_finite),
+            (vec![[1.0, 2.0, 3.0], [7.0, 8.0, 9.0]], 3)
+        );
         let mut nan = head(
             "binary_little_endian",
             2,
@@ -307,11 +362,8 @@ mod tests {
             nan.extend(x.to_le_bytes().into_iter().chain(y.to_le_bytes()));
             nan.extend(3.0f64.to_le_bytes());
         }
-        let err = parse_cloud(&nan).unwrap_err();
-        assert!(
-            err.contains("vertex 1") && err.contains("non-finite"),
-            "{err}"
-        );
+        let c = parse_cloud(&nan).unwrap();
+        assert_eq!((c.points, c.non_finite), (vec![[1.0, 2.0, 3.0]], 1));
         let mut inf = head(
             "binary_big_endian",
             1,
@@ -320,7 +372,8 @@ mod tests {
         for v in [1.0f64, f64::INFINITY, 3.0] {
             inf.extend(v.to_be_bytes());
         }
-        assert!(parse_cloud(&inf).unwrap_err().contains("vertex 0"));
+        let c = parse_cloud(&inf).unwrap();
+        assert!(c.points.is_empty() && c.non_finite == 1);
         let mut garbage = head("ascii", 1, &xyz);
         garbage.extend(b"1 two 3\n");
         assert!(parse_cloud(&garbage).is_err());
@@ -354,7 +407,7 @@ mod tests {
         }
         let dir = tempfile::tempdir().unwrap();
         let path = dir.path().join("bad.ply");
-        std::fs::write(&path, &nan).unwrap();
+        std::fs::write(&path, &garbage).unwrap();
         let err = read_cloud(&path).unwrap_err();
         assert!(matches!(err, DrapeError::Format { .. }) && err.to_string().contains("bad.ply"));
     }

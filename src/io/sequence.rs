@@ -155,6 +155,8 @@ pub struct LoadedFrame {
     /// For range images, pixel `(u, v)` of each boundary point, same order as `frame.boundary`;
     /// empty for clouds.
     pub boundary_pixels: Vec<[u32; 2]>,
+    /// Points of a cloud dropped because a coordinate was NaN or infinite.
+    pub non_finite_points: usize,
 }
 
 impl Sequence {
@@ -327,6 +329,7 @@ impl Sequence {
             read_seconds,
             boundary_seconds,
             boundary_pixels: seg.boundary_pixels,
+            non_finite_points: 0,
         };
         Ok((loaded, detail))
     }
@@ -370,6 +373,11 @@ fn load_cloud(src: &FrameSource, start: Instant) -> Result<(LoadedFrame, String)
         read_seconds,
         boundary_seconds,
         boundary_pixels: Vec::new(),
+        non_finite_points: cloud.non_finite,
+    };
+    let detail = match cloud.non_finite {
+        0 => detail,
+        n => format!("{detail}, {n} non-finite points dropped"),
     };
     Ok((loaded, detail))
 }

@@ -102,9 +102,57 @@ pub fn read_truth(dir: &Path) -> Result<(TruthInfo, Vec<Grid>)> {
     Ok((info, grids))
 }
 
-/// File name of frame `index` with extension `ext`: `000012.png` for 12 and `"png"`.
+/// File name of frame `index` with extension `ext`: `000012.png` for 12 and `"png"` (the
+/// naming of [`crate::output_folder::frame_file`]).
 pub fn frame_file(index: usize, ext: &str) -> String {
-    format!("{index:06}.{ext}")
+    crate::output_folder::frame_file(index, ext)
+}
+
+/// The names directly under a generated sequence's folder that [`write`] creates.
+pub const SEQUENCE_ENTRIES: [&str; 6] = [
+    "intrinsics.json",
+    "depth",
+    "mask",
+    "clouds",
+    "truth",
+    "truth.json",
+];
+
+/// Makes `dir` ready for [`write`] so that two sequences never mix: a folder that holds any
+/// file or folder of a sequence is refused, naming `--force` (and left untouched), unless
+/// `replace` is set, in which case those entries are deleted first (other files are left alone).
+pub fn prepare_folder(dir: &Path, replace: bool) -> Result<()> {
+    let found: Vec<_> = SEQUENCE_ENTRIES
+        .iter()
+        .map(|e| dir.join(e))
+        .filter(|p| p.symlink_metadata().is_ok())
+        .collect();
+    if found.is_empty() {
+        return Ok(());
+    }
+    if !replace {
+        let names: Vec<String> = found
+            .iter()
+            .filter_map(|p| p.file_name())
+            .map(|n| n.to_string_lossy().into_owned())
+            .collect();
+        return Err(DrapeError::FolderInUse {
+            path: dir.to_path_buf(),
+            message: format!(
+                "already holds a sequence ({}); use --force to replace it",
+                names.join(", ")
+            ),
+        });
+    }
+    for p in &found {
+        let r = if p.is_dir() {
+            std::fs::remove_dir_all(p)
+        } else {
+            std::fs::remove_file(p)
+        };
+        r.map_err(|e| DrapeError::io(p, e))?;
+    }
+    Ok(())
 }
 
 /// Writes `seq` under `dir` (created if missing) in the layout of the module documentation.
@@ -200,6 +248,25 @@ mod tests {
             let header_end = ply.windows(11).position(|s| s == b"end_header\n").unwrap() + 11;
             assert_eq!(ply.len() - header_end, 13 * f.points.len());
         }
+    }
+
+    #[test]
+    fn a_used_folder_is_refused_or_replaced() {
+        let seq = generate(SynthKind::Flat, &SynthOptions::quarter_resolution(3)).unwrap();
+        let tmp = tempfile::TempDir::new().unwrap();
+        let dir = tmp.path().join("seq");
+        prepare_folder(&dir, false).unwrap();
+        write(&seq, &dir).unwrap();
+        std::fs::write(dir.join("keep.txt"), "mine").unwrap();
+        let e = prepare_folder(&dir, false).unwrap_err().to_string();
+        assert!(e.contains("--force") && e.contains("truth.json"), "{e}");
+        assert!(dir.join("depth").join(frame_file(2, "png")).exists());
+        let short = generate(SynthKind::Flat, &SynthOptions::quarter_resolution(2)).unwrap();
+        prepare_folder(&dir, true).unwrap();
+        write(&short, &dir).unwrap();
+        let depth = std::fs::read_dir(dir.join("depth")).unwrap().count();
+        assert_eq!(depth, 2, "no stale frame is left");
+        assert!(dir.join("keep.txt").exists());
     }
 
     #[test]
