@@ -16,7 +16,7 @@ use crate::error::{DrapeError, Result};
 use crate::geometry::triangle::TriangleMesh;
 use crate::grid::{vec3, Grid};
 use crate::io::obj::read_grid;
-use crate::synth::write::{frame_file, read_truth};
+use crate::synth::write::read_truth;
 use rayon::prelude::*;
 use serde::Serialize;
 use std::fmt::Write as _;
@@ -110,16 +110,50 @@ pub struct EvalReport {
 /// generated sequence in `seq` (`seq/truth.json`, `seq/truth/NNNNNN.obj`).
 ///
 /// A frame is scored when its OBJ exists and `report.json` lists it with status `"fitted"`;
-/// without a `report.json`, every frame with an OBJ is scored. Frames not listed in an existing
-/// report count as lost.
+/// without a `report.json`, every frame with an OBJ is scored.
+///
+/// Refused, with a message saying why: a `seq` without `truth.json` (only `drape synth` writes
+/// ground truth), and a report that lists another number of frames than the truth (a capture of
+/// another sequence, of a part of it, or a capture that stopped early), so a subset is never
+/// scored as if it were the whole.
 pub fn evaluate(seq: &Path, out: &Path, opts: &EvalOptions) -> Result<EvalReport> {
     opts.validate()?;
+    if seq.is_dir() && !seq.join("truth.json").is_file() {
+        return Err(DrapeError::Sequence {
+            path: seq.to_path_buf(),
+            message: "holds no truth.json: drape eval needs a sequence folder written by \
+                      `drape synth` (captures of other data have no ground truth; judge them by \
+                      fit_quality in report.json)"
+                .into(),
+        });
+    }
     let (info, truth) = read_truth(seq)?;
-    let fitted = read_statuses(&out.join("report.json"))?;
+    let folder = crate::output_folder::OutputFolder::new(out);
+    let fitted = read_statuses(&folder)?;
+    if let Some((listed, complete)) = fitted.as_ref().map(|f| (f.1, f.2)) {
+        if listed != info.frames {
+            let stopped = if complete == Some(false) {
+                " (the capture stopped early: complete is false)"
+            } else {
+                ""
+            };
+            return Err(DrapeError::format(
+                folder.report(),
+                None,
+                format!(
+                    "the capture has {listed} frames{stopped}, {} has {}: not a capture of the \
+                     whole sequence, refused rather than scoring a subset",
+                    seq.join("truth.json").display(),
+                    info.frames
+                ),
+            ));
+        }
+    }
+    let fitted = fitted.map(|f| f.0);
     let captured: Vec<Option<Grid>> = (0..info.frames)
         .into_par_iter()
         .map(|k| {
-            let path = out.join("frames").join(frame_file(k, "obj"));
+            let path = folder.frame_mesh(k);
             let good = fitted.as_ref().is_none_or(|f| f.contains(&k));
             if !good || !path.exists() {
                 return Ok(None);
@@ -130,35 +164,20 @@ pub fn evaluate(seq: &Path, out: &Path, opts: &EvalOptions) -> Result<EvalReport
     Ok(score_frames(&truth, &captured, opts))
 }
 
-/// The indices of the frames `report.json` marks `"fitted"`; `None` when there is no report.
-fn read_statuses(path: &Path) -> Result<Option<Vec<usize>>> {
-    let text = match std::fs::read_to_string(path) {
-        Ok(t) => t,
-        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(None),
-        Err(e) => return Err(DrapeError::io(path, e)),
-    };
-    let bad = |m: String| DrapeError::format(path, None, m);
-    let value: serde_json::Value =
-        serde_json::from_str(&text).map_err(|e| bad(format!("not JSON: {e}")))?;
-    let frames = value
-        .get("frames")
-        .and_then(|f| f.as_array())
-        .ok_or_else(|| bad("no top-level \"frames\" array".into()))?;
-    let mut fitted = Vec::new();
-    for (n, entry) in frames.iter().enumerate() {
-        let index = entry
-            .get("index")
-            .and_then(|i| i.as_u64())
-            .ok_or_else(|| bad(format!("frames[{n}] has no numeric \"index\"")))?;
-        let status = entry
-            .get("status")
-            .and_then(|s| s.as_str())
-            .ok_or_else(|| bad(format!("frames[{n}] has no string \"status\"")))?;
-        if status == "fitted" {
-            fitted.push(index as usize);
-        }
-    }
-    Ok(Some(fitted))
+/// The indices of the frames `report.json` marks `"fitted"`, the number of frames it lists and
+/// its `complete` flag; `None` when there is no report.
+type Statuses = (Vec<usize>, usize, Option<bool>);
+
+fn read_statuses(folder: &crate::output_folder::OutputFolder) -> Result<Option<Statuses>> {
+    Ok(folder.read_outline()?.map(|r| {
+        let fitted = r
+            .frames
+            .iter()
+            .filter(|f| f.status == crate::fit::FrameStatus::Fitted)
+            .map(|f| f.index)
+            .collect();
+        (fitted, r.frames.len(), r.complete)
+    }))
 }
 
 /// Where each vertex of the frame-0 capture sits on truth mesh 0: (face, barycentric) per vertex.
@@ -323,6 +342,7 @@ impl EvalReport {
 mod tests {
     use super::*;
     use crate::synth::surface::SurfaceFrame;
+    use crate::synth::write::frame_file;
     use crate::synth::SynthKind;
 
     fn truth(kind: SynthKind, frames: usize) -> Vec<Grid> {
@@ -449,6 +469,19 @@ mod tests {
             .unwrap_err()
             .to_string();
         assert!(e.contains("report.json") && e.contains("status"), "{e}");
+        // A report of two frames against a truth of three: a subset, refused.
+        let report = r#"{"complete": false, "frames": [{"index": 0, "status": "fitted"},
+                         {"index": 1, "status": "fitted"}]}"#;
+        std::fs::write(out.join("report.json"), report).unwrap();
+        let e = evaluate(&dir, &out, &EvalOptions::default())
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("2 frames") && e.contains("subset"), "{e}");
+        // A folder without ground truth.
+        let e = evaluate(&out, &out, &EvalOptions::default())
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("truth.json") && e.contains("drape synth"), "{e}");
         let bad = EvalOptions {
             completeness_threshold: 0.0,
         };

@@ -122,11 +122,9 @@ impl Timeline {
     /// Reads a capture folder: `DIR/report.json` and the fitted frames' `DIR/frames/NNNNNN.obj`
     /// (carried frames count as missing). Errors name the file.
     pub fn from_capture(dir: &Path) -> Result<(Timeline, CaptureReport)> {
-        let path = dir.join("report.json");
-        let text = std::fs::read_to_string(&path).map_err(|e| DrapeError::io(&path, e))?;
-        let report: CaptureReport = serde_json::from_str(&text).map_err(|e| {
-            DrapeError::format(&path, None, format!("not a drape capture report: {e}"))
-        })?;
+        let folder = crate::output_folder::OutputFolder::new(dir);
+        let path = folder.report();
+        let report = folder.read_report()?;
         let (rows, cols) = (report.options.rows, report.options.cols);
         let mut meshes = Vec::with_capacity(report.frames.len());
         for f in &report.frames {
@@ -134,7 +132,7 @@ impl Timeline {
                 meshes.push(None);
                 continue;
             }
-            let obj = crate::capture::ObjWriter::path(&dir.join("frames"), f.index);
+            let obj = folder.frame_mesh(f.index);
             let g = crate::io::obj::read_grid(&obj)?;
             if (g.rows, g.cols) != (rows, cols) {
                 let m = format!("{}x{} mesh in a {rows}x{cols} capture", g.rows, g.cols);

@@ -58,6 +58,17 @@ impl Intrinsics {
         if m.iter().any(|x| !x.is_finite()) {
             return Err("intrinsic_matrix holds a non-finite number".into());
         }
+        if m[2] != 0.0 && m[5] != 0.0 && m[6] == 0.0 && m[7] == 0.0 {
+            return Err(format!(
+                "intrinsic_matrix is laid out row-major ([fx, 0, cx, 0, fy, cy, 0, 0, 1]: cx and \
+                 cy in entries 2 and 5); Open3D's layout is column-major, write \
+                 [{fx}, 0, 0, 0, {fy}, 0, {cx}, {cy}, 1]",
+                fx = m[0],
+                fy = m[4],
+                cx = m[2],
+                cy = m[5]
+            ));
+        }
         let k = Intrinsics {
             width: raw.width as usize,
             height: raw.height as usize,
@@ -152,5 +163,14 @@ mod tests {
         )
         .is_err());
         assert!(Intrinsics::parse("not json").is_err());
+        let row_major =
+            r#"{"width":640,"height":480,"intrinsic_matrix":[525,0,319.5,0,525,239.5,0,0,1]}"#;
+        let e = Intrinsics::parse(row_major).unwrap_err();
+        assert!(
+            e.contains("intrinsic_matrix")
+                && e.contains("row-major")
+                && e.contains("[525, 0, 0, 0, 525, 0, 319.5, 239.5, 1]"),
+            "{e}"
+        );
     }
 }

@@ -9,13 +9,11 @@
 //! against the current folder first, then against each folder above the capture folder, so
 //! `OUT` can be rendered from another working folder.
 
-use crate::capture::ReadSettings;
 use crate::error::{DrapeError, Result};
 use crate::fit::FrameStatus;
 use crate::grid::Grid;
 use crate::io::intrinsics::Intrinsics;
 use crate::io::sequence::{Layout, ReadOptions, Sequence};
-use serde::Deserialize;
 use std::path::{Path, PathBuf};
 
 /// One input frame of a capture.
@@ -46,23 +44,6 @@ pub struct CaptureFolder {
     pub frames: Vec<CapturedFrame>,
 }
 
-#[derive(Deserialize)]
-struct RawReport {
-    sequence: PathBuf,
-    #[serde(default)]
-    layout: Option<String>,
-    #[serde(default)]
-    read: Option<ReadSettings>,
-    frames: Vec<RawFrame>,
-}
-
-#[derive(Deserialize)]
-struct RawFrame {
-    index: usize,
-    name: String,
-    status: FrameStatus,
-}
-
 impl CaptureFolder {
     /// Opens `OUT`: reads `OUT/report.json`, checks that every frame with a mesh has its OBJ.
     /// Errors name the file: folder or report missing, a report that is not drape's, a mesh
@@ -75,23 +56,21 @@ impl CaptureFolder {
         if !root.is_dir() {
             return Err(seq_err(root, "capture folder does not exist".into()));
         }
-        let report_path = root.join("report.json");
-        let text = std::fs::read_to_string(&report_path).map_err(|e| {
+        let folder = crate::output_folder::OutputFolder::new(root);
+        let report_path = folder.report();
+        let raw = folder.read_outline()?.ok_or_else(|| {
             let hint = "not a capture folder written by `drape capture`?";
-            DrapeError::io(
-                &report_path,
-                std::io::Error::new(e.kind(), format!("{e} ({hint})")),
-            )
+            seq_err(&report_path, format!("missing ({hint})"))
         })?;
-        let raw: RawReport = serde_json::from_str(&text).map_err(|e| {
-            DrapeError::format(&report_path, None, format!("not a drape report: {e}"))
+        let sequence = raw.sequence.clone().ok_or_else(|| {
+            DrapeError::format(&report_path, None, "not a drape report: no \"sequence\"")
         })?;
         let mut frames = Vec::with_capacity(raw.frames.len());
         for f in raw.frames {
             let mesh = if f.status == FrameStatus::Skipped {
                 None
             } else {
-                let p = root.join("frames").join(format!("{:06}.obj", f.index));
+                let p = folder.frame_mesh(f.index);
                 if !p.is_file() {
                     return Err(DrapeError::format(
                         &p,
@@ -130,7 +109,7 @@ impl CaptureFolder {
         });
         Ok(CaptureFolder {
             root: root.to_path_buf(),
-            sequence: resolve_sequence(root, &raw.sequence),
+            sequence: resolve_sequence(root, &sequence),
             layout: raw.layout.unwrap_or_else(|| "range".into()),
             read,
             frames,
