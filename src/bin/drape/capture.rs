@@ -7,8 +7,10 @@ use drape::export::sinks::{GlbWriter, PlyMeshWriter, RegisteredWriter};
 use drape::export::GlbOptions;
 use drape::fit::{CaptureOptions, FrameStatus};
 use drape::io::sequence::{Layout, ReadOptions, Sequence};
+use drape::output_folder::{OutputFolder, Reuse};
 use drape::solver::lm::LmOptions;
 use indicatif::{ProgressBar, ProgressStyle};
+use std::io::IsTerminal;
 use std::path::PathBuf;
 
 /// Options of `drape capture`.
@@ -59,9 +61,14 @@ pub struct Args {
     #[arg(short, long)]
     pub quiet: bool,
     /// Continue an interrupted capture into the same OUT after its last complete frame (same
-    /// options needed); without a checkpoint in OUT it starts from the first frame.
-    #[arg(long)]
+    /// sequence and options needed); into a folder without a capture it starts from the first
+    /// frame.
+    #[arg(long, conflicts_with = "force")]
     pub resume: bool,
+    /// Replace the capture already in OUT (its frames, meshes, report and checkpoint are
+    /// deleted first); without it, a folder holding a capture is refused.
+    #[arg(long)]
+    pub force: bool,
     /// Stop at the first frame that cannot be read (default: record it as carried and go on).
     #[arg(long)]
     pub strict: bool,
@@ -143,17 +150,23 @@ pub fn run(args: Args) -> Result<CaptureReport> {
     read.validate()?;
     fit.validate()?;
     let seq = Sequence::open(&args.sequence, read)?;
-    let frames_dir = args.output.join("frames");
+    let folder = OutputFolder::new(&args.output);
+    folder.prepare(match (args.force, args.resume) {
+        (true, _) => Reuse::Replace,
+        (_, true) => Reuse::Resume,
+        _ => Reuse::Refuse,
+    })?;
+    let frames_dir = folder.frames_dir();
     let mut objs = ObjWriter::new(&frames_dir)?;
     let mut meshes = args
         .ply
-        .then(|| PlyMeshWriter::new(&args.output.join("meshes")))
+        .then(|| PlyMeshWriter::new(&folder.meshes_dir()))
         .transpose()?;
     let mut registered = args
         .registered
-        .then(|| RegisteredWriter::new(&args.output.join("registered")))
+        .then(|| RegisteredWriter::new(&folder.registered_dir()))
         .transpose()?;
-    let glb_path = args.output.join("sequence.glb");
+    let glb_path = folder.glb();
     let mut glb = args
         .glb
         .then(|| GlbWriter::new(&glb_path, GlbOptions::default()))
@@ -169,7 +182,8 @@ pub fn run(args: Args) -> Result<CaptureReport> {
     if let Some(s) = glb.as_mut() {
         sinks.push(s);
     }
-    let bar = if args.quiet {
+    // The bar is drawn only on a terminal; frame reasons go to stderr in every case.
+    let bar = if args.quiet || !std::io::stderr().is_terminal() {
         ProgressBar::hidden()
     } else {
         ProgressBar::new(seq.len() as u64)
@@ -183,13 +197,14 @@ pub fn run(args: Args) -> Result<CaptureReport> {
     );
     let mut progress = |s: &drape::fit::FrameSummary| {
         if s.status != FrameStatus::Fitted {
-            bar.println(format!(
+            let line = format!(
                 "frame {} ({}): {:?}: {}",
                 s.index,
                 s.name,
                 s.status,
                 s.reason.as_deref().unwrap_or("")
-            ));
+            );
+            bar.suspend(|| eprintln!("{line}"));
         }
         bar.inc(1);
     };
@@ -202,7 +217,7 @@ pub fn run(args: Args) -> Result<CaptureReport> {
     };
     let outcome = capture::run_with(&seq, fit, &mut sinks, &mut progress, run);
     bar.finish_and_clear();
-    let report_path = args.output.join("report.json");
+    let report_path = folder.report();
     let report = match outcome {
         Ok(r) => r,
         Err((report, e)) => {
@@ -217,6 +232,9 @@ pub fn run(args: Args) -> Result<CaptureReport> {
         }
     };
     capture::write_report(&report_path, &report)?;
+    for w in crate::capture_summary::warnings(&report) {
+        eprintln!("warning: {w}");
+    }
     if !args.quiet {
         print_summary(&report, &args);
         for (on, dir) in [(args.ply, "meshes"), (args.registered, "registered")] {
@@ -229,8 +247,17 @@ pub fn run(args: Args) -> Result<CaptureReport> {
         }
     }
     if report.totals.fitted == 0 {
+        const SHOWN: usize = 5;
+        let mut reasons = String::new();
+        for f in report.frames.iter().take(SHOWN) {
+            let why = f.reason.as_deref().unwrap_or("no reason recorded");
+            reasons += &format!("\n  frame {} ({}): {why}", f.index, f.name);
+        }
+        if report.frames.len() > SHOWN {
+            reasons += &format!("\n  ... {} more", report.frames.len() - SHOWN);
+        }
         anyhow::bail!(
-            "no frame of {} could be fitted (reasons per frame in {})",
+            "no frame of {} could be fitted (reasons per frame in {}); the first:{reasons}",
             args.sequence.display(),
             report_path.display()
         );
@@ -257,6 +284,9 @@ fn print_summary(r: &CaptureReport, args: &Args) {
         t.mean_iterations,
         100.0 * t.mean_inlier_share
     );
+    for line in crate::capture_summary::quality_lines(r) {
+        println!("  {line}");
+    }
     let m = &t.mean_times;
     println!(
         "  ms per frame {:.2} total = read {:.2} + boundary {:.2} + closest {:.2} + assembly {:.2} + factorization {:.2} + write {:.2}",

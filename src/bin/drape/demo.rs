@@ -13,7 +13,8 @@ pub struct Args {
     /// Number of frames.
     #[arg(long, default_value_t = 30)]
     pub frames: usize,
-    /// Working folder (the sequence goes to DIR/sequence, the capture to DIR/capture).
+    /// Working folder (the sequence goes to DIR/sequence, the capture to DIR/capture; both are
+    /// replaced when they exist).
     #[arg(long, default_value = "drape-demo")]
     pub dir: PathBuf,
 }
@@ -30,6 +31,7 @@ pub fn run(args: Args) -> Result<()> {
         clean: false,
         noise_mm: drape::synth::SynthOptions::default().depth_noise_mm,
         no_background: false,
+        force: true,
     })?;
     use clap::Parser;
     #[derive(Parser)]
@@ -42,6 +44,7 @@ pub fn run(args: Args) -> Result<()> {
         seq.as_os_str(),
         "-o".as_ref(),
         out.as_os_str(),
+        "--force".as_ref(),
     ])?;
     crate::capture::run(wrap.capture)?;
     crate::evaluate::run(crate::evaluate::Args {

@@ -2,6 +2,7 @@
 //! option structs, calls the library and reports; everything else lives in the library.
 
 mod capture;
+mod capture_summary;
 mod demo;
 mod evaluate;
 mod export;
@@ -58,8 +59,23 @@ fn main() -> std::process::ExitCode {
     match result {
         Ok(()) => std::process::ExitCode::SUCCESS,
         Err(e) => {
-            eprintln!("error: {e:#}");
+            eprintln!("error: {}", error_chain(&e));
             std::process::ExitCode::FAILURE
         }
     }
+}
+
+/// The error and its causes joined by ": ", leaving out a cause whose text the message already
+/// holds (the library's I/O errors print the OS error after the path, and also return it as
+/// their source: printed once).
+fn error_chain(e: &anyhow::Error) -> String {
+    let mut text = e.to_string();
+    for cause in e.chain().skip(1) {
+        let c = cause.to_string();
+        if !text.contains(&c) {
+            text.push_str(": ");
+            text.push_str(&c);
+        }
+    }
+    text
 }

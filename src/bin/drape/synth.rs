@@ -26,6 +26,10 @@ pub struct Args {
     /// No wall behind the sheet.
     #[arg(long)]
     pub no_background: bool,
+    /// Replace the sequence already in SEQ (its files are deleted first); without it, a folder
+    /// holding a sequence is refused.
+    #[arg(long)]
+    pub force: bool,
 }
 
 impl Args {
@@ -46,6 +50,7 @@ impl Args {
 pub fn run(args: Args) -> Result<()> {
     let opts = args.options();
     opts.validate()?;
+    synth::write::prepare_folder(&args.sequence, args.force)?;
     let seq = synth::generate(args.kind, &opts)?;
     synth::write(&seq, &args.sequence)?;
     println!(

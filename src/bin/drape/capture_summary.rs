@@ -1,0 +1,117 @@
+//! The capture summary's quality lines and warnings, from the report's `fit_quality` figures:
+//! enough to tell a good capture from a wrong surface, wrong depth units or a wrong camera
+//! without ground truth.
+
+use drape::capture::CaptureReport;
+use drape::fit::quality::median;
+use drape::fit::{FitQuality, FrameStatus};
+
+/// Coverage under this share of the selected surface's points is warned about.
+pub const COVERAGE_WARNING: f64 = 0.9;
+
+/// A re-initialisation that changes the mesh's size by more than this share is warned about.
+pub const SIZE_CHANGE_WARNING: f64 = 0.05;
+
+fn fitted(r: &CaptureReport) -> impl Iterator<Item = (usize, &FitQuality)> {
+    r.frames
+        .iter()
+        .filter(|f| f.status == FrameStatus::Fitted)
+        .filter_map(|f| f.fit_quality.as_ref().map(|q| (f.index, q)))
+}
+
+/// A length in the capture's units: millimetres for range images (metres), plain numbers for
+/// clouds (the file's units).
+fn length(r: &CaptureReport, v: f64, precision: usize) -> String {
+    if r.layout == "range" {
+        format!("{:.*} mm", precision, 1e3 * v)
+    } else {
+        format!("{v:.*} (cloud units)", precision + 3)
+    }
+}
+
+/// The summary's lines on the sheet and the fit: the developed size, the distance and the
+/// medians of the fit-quality figures over the fitted frames.
+pub fn quality_lines(r: &CaptureReport) -> Vec<String> {
+    let q: Vec<&FitQuality> = fitted(r).map(|(_, q)| q).collect();
+    if q.is_empty() {
+        return Vec::new();
+    }
+    let m = |f: &dyn Fn(&FitQuality) -> f64| median(&q.iter().map(|x| f(x)).collect::<Vec<_>>());
+    let unit = if r.layout == "range" { " m" } else { "" };
+    let size = match r.developed_size {
+        Some([w, h]) => format!("{w:.3} x {h:.3}{unit} developed, "),
+        None => String::new(),
+    };
+    vec![
+        format!(
+            "sheet        {size}{:.3}{unit} from the {} (median)",
+            m(&|x| x.distance),
+            if r.layout == "range" {
+                "sensor"
+            } else {
+                "origin"
+            }
+        ),
+        format!(
+            "fit quality  data to mesh {} RMS, {} p95; coverage {:.1}%; |stretch| {:.2}% mean, \
+             {:.2}% max (medians over {} fitted frames)",
+            length(r, m(&|x| x.data_to_mesh_rms), 2),
+            length(r, m(&|x| x.data_to_mesh_p95), 2),
+            100.0 * m(&|x| x.data_coverage),
+            100.0 * m(&|x| x.stretch_mean_abs),
+            100.0 * m(&|x| x.stretch_max_abs),
+            q.len()
+        ),
+    ]
+}
+
+/// Warnings about the fit: coverage under [`COVERAGE_WARNING`] in some frame, and a
+/// re-initialisation that changed the mesh's size by more than [`SIZE_CHANGE_WARNING`] from the
+/// previous fitted frame's.
+pub fn warnings(r: &CaptureReport) -> Vec<String> {
+    let mut out = Vec::new();
+    let all: Vec<(usize, &FitQuality)> = fitted(r).collect();
+    let low: Vec<&(usize, &FitQuality)> = all
+        .iter()
+        .filter(|(_, q)| q.data_coverage < COVERAGE_WARNING)
+        .collect();
+    if let Some((k, q)) = low
+        .iter()
+        .min_by(|a, b| a.1.data_coverage.total_cmp(&b.1.data_coverage))
+    {
+        out.push(format!(
+            "data coverage under {:.0}% in {} of {} fitted frames (lowest {:.1}% at frame {k}): \
+             the mesh leaves part of the selected surface uncovered; check the surface, \
+             --depth-scale and intrinsics.json",
+            100.0 * COVERAGE_WARNING,
+            low.len(),
+            all.len(),
+            100.0 * q.data_coverage
+        ));
+    }
+    let mut previous: Option<[f64; 2]> = None;
+    for f in r.frames.iter().filter(|f| f.status == FrameStatus::Fitted) {
+        let Some(q) = &f.fit_quality else { continue };
+        if let (Some(why), Some(p)) = (&f.reinitialised, previous) {
+            let change = (0..2)
+                .map(|i| q.mesh_size[i] / p[i] - 1.0)
+                .max_by(|a, b| a.abs().total_cmp(&b.abs()))
+                .unwrap_or(0.0);
+            if change.abs() > SIZE_CHANGE_WARNING {
+                out.push(format!(
+                    "frame {} ({}) was re-initialised ({why}) and the sheet's size changed by \
+                     {:+.1}% ({:.3} x {:.3} to {:.3} x {:.3})",
+                    f.index,
+                    f.name,
+                    100.0 * change,
+                    p[0],
+                    p[1],
+                    q.mesh_size[0],
+                    q.mesh_size[1]
+                ));
+            }
+        }
+        previous = Some(q.mesh_size);
+    }
+    out
+}
