@@ -293,8 +293,8 @@ pub fn run_with(
                     data = Some(l.frame);
                     r
                 }
-                Err(DrapeError::Unusable { message, .. }) => {
-                    tracker.carry(k, name, message, StageTimes::default())
+                Err(e @ DrapeError::Unusable { .. }) => {
+                    tracker.carry(k, name, e.to_string(), StageTimes::default())
                 }
                 Err(e) if run.strict => return Err(e),
                 Err(e) => tracker.carry(k, name, format!("unreadable: {e}"), StageTimes::default()),

@@ -113,7 +113,7 @@ fn broken_clouds_are_carried_with_reasons() {
         "clouds",
         "clouds/000001.ply",
         |p| std::fs::write(p, header(2) + "0 0 1\nnan 0 1\n").unwrap(),
-        "000001.ply",
+        "1 non-finite points dropped",
     );
     frame_is_carried(
         "clouds",

@@ -108,7 +108,14 @@ fn bad_input_gives_clear_errors() {
         .unwrap()
         .contains("000001.png"));
     assert_eq!(report["frames"][2]["status"], "fitted");
-    let o = drape(&["capture", seq.to_str().unwrap(), "-o", out_s, "--strict"]);
+    let o = drape(&[
+        "capture",
+        seq.to_str().unwrap(),
+        "-o",
+        out_s,
+        "--strict",
+        "--force",
+    ]);
     assert!(!o.status.success());
     assert!(text(&o).contains("000001.png"), "{}", text(&o));
     assert!(!text(&o).contains("panicked"), "{}", text(&o));
