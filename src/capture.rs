@@ -498,6 +498,7 @@ fn totals(frames: &[FrameSummary], n: usize, wall: f64) -> Totals {
         assembly: mean(&|s| s.times.assembly, &all),
         factorization: mean(&|s| s.times.factorization, &all),
         write: mean(&|s| s.times.write, &all),
+        quality: mean(&|s| s.times.quality, &all),
         total: mean(&|s| s.times.total, &all),
     };
     Totals {

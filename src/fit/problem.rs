@@ -26,6 +26,9 @@ pub struct StageTimes {
     pub factorization: f64,
     /// Writing outputs.
     pub write: f64,
+    /// Measuring the fit quality (data-to-mesh distances, `fit::quality`).
+    #[serde(default)]
+    pub quality: f64,
     /// Whole frame, end to end.
     pub total: f64,
 }

@@ -12,6 +12,9 @@
 //! * **Coverage** is the share of *all* the frame's points within `3 * data_to_mesh_rms` of the
 //!   mesh: a mesh that is too small, misplaced or on the wrong surface leaves sheet points far
 //!   from it.
+//! * **Sampling.** The figures are computed on every k-th point of the frame, k the smallest
+//!   that leaves at most [`QUALITY_MAX_POINTS`] (all points for smaller frames): estimates of
+//!   the whole set's figures (the unit tests compare both).
 //! * **Stretch** of every 8-neighbour edge: `length / rest length - 1`, against the sequence's
 //!   rest lengths.
 //!
@@ -33,6 +36,10 @@ pub const QUALITY_X84_FLOOR: f64 = 0.01;
 
 /// Coverage counts a point as covered within this many `data_to_mesh_rms` of the mesh.
 pub const COVERAGE_RMS_FACTOR: f64 = 3.0;
+
+/// [`measure`] uses at most this many of a frame's points: every k-th point, evenly spaced in
+/// the frame's order (interior then boundary), so that measuring stays cheap beside the fit.
+pub const QUALITY_MAX_POINTS: usize = 3000;
 
 /// Quality figures of one fitted frame (see the module docs). Lengths are in data units.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -178,7 +185,8 @@ pub fn quality_from_distances(
 }
 
 /// The quality figures of `grid` fitted to `frame` (see the module docs), with the rest lengths
-/// `rest` of `edges` and the grid spacing `spacing` (data units).
+/// `rest` of `edges` and the grid spacing `spacing` (data units), on at most
+/// [`QUALITY_MAX_POINTS`] of the frame's points.
 pub fn measure(
     grid: &Grid,
     frame: &Frame,
@@ -186,8 +194,25 @@ pub fn measure(
     rest: &[f64],
     spacing: f64,
 ) -> FitQuality {
+    measure_sampled(grid, frame, edges, rest, spacing, QUALITY_MAX_POINTS)
+}
+
+/// [`measure`] on at most `max_points` of the frame's points (every k-th point).
+pub fn measure_sampled(
+    grid: &Grid,
+    frame: &Frame,
+    edges: &[(usize, usize)],
+    rest: &[f64],
+    spacing: f64,
+    max_points: usize,
+) -> FitQuality {
     let index = SurfaceDistance::new(grid);
-    let distances: Vec<f64> = frame.all_points().map(|&p| index.distance(p)).collect();
+    let step = frame.len().div_ceil(max_points.max(1)).max(1);
+    let distances: Vec<f64> = frame
+        .all_points()
+        .step_by(step)
+        .map(|&p| index.distance(p))
+        .collect();
     quality_from_distances(grid, &distances, edges, rest, spacing)
 }
 

@@ -309,8 +309,10 @@ impl Tracker {
             cols,
             positions: fit.x.clone(),
         };
+        let t = Instant::now();
         let quality =
             super::quality::measure(&grid, frame, &sheet.edges, &sheet.rest, sheet.spacing);
+        times.quality += t.elapsed().as_secs_f64();
         times.total += start.elapsed().as_secs_f64();
         let summary = FrameSummary {
             index,

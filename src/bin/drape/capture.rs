@@ -289,8 +289,8 @@ fn print_summary(r: &CaptureReport, args: &Args) {
     }
     let m = &t.mean_times;
     println!(
-        "  ms per frame {:.2} total = read {:.2} + boundary {:.2} + closest {:.2} + assembly {:.2} + factorization {:.2} + write {:.2}",
-        ms(m.total), ms(m.read), ms(m.boundary), ms(m.closest_points), ms(m.assembly), ms(m.factorization), ms(m.write)
+        "  ms per frame {:.2} total = read {:.2} + boundary {:.2} + closest {:.2} + assembly {:.2} + factorization {:.2} + quality {:.2} + write {:.2}",
+        ms(m.total), ms(m.read), ms(m.boundary), ms(m.closest_points), ms(m.assembly), ms(m.factorization), ms(m.quality), ms(m.write)
     );
     println!(
         "  wall         {:.2} s ({:.1} frames/s, reading overlapped with fitting)",

@@ -56,13 +56,15 @@ fn fast_distances_match_a_scan_of_every_triangle() {
         .count();
     let a = quality_from_distances(&grid, &fast, &edges, &rest, spacing);
     let b = quality_from_distances(&grid, &brute, &edges, &rest, spacing);
+    let sampled = measure_sampled(&grid, &frame, &edges, &rest, spacing, usize::MAX);
     eprintln!(
         "{} points, {differ} distances differ; rms {:.6} mm fast, {:.6} mm brute force",
         points.len(),
         1e3 * a.data_to_mesh_rms,
         1e3 * b.data_to_mesh_rms
     );
-    assert_eq!(a, q, "the tracker reports the same figures");
+    assert_eq!(a, sampled, "measure gives the same figures");
+    assert!(q.data_to_mesh_rms > 0.0);
     for (x, y) in [
         (a.data_to_mesh_rms, b.data_to_mesh_rms),
         (a.data_to_mesh_p95, b.data_to_mesh_p95),
@@ -165,4 +167,26 @@ fn figures_on_exact_data() {
     assert!((q.data_coverage - 40.0 / 41.0).abs() < 1e-12);
     assert!(q.stretch_mean_abs < 1e-12 && q.stretch_max_abs < 1e-12);
     assert_eq!(q.mesh_size, [5.0, 4.0]);
+}
+
+#[test]
+fn a_sample_of_the_points_gives_the_figures_of_all() {
+    let (frame, grid, q, edges, rest, spacing) = fitted(2);
+    assert!(
+        frame.len() > 4 * QUALITY_MAX_POINTS,
+        "{} points",
+        frame.len()
+    );
+    let all = measure_sampled(&grid, &frame, &edges, &rest, spacing, usize::MAX);
+    eprintln!(
+        "{} points: rms {:.4} mm all, {:.4} mm sampled; coverage {:.4} / {:.4}",
+        frame.len(),
+        1e3 * all.data_to_mesh_rms,
+        1e3 * q.data_to_mesh_rms,
+        all.data_coverage,
+        q.data_coverage
+    );
+    assert!((q.data_to_mesh_rms - all.data_to_mesh_rms).abs() < 0.03 * all.data_to_mesh_rms);
+    assert!((q.data_to_mesh_p95 - all.data_to_mesh_p95).abs() < 0.05 * all.data_to_mesh_p95);
+    assert!((q.data_coverage - all.data_coverage).abs() < 0.01);
 }
