@@ -284,7 +284,7 @@ pub fn write_interpolated(
     };
     for (k, s) in timeline.samples(steps).into_iter().enumerate() {
         let grid = timeline.mesh(&s, isometric.as_mut())?;
-        let file = format!("{k:06}.obj");
+        let file = crate::output_folder::frame_file(k, "obj");
         crate::io::obj::write_grid(&dir.join(&file), &grid)?;
         let stretch = size.map(|s| {
             let v = crate::export::vertex_stretch(&grid, s);

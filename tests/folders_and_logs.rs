@@ -145,6 +145,18 @@ fn a_resume_on_other_data_is_refused() {
     std::fs::copy(other.join("depth/000002.png"), d.join("depth/000002.png")).unwrap();
     let t = resume(&d);
     assert!(t.contains("frame 2") && t.contains("000002.png"), "{t}");
+    // Another frame list: frame 3 renamed.
+    let e = tmp.path().join("e");
+    synth_cli(&e, 4);
+    for sub in ["depth", "mask"] {
+        std::fs::rename(
+            e.join(sub).join("000003.png"),
+            e.join(sub).join("000009.png"),
+        )
+        .unwrap();
+    }
+    let t = resume(&e);
+    assert!(t.contains("frame 3") && t.contains("frame list"), "{t}");
     // Other reading options.
     assert!(capture(&a, &out, &["-q", "--resume", "--stride", "3"])
         .status

@@ -20,7 +20,7 @@ fn create_dir(dir: &Path) -> Result<PathBuf> {
 
 /// The path `DIR/NNNNNN.ply` of frame `index`.
 pub fn ply_path(dir: &Path, index: usize) -> PathBuf {
-    dir.join(format!("{index:06}.ply"))
+    dir.join(crate::output_folder::frame_file(index, "ply"))
 }
 
 /// Writes `DIR/NNNNNN.ply` ([`super::ply_mesh`]) for every frame with a mesh (fitted or carried;

@@ -115,3 +115,46 @@ pub fn warnings(r: &CaptureReport) -> Vec<String> {
     }
     out
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use drape::capture::{self, ObjWriter};
+    use drape::fit::CaptureOptions;
+    use drape::io::sequence::{ReadOptions, Sequence};
+    use drape::synth::{self, SynthKind, SynthOptions};
+
+    #[test]
+    fn low_coverage_and_a_size_change_at_a_reinitialisation_are_warned() {
+        let tmp = tempfile::tempdir().unwrap();
+        let dir = tmp.path().join("seq");
+        let seq = synth::generate(SynthKind::Flat, &SynthOptions::quarter_resolution(3)).unwrap();
+        synth::write(&seq, &dir).unwrap();
+        let seq = Sequence::open(&dir, ReadOptions::default()).unwrap();
+        let options = CaptureOptions {
+            rows: 5,
+            cols: 6,
+            ..CaptureOptions::default()
+        };
+        let mut objs = ObjWriter::new(&tmp.path().join("out")).unwrap();
+        let mut r = capture::run(&seq, options, &mut [&mut objs], &mut |_| {}).unwrap();
+        assert!(warnings(&r).is_empty(), "{:?}", warnings(&r));
+        let lines = quality_lines(&r);
+        assert!(lines[0].contains("developed") && lines[1].contains("coverage"));
+        let q = r.frames[1].fit_quality.as_mut().unwrap();
+        q.data_coverage = 0.5;
+        let q = r.frames[2].fit_quality.as_mut().unwrap();
+        q.mesh_size[0] *= 1.08;
+        r.frames[2].reinitialised = Some("tracking lost".into());
+        let w = warnings(&r);
+        assert_eq!(w.len(), 2, "{w:?}");
+        assert!(
+            w[0].contains("under 90% in 1 of 3") && w[0].contains("frame 1"),
+            "{w:?}"
+        );
+        assert!(
+            w[1].contains("frame 2") && w[1].contains("size changed by +8."),
+            "{w:?}"
+        );
+    }
+}

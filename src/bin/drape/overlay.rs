@@ -63,7 +63,12 @@ pub fn run(args: Args) -> Result<()> {
                 Err(e) => return Err(e.into()),
             };
             let image = overlay::overlay(input, grid.as_ref(), &camera, &boundary);
-            drape::render::write_png(&args.output.join(format!("{:06}.png", f.index)), &image)?;
+            drape::render::write_png(
+                &args
+                    .output
+                    .join(drape::output_folder::frame_file(f.index, "png")),
+                &image,
+            )?;
             Ok((args.extras.keep(image, f.index, &picks), note))
         })
         .collect::<Result<Vec<_>>>()?;

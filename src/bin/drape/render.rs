@@ -286,7 +286,12 @@ pub fn run(args: Args) -> Result<()> {
             };
             let texture = textures.for_frame(f.index)?;
             let image = render::render(&grid, &camera, &texture, &options);
-            render::write_png(&args.output.join(format!("{:06}.png", f.index)), &image)?;
+            render::write_png(
+                &args
+                    .output
+                    .join(drape::output_folder::frame_file(f.index, "png")),
+                &image,
+            )?;
             Ok(args.extras.keep(image, pos, &picks))
         })
         .collect::<Result<Vec<_>>>()?;
