@@ -11,6 +11,9 @@ use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
+mod identity;
+use identity::{frame_fingerprint, SequenceIdentity};
+
 /// Receives every finished frame, in order (writers as sinks).
 pub trait FrameSink {
     /// Handles one frame's result and, when the frame could be read, its data; an error stops
@@ -175,46 +178,6 @@ struct SavedState {
     /// What the sequence was (absent in checkpoints of older drape versions, which are refused).
     #[serde(default)]
     identity: Option<SequenceIdentity>,
-}
-
-/// What makes a checkpoint's sequence the same one on `--resume`: its reading options, its
-/// camera, and a fingerprint of its frame list. The frames already done are compared one by one
-/// through each journal entry's `input_fingerprint`.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-struct SequenceIdentity {
-    read: ReadSettings,
-    intrinsics: Option<crate::io::intrinsics::Intrinsics>,
-    /// Fingerprint of the frames' file paths relative to the sequence folder, in order.
-    frame_list: String,
-}
-
-impl SequenceIdentity {
-    fn of(seq: &Sequence) -> SequenceIdentity {
-        let mut list = String::new();
-        for f in &seq.frames {
-            for p in std::iter::once(&f.path).chain(f.mask.as_ref()) {
-                let rel = p.strip_prefix(&seq.root).unwrap_or(p);
-                list.push_str(&rel.to_string_lossy());
-                list.push('\n');
-            }
-        }
-        SequenceIdentity {
-            read: ReadSettings::from(&seq.options),
-            intrinsics: seq.intrinsics,
-            frame_list: format!(
-                "{:016x}",
-                crate::io::fingerprint::hash_bytes(list.as_bytes())
-            ),
-        }
-    }
-}
-
-/// The fingerprint of frame `k`'s input files; `None` when they cannot be read.
-fn frame_fingerprint(seq: &Sequence, k: usize) -> Option<String> {
-    let f = &seq.frames[k];
-    let mut paths = vec![f.path.as_path()];
-    paths.extend(f.mask.as_deref());
-    crate::io::fingerprint::fingerprint_files(&paths).ok()
 }
 
 /// [`run`] with [`RunOptions`]: with a checkpoint, one is written after every frame, and with
@@ -383,29 +346,7 @@ fn open_checkpoint(
             "the fitting options differ from the interrupted run's".into(),
         ));
     }
-    let identity = SequenceIdentity::of(seq);
-    match &saved.identity {
-        None => {
-            return Err(refuse(
-                "the checkpoint has no fingerprint of its sequence (written by an older drape)"
-                    .into(),
-            ))
-        }
-        Some(i) if i.read != identity.read => {
-            return Err(refuse(format!(
-                "the reading options differ from the interrupted run's (then {}, now {})",
-                serde_json::to_string(&i.read).unwrap_or_default(),
-                serde_json::to_string(&identity.read).unwrap_or_default()
-            )))
-        }
-        Some(i) if i.intrinsics != identity.intrinsics => {
-            return Err(refuse(format!(
-                "intrinsics.json differs from the interrupted run's (then {:?}, now {:?})",
-                i.intrinsics, identity.intrinsics
-            )))
-        }
-        Some(_) => {}
-    }
+    identity::check_sequence(saved.identity.as_ref(), seq).map_err(refuse)?;
     let lines = std::fs::read_to_string(&journal).map_err(|e| DrapeError::io(&journal, e))?;
     for (n, line) in lines.lines().take(saved.next_frame).enumerate() {
         let summary: FrameSummary = serde_json::from_str(line)
@@ -420,29 +361,8 @@ fn open_checkpoint(
             saved.next_frame
         )));
     }
-    for (k, done) in report.frames.iter().enumerate() {
-        let src = &seq.frames[k];
-        if done.name != src.name {
-            return Err(refuse(format!(
-                "frame {k} of the sequence is {}, the interrupted run's frame {k} was {}: \
-                 another frame list",
-                src.path.display(),
-                done.name
-            )));
-        }
-        if done.input_fingerprint != frame_fingerprint(seq, k) {
-            return Err(refuse(format!(
-                "frame {k} ({}) is not the file the interrupted run fitted (its bytes differ)",
-                src.path.display()
-            )));
-        }
-    }
-    if saved.identity.as_ref().map(|i| &i.frame_list) != Some(&identity.frame_list) {
-        return Err(refuse(
-            "the sequence's frame list differs from the interrupted run's (file names or masks \
-             of frames not yet done)"
-                .into(),
-        ));
+    if let Some(saved) = &saved.identity {
+        identity::check_done(saved, &report.frames, seq).map_err(refuse)?;
     }
     // Drop any partial line after the last complete frame.
     let mut kept = String::new();
