@@ -15,6 +15,7 @@
 //! assert_eq!(seq.frames[1].depth.len(), 160 * 120);
 //! ```
 
+pub mod color;
 pub mod mask;
 mod rng;
 pub mod sensor;
@@ -49,11 +50,19 @@ pub enum SynthKind {
     /// A travelling wave normal to the sheet (1.5 to 2.5 cm amplitude) over an in-plane stretch of
     /// up to 10%, with moderate rigid motion. Not isometric.
     Wave,
+    /// A blanket sagging under its weight and stretched unevenly in its plane (up to 7% locally
+    /// along `s`, 4% along `t`), with moderate rigid motion. Not isometric.
+    Blanket,
 }
 
 impl SynthKind {
     /// Every kind, in the order of the documentation.
-    pub const ALL: [SynthKind; 3] = [SynthKind::Flat, SynthKind::Bend, SynthKind::Wave];
+    pub const ALL: [SynthKind; 4] = [
+        SynthKind::Flat,
+        SynthKind::Bend,
+        SynthKind::Wave,
+        SynthKind::Blanket,
+    ];
 
     /// The kind's name as on the command line and in `truth.json`.
     pub fn name(self) -> &'static str {
@@ -61,6 +70,7 @@ impl SynthKind {
             SynthKind::Flat => "flat",
             SynthKind::Bend => "bend",
             SynthKind::Wave => "wave",
+            SynthKind::Blanket => "blanket",
         }
     }
 }
@@ -80,7 +90,7 @@ impl FromStr for SynthKind {
             .find(|k| k.name().eq_ignore_ascii_case(s.trim()))
             .ok_or_else(|| DrapeError::InvalidOption {
                 field: "kind",
-                message: format!("unknown kind '{s}': expected one of flat, bend, wave"),
+                message: format!("unknown kind '{s}': expected one of flat, bend, wave, blanket"),
             })
     }
 }
@@ -119,6 +129,9 @@ pub struct SynthOptions {
     pub depth_noise_mm: f64,
     /// A wall behind the sheet at [`WALL_DEPTH`] (default true).
     pub background: bool,
+    /// Registered colour images of the printed sheet ([`color`]); `None` (default): none.
+    #[serde(default)]
+    pub color: Option<color::ColorOptions>,
 }
 
 impl Default for SynthOptions {
@@ -139,6 +152,7 @@ impl Default for SynthOptions {
             noise: true,
             depth_noise_mm: 1.0,
             background: true,
+            color: None,
         }
     }
 }
@@ -196,6 +210,9 @@ impl SynthOptions {
                 format!("{} mm is not in [0, 100] mm", self.depth_noise_mm),
             ));
         }
+        if let Some(c) = &self.color {
+            c.validate()?;
+        }
         Ok(())
     }
 
@@ -246,6 +263,9 @@ pub struct SynthFrame {
     pub points: Vec<[f64; 3]>,
     /// Per point: true on the outer contour of the true silhouette; length N.
     pub boundary: Vec<bool>,
+    /// The registered colour image (with [`SynthOptions::color`]): RGB, row-major, length
+    /// `3 * width * height`.
+    pub color: Option<Vec<u8>>,
 }
 
 /// A generated sequence: camera, options and frames.
@@ -295,6 +315,17 @@ fn build_frame(kind: SynthKind, opts: &SynthOptions, index: usize) -> SynthFrame
     } else {
         sensor::exact_scan(&render)
     };
+    let color = opts.color.map(|c| {
+        let seed = opts.seed ^ ((kind as u64) << 56);
+        color::color_image(
+            &render,
+            opts.sheet_width,
+            opts.sheet_height,
+            &c,
+            seed,
+            index,
+        )
+    });
     let contour = mask::outer_contour(&scan.silhouette, k.width, k.height);
     let (points, boundary) = sensor::point_cloud(&scan.depth, &scan.mask, &contour, &k);
     SynthFrame {
@@ -305,6 +336,7 @@ fn build_frame(kind: SynthKind, opts: &SynthOptions, index: usize) -> SynthFrame
         truth,
         points,
         boundary,
+        color,
     }
 }
 
@@ -319,7 +351,10 @@ mod tests {
         }
         assert_eq!("Bend".parse::<SynthKind>().unwrap(), SynthKind::Bend);
         let e = "twist".parse::<SynthKind>().unwrap_err().to_string();
-        assert!(e.contains("flat, bend, wave") && e.contains("twist"), "{e}");
+        assert!(
+            e.contains("flat, bend, wave, blanket") && e.contains("twist"),
+            "{e}"
+        );
     }
 
     #[test]

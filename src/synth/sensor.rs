@@ -46,6 +46,9 @@ pub struct Render {
     pub depth: Vec<f64>,
     /// True where that surface is the sheet.
     pub sheet: Vec<bool>,
+    /// Texture coordinates `(u, v)` in [0, 1] of the truth grid (`u` along its columns) at the
+    /// pixel's sheet point; NaN where the pixel does not see the sheet.
+    pub uv: Vec<[f64; 2]>,
 }
 
 /// What the sensor delivers for one frame. Images are row-major, `height` rows of `width` pixels.
@@ -66,7 +69,10 @@ pub fn render(truth: &Grid, k: &Intrinsics, wall: Option<f64>) -> Render {
     let (w, h) = (k.width, k.height);
     let mut zbuf = vec![wall.unwrap_or(f64::INFINITY); w * h];
     let mut sheet = vec![false; w * h];
+    let mut uvs = vec![[f64::NAN; 2]; w * h];
+    let grid_uv = truth.uvs();
     for f in truth.faces() {
+        let [ta, tb, tc] = f.map(|i| grid_uv[i]);
         let [a, b, c] = f.map(|i| truth.positions[i]);
         if a[2] <= NEAR || b[2] <= NEAR || c[2] <= NEAR {
             continue;
@@ -110,6 +116,8 @@ pub fn render(truth: &Grid, k: &Intrinsics, wall: Option<f64>) -> Render {
                 if z > NEAR && z < zbuf[i] {
                     zbuf[i] = z;
                     sheet[i] = true;
+                    let ba = 1.0 - bu - bv;
+                    uvs[i] = [0, 1].map(|d| ba * ta[d] + bu * tb[d] + bv * tc[d]);
                 }
             }
         }
@@ -123,6 +131,7 @@ pub fn render(truth: &Grid, k: &Intrinsics, wall: Option<f64>) -> Render {
         height: h,
         depth,
         sheet,
+        uv: uvs,
     }
 }
 

@@ -145,6 +145,24 @@ const BEND_ARC: [f64; 2] = [
 ];
 /// Frames of one full cycle of the Bend's arc.
 const BEND_PERIOD: f64 = 48.0;
+/// Blanket: moderate motion, slower than the Wave's.
+const BLANKET_MOTION: Motion = Motion {
+    depth: 1.0,
+    translation: Path {
+        amplitude: [0.06, 0.04, 0.05],
+        frequency: [0.11, 0.14, 0.09],
+        phase: [1.2, 0.4, 2.9],
+    },
+    rotation: Path {
+        amplitude: [0.18, 0.18, 0.12],
+        frequency: [0.10, 0.12, 0.07],
+        phase: [0.3, 1.6, 4.4],
+    },
+};
+/// Largest local in-plane stretch of the Blanket along `s` and `t` (7% and 4%).
+const BLANKET_STRETCH: [f64; 2] = [0.07, 0.04];
+/// Sag of the Blanket's centre, metres, at its least and most.
+const BLANKET_SAG: [f64; 2] = [0.015, 0.035];
 /// Wave amplitude range, metres.
 const WAVE_AMPLITUDE: [f64; 2] = [0.015, 0.025];
 /// Wavelength of the Wave, metres.
@@ -178,6 +196,14 @@ enum Shape {
         wave_vector: [f64; 2],
         phase: f64,
         stretch: [f64; 2],
+    },
+    /// Sag `sag * cos(pi x / W') cos(pi y / H')` over a plane stretched unevenly: the local
+    /// stretch along `s` is `stretch[0] * (1 + cos(2 pi s / W + shift)) / 2`, from 0 to
+    /// `stretch[0]`, and likewise along `t`.
+    Blanket {
+        sag: f64,
+        stretch: [f64; 2],
+        shift: f64,
     },
 }
 
@@ -219,6 +245,17 @@ impl SurfaceFrame {
                     ],
                 };
                 (shape, WAVE_MOTION.pose(k))
+            }
+            SynthKind::Blanket => {
+                let shape = Shape::Blanket {
+                    sag: BLANKET_SAG[0] + (BLANKET_SAG[1] - BLANKET_SAG[0]) * cycle(k, 34.0, 0.0),
+                    stretch: [
+                        BLANKET_STRETCH[0] * cycle(k, STRETCH_PERIOD, 0.0),
+                        BLANKET_STRETCH[1] * cycle(k, STRETCH_PERIOD, 1.3),
+                    ],
+                    shift: 0.6 * (0.05 * k).sin(),
+                };
+                (shape, BLANKET_MOTION.pose(k))
             }
         };
         SurfaceFrame {
@@ -270,6 +307,29 @@ impl SurfaceFrame {
                 y * (1.0 + stretch[1]),
                 amplitude * (wave_vector[0] * x + wave_vector[1] * y - phase).sin(),
             ],
+            Shape::Blanket {
+                sag,
+                stretch,
+                shift,
+            } => {
+                // x' = integral of (1 + e(s)) ds, centred: e(s) = e0 (1 + cos(2 pi s / W + shift)) / 2.
+                let tau = std::f64::consts::TAU;
+                let warp = |q: f64, size: f64, e: f64| {
+                    let a = tau / size;
+                    let f = |q: f64| q * (1.0 + 0.5 * e) + 0.5 * e * (a * q + shift).sin() / a;
+                    f(q) - 0.5 * (f(0.0) + f(size))
+                };
+                let (xs, ys) = (
+                    warp(s, self.width, stretch[0]),
+                    warp(t, self.height, stretch[1]),
+                );
+                let (wx, wy) = (
+                    self.width * (1.0 + 0.5 * stretch[0]),
+                    self.height * (1.0 + 0.5 * stretch[1]),
+                );
+                let pi = std::f64::consts::PI;
+                [xs, ys, sag * (pi * xs / wx).cos() * (pi * ys / wy).cos()]
+            }
         }
     }
 
@@ -395,6 +455,35 @@ mod tests {
             }
         }
         assert!(worst > 0.03, "largest edge change {worst}");
+    }
+
+    #[test]
+    fn blanket_stretches_unevenly_up_to_seven_percent() {
+        let rest = W / 64.0;
+        let (mut worst, mut least): (f64, f64) = (0.0, f64::INFINITY);
+        for k in 0..60 {
+            let f = SurfaceFrame::new(SynthKind::Blanket, k, W, H);
+            // In-plane stretch of the local map along s, per column, at the middle row.
+            let l = |j: usize| {
+                let (a, b) = (
+                    f.local_point(j as f64 * rest, 0.12),
+                    f.local_point((j + 1) as f64 * rest, 0.12),
+                );
+                ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2)).sqrt() / rest - 1.0
+            };
+            let per_column: Vec<f64> = (0..64).map(l).collect();
+            let hi = per_column.iter().cloned().fold(f64::MIN, f64::max);
+            let lo = per_column.iter().cloned().fold(f64::MAX, f64::min);
+            worst = worst.max(hi);
+            if k == 20 {
+                least = lo;
+            }
+        }
+        assert!((0.065..=0.0701).contains(&worst), "largest stretch {worst}");
+        assert!(
+            least < 0.01,
+            "the stretch is uneven: least {least} at frame 20"
+        );
     }
 
     #[test]

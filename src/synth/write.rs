@@ -133,6 +133,11 @@ pub fn write(seq: &SynthSequence, dir: &Path) -> Result<()> {
             return Err(DrapeError::format(cloud, Some(f.index), msg));
         }
         crate::io::ply::write_cloud(&cloud, &f.points, Some(&f.boundary))?;
+        if let Some(rgb) = &f.color {
+            let d = dir.join("color");
+            std::fs::create_dir_all(&d).map_err(|e| DrapeError::io(&d, e))?;
+            write_png::<image::Rgb<u8>>(&name("color", "png"), f.index, w, h, rgb)?;
+        }
         crate::io::obj::write_grid(&name("truth", "obj"), &f.truth)
     })?;
     let info = serde_json::to_string_pretty(&TruthInfo::of(seq)).expect("plain data serialises");

@@ -28,7 +28,11 @@ pub fn run(args: Args) -> Result<()> {
         frames: args.frames,
         seed: 1,
         clean: false,
-        noise_mm: drape::synth::SynthOptions::default().depth_noise_mm,
+        noise_mm: None,
+        sensor: crate::synth::SensorPreset::Standard,
+        color: false,
+        color_noise: None,
+        color_blur: 0.0,
         no_background: false,
     })?;
     use clap::Parser;
