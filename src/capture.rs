@@ -232,7 +232,13 @@ pub fn run_with(
                         boundary: l.boundary_seconds,
                         ..Default::default()
                     };
-                    let r = match tracker.track(k, name, &l.frame, times) {
+                    let r = match tracker.track_with_color(
+                        k,
+                        name,
+                        &l.frame,
+                        l.color.as_ref(),
+                        times,
+                    ) {
                         Ok(r) => r,
                         Err(e @ (DrapeError::Unusable { .. } | DrapeError::Solver(_))) => {
                             let mut r = tracker.carry(k, name, e.to_string(), times);
@@ -405,6 +411,7 @@ fn totals(frames: &[FrameSummary], n: usize, wall: f64) -> Totals {
         assembly: mean(&|s| s.times.assembly, &all),
         factorization: mean(&|s| s.times.factorization, &all),
         write: mean(&|s| s.times.write, &all),
+        appearance: mean(&|s| s.times.appearance, &all),
         total: mean(&|s| s.times.total, &all),
     };
     Totals {

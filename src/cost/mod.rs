@@ -9,6 +9,7 @@
 //! Units: every residual is a length, so the cost is in (data units)^2 and the weights are pure
 //! numbers: the same sequence in metres and in millimetres gives the same mesh up to the scale.
 
+pub mod appearance;
 pub mod attraction;
 pub mod bending;
 pub mod correspondences;
@@ -26,6 +27,17 @@ pub trait ResidualSink {
     /// A scalar residual `r` of two vertices with gradients `grads[0]`, `grads[1]` (each a
     /// 3-vector); contributes `weight * r^2`.
     fn scalar(&mut self, weight: f64, vertices: [usize; 2], grads: [[f64; 3]; 2], r: f64);
+    /// A scalar residual `r` of a point `sum_k coeffs[k] * x[vertices[k]]` with gradient `grad`
+    /// (a 3-vector) with respect to that point, so that its Jacobian with respect to vertex
+    /// `vertices[k]` is `coeffs[k] * grad`; contributes `weight * r^2`. `vertices` are distinct.
+    fn scalar_at_point(
+        &mut self,
+        weight: f64,
+        vertices: &[usize],
+        coeffs: &[f64],
+        grad: [f64; 3],
+        r: f64,
+    );
 }
 
 /// One energy term of the cost.
@@ -53,6 +65,9 @@ impl ResidualSink for CostSink {
         self.cost += weight * (r[0] * r[0] + r[1] * r[1] + r[2] * r[2]);
     }
     fn scalar(&mut self, weight: f64, _: [usize; 2], _: [[f64; 3]; 2], r: f64) {
+        self.cost += weight * r * r;
+    }
+    fn scalar_at_point(&mut self, weight: f64, _: &[usize], _: &[f64], _: [f64; 3], r: f64) {
         self.cost += weight * r * r;
     }
 }
@@ -147,6 +162,18 @@ impl ResidualSink for TeeSink<'_> {
     fn scalar(&mut self, weight: f64, vertices: [usize; 2], grads: [[f64; 3]; 2], r: f64) {
         self.cost += weight * r * r;
         self.inner.scalar(weight, vertices, grads, r);
+    }
+    fn scalar_at_point(
+        &mut self,
+        weight: f64,
+        vertices: &[usize],
+        coeffs: &[f64],
+        grad: [f64; 3],
+        r: f64,
+    ) {
+        self.cost += weight * r * r;
+        self.inner
+            .scalar_at_point(weight, vertices, coeffs, grad, r);
     }
 }
 

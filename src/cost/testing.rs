@@ -33,6 +33,24 @@ impl ResidualSink for DenseSink {
         self.residuals.push(s * r);
         self.jacobian.push(row);
     }
+    fn scalar_at_point(
+        &mut self,
+        weight: f64,
+        vertices: &[usize],
+        coeffs: &[f64],
+        grad: [f64; 3],
+        r: f64,
+    ) {
+        let s = weight.sqrt();
+        let mut row = vec![0.0; 3 * self.n];
+        for (&v, &c) in vertices.iter().zip(coeffs) {
+            for d in 0..3 {
+                row[3 * v + d] += s * c * grad[d];
+            }
+        }
+        self.residuals.push(s * r);
+        self.jacobian.push(row);
+    }
 }
 
 /// Residuals and Jacobian of `term` at `x`, with correspondences refreshed at `x`.

@@ -2,6 +2,7 @@
 //! sequence tracker that carries each frame's result into the next.
 
 pub mod init;
+pub mod material;
 pub mod options;
 pub mod prealign;
 pub mod problem;

@@ -18,6 +18,9 @@ pub struct CaptureOptions {
     pub lm: LmOptions,
     /// Floor of the X84 threshold, as a fraction of the grid spacing (see `cost::x84`).
     pub x84_floor: f64,
+    /// The appearance (colour) term, used on frames that have a colour image.
+    #[serde(default)]
+    pub appearance: crate::cost::appearance::AppearanceOptions,
 }
 
 impl Default for CaptureOptions {
@@ -28,6 +31,7 @@ impl Default for CaptureOptions {
             weights: Weights::default(),
             lm: LmOptions::default(),
             x84_floor: 1.0,
+            appearance: Default::default(),
         }
     }
 }
@@ -51,6 +55,7 @@ impl CaptureOptions {
             });
         }
         self.weights.validate()?;
+        self.appearance.validate()?;
         self.lm.validate()
     }
 }

@@ -26,6 +26,9 @@ pub struct StageTimes {
     pub factorization: f64,
     /// Writing outputs.
     pub write: f64,
+    /// Preparing the appearance term (smoothing the colour image, exposure, visibility).
+    #[serde(default)]
+    pub appearance: f64,
     /// Whole frame, end to end.
     pub total: f64,
 }

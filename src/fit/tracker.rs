@@ -16,10 +16,12 @@ use super::init::{developed_size, place_grid, regular_rest_lengths};
 use super::options::CaptureOptions;
 use super::problem::{build_cost, FrameProblem, StageTimes};
 use super::summary::{FrameStatus, FrameSummary};
+use crate::cost::appearance::{Appearance, AppearanceReference};
 use crate::cost::{Correspondences, DataIndex};
 use crate::error::{DrapeError, Result};
 use crate::frame::Frame;
 use crate::grid::Grid;
+use crate::io::color::ColorFrame;
 use crate::solver::lm::{Problem, Termination, Workspace};
 use std::collections::VecDeque;
 use std::time::Instant;
@@ -108,6 +110,8 @@ pub struct Tracker {
     current: Option<Grid>,
     missed: usize,
     residuals: VecDeque<f64>,
+    /// The sheet's reference appearance, from the first fitted frame with a colour image.
+    reference: Option<AppearanceReference>,
 }
 
 impl Tracker {
@@ -127,6 +131,7 @@ impl Tracker {
             current: None,
             missed: 0,
             residuals: VecDeque::new(),
+            reference: None,
         })
     }
 
@@ -199,6 +204,12 @@ impl Tracker {
         self.current = None;
         self.missed = 0;
         self.residuals.clear();
+        self.reference = None;
+    }
+
+    /// The sheet's reference appearance, once taken.
+    pub fn appearance_reference(&self) -> Option<&AppearanceReference> {
+        self.reference.as_ref()
     }
 
     /// Fits frame `index` (file stem `name`). `times` carries the read and boundary times.
@@ -209,8 +220,24 @@ impl Tracker {
         index: usize,
         name: &str,
         frame: &Frame,
+        times: StageTimes,
+    ) -> Result<FrameResult> {
+        self.track_with_color(index, name, frame, None, times)
+    }
+
+    /// [`Tracker::track`] with the frame's registered colour image, if any: the appearance
+    /// term ([`crate::cost::appearance`]) joins the cost when its weight is positive, once a
+    /// reference appearance has been taken (after the first fitted frame with colour). Frames
+    /// placed anew are fitted without it.
+    pub fn track_with_color(
+        &mut self,
+        index: usize,
+        name: &str,
+        frame: &Frame,
+        color: Option<&ColorFrame>,
         mut times: StageTimes,
     ) -> Result<FrameResult> {
+        let color = color.filter(|_| self.options.appearance.weight > 0.0);
         let start = Instant::now();
         let unusable = |message: String| DrapeError::Unusable {
             path: name.into(),
@@ -253,7 +280,7 @@ impl Tracker {
                 } else {
                     Some(grid.positions.as_slice())
                 };
-                let fit = self.fit(x, previous, &sheet, &data, &mut work, &mut times);
+                let fit = self.fit(x, previous, &sheet, &data, color, &mut work, &mut times);
                 match self.lost(&fit) {
                     None => (fit, sheet),
                     Some(why) => {
@@ -263,7 +290,7 @@ impl Tracker {
                             .positions;
                         reinitialised = Some(format!("tracking lost ({why}); placed anew"));
                         (
-                            self.fit(x, None, &sheet, &data, &mut work, &mut times),
+                            self.fit(x, None, &sheet, &data, None, &mut work, &mut times),
                             sheet,
                         )
                     }
@@ -279,7 +306,7 @@ impl Tracker {
                     self.missed
                 ));
                 (
-                    self.fit(x, None, &sheet, &data, &mut work, &mut times),
+                    self.fit(x, None, &sheet, &data, None, &mut work, &mut times),
                     sheet,
                 )
             }
@@ -288,7 +315,7 @@ impl Tracker {
                     .initialise(frame, &data, &mut work, &mut times)
                     .map_err(unusable)?;
                 (
-                    self.fit(x, None, &sheet, &data, &mut work, &mut times),
+                    self.fit(x, None, &sheet, &data, None, &mut work, &mut times),
                     sheet,
                 )
             }
@@ -310,7 +337,7 @@ impl Tracker {
             positions: fit.x.clone(),
         };
         times.total += start.elapsed().as_secs_f64();
-        let summary = FrameSummary {
+        let mut summary = FrameSummary {
             index,
             name: name.to_string(),
             status: FrameStatus::Fitted,
@@ -331,6 +358,12 @@ impl Tracker {
         self.residuals.push_back(rms_residual);
         if self.residuals.len() > 20 {
             self.residuals.pop_front();
+        }
+        if let (None, Some(c), None) = (&self.reference, color, &summary.reinitialised) {
+            let t = Instant::now();
+            self.reference =
+                AppearanceReference::new(&fit.x, rows, cols, c, &self.options.appearance);
+            summary.times.appearance += t.elapsed().as_secs_f64();
         }
         self.sheet = Some(sheet);
         self.current = Some(grid.clone());
@@ -421,24 +454,35 @@ impl Tracker {
         Ok((x, Sheet::new(rows, cols, size)))
     }
 
-    /// The full fit of eq. (1) from `x`, with the temporal term against `previous` if given.
+    /// The full fit of eq. (1) from `x`, with the temporal term against `previous` if given
+    /// and the appearance term when `color` is given and a reference exists.
+    #[allow(clippy::too_many_arguments)]
     fn fit(
         &mut self,
         mut x: Vec<[f64; 3]>,
         previous: Option<&[[f64; 3]]>,
         sheet: &Sheet,
         data: &DataIndex,
+        color: Option<&ColorFrame>,
         work: &mut Work,
         times: &mut StageTimes,
     ) -> Fit {
         let (rows, cols) = (self.options.rows, self.options.cols);
-        let cost = build_cost(
+        let t = Instant::now();
+        let appearance = match (&self.reference, color) {
+            (Some(r), Some(c)) => Appearance::new(r, &x, c, &self.options.appearance),
+            _ => None,
+        };
+        times.appearance += t.elapsed().as_secs_f64();
+        let mut cost = build_cost(
             rows,
             cols,
             &self.options.weights,
             previous,
             Some((&sheet.edges, &sheet.rest)),
         );
+        cost.terms
+            .extend(appearance.map(|a| Box::new(a) as Box<dyn crate::cost::Term>));
         let corr = self.correspondences(sheet.spacing);
         let mut problem = FrameProblem::new(cost, data, corr, &self.pattern);
         problem.evaluate(&x, None);

@@ -1,6 +1,7 @@
 //! Reading sequences and writing results: depth PNGs, masks, PLY clouds, OBJ meshes, atomic writes.
 
 pub mod atomic;
+pub mod color;
 pub mod depth;
 pub mod intrinsics;
 pub mod mask;

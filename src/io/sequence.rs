@@ -4,7 +4,9 @@
 //!
 //! - **Range images**: `SEQ/intrinsics.json` (Open3D `PinholeCameraIntrinsic`), `SEQ/depth/*.png`
 //!   (16-bit, `value / depth_scale` = metres, 0 = no measurement) and optionally `SEQ/mask/*.png`
-//!   (non-zero = surface of interest), a mask matched to its depth image by file stem.
+//!   (non-zero = surface of interest), a mask matched to its depth image by file stem, and
+//!   optionally `SEQ/color/*.png`, colour images registered to the depth images
+//!   ([`crate::io::color`]), matched by file stem in the same way.
 //! - **Point clouds**: `SEQ/clouds/*.ply`, with an optional per-vertex `boundary` property.
 //!
 //! When both `depth/` and `clouds/` exist, range images are used unless [`ReadOptions::layout`]
@@ -67,6 +69,13 @@ pub struct ReadOptions {
     /// Neighbouring pixels are on the same surface when `|z1 - z2| <= jump_ratio * min(z1, z2)`
     /// (default 0.03).
     pub jump_ratio: f64,
+    /// Use `color/` when it exists (default true).
+    #[serde(default = "yes")]
+    pub use_color: bool,
+}
+
+fn yes() -> bool {
+    true
 }
 
 impl Default for ReadOptions {
@@ -78,6 +87,7 @@ impl Default for ReadOptions {
             stride: 2,
             max_depth: None,
             jump_ratio: 0.03,
+            use_color: true,
         }
     }
 }
@@ -126,6 +136,8 @@ pub struct FrameSource {
     pub path: PathBuf,
     /// The mask PNG, for range images with a mask.
     pub mask: Option<PathBuf>,
+    /// The colour PNG, for range images with colour.
+    pub color: Option<PathBuf>,
 }
 
 /// A sequence folder, opened: its layout, camera and frames in order.
@@ -155,6 +167,8 @@ pub struct LoadedFrame {
     /// For range images, pixel `(u, v)` of each boundary point, same order as `frame.boundary`;
     /// empty for clouds.
     pub boundary_pixels: Vec<[u32; 2]>,
+    /// The registered colour image with its depth, for range images with `color/`.
+    pub color: Option<crate::io::color::ColorFrame>,
 }
 
 impl Sequence {
@@ -222,6 +236,17 @@ impl Sequence {
             None
         };
 
+        let color_dir = root.join("color");
+        let colors = if kind == LayoutKind::Range && options.use_color && color_dir.is_dir() {
+            let mut by_stem = BTreeMap::new();
+            for p in list_files(&color_dir, "png")? {
+                by_stem.entry(stem(&p)).or_insert(p);
+            }
+            Some(by_stem)
+        } else {
+            None
+        };
+
         let mut frames = Vec::with_capacity(files.len());
         for (index, path) in files.into_iter().enumerate() {
             let name = stem(&path);
@@ -239,11 +264,26 @@ impl Sequence {
                     }
                 },
             };
+            let color = match &colors {
+                None => None,
+                Some(by_stem) => match by_stem.get(&name) {
+                    Some(c) => Some(c.clone()),
+                    None => {
+                        let why = "color/ exists, so every depth image needs a colour image of its stem (or --no-color)";
+                        return Err(DrapeError::format(
+                            color_dir.join(format!("{name}.png")),
+                            Some(index),
+                            format!("colour image missing for this frame ({why})"),
+                        ));
+                    }
+                },
+            };
             frames.push(FrameSource {
                 index,
                 name,
                 path,
                 mask,
+                color,
             });
         }
         Ok(Sequence {
@@ -314,6 +354,24 @@ impl Sequence {
             ),
             None => None,
         };
+        let color = match &src.color {
+            Some(p) => {
+                let image = crate::io::color::read_color(p, depth.width, depth.height)
+                    .map_err(|e| with_frame(e, src.index))?;
+                let scale = self.options.depth_scale;
+                let depth = depth
+                    .data
+                    .iter()
+                    .map(|&d| (d as f64 / scale) as f32)
+                    .collect();
+                Some(crate::io::color::ColorFrame {
+                    image,
+                    depth,
+                    intrinsics: *k,
+                })
+            }
+            None => None,
+        };
         let read_seconds = start.elapsed().as_secs_f64();
         let t = Instant::now();
         let seg = range_frame(&depth, mask.as_deref(), k, &self.options);
@@ -327,6 +385,7 @@ impl Sequence {
             read_seconds,
             boundary_seconds,
             boundary_pixels: seg.boundary_pixels,
+            color,
         };
         Ok((loaded, detail))
     }
@@ -370,6 +429,7 @@ fn load_cloud(src: &FrameSource, start: Instant) -> Result<(LoadedFrame, String)
         read_seconds,
         boundary_seconds,
         boundary_pixels: Vec::new(),
+        color: None,
     };
     Ok((loaded, detail))
 }

@@ -119,4 +119,23 @@ impl ResidualSink for NormalSink<'_> {
         self.add_outer(q, q, grads[1], grads[1], weight);
         self.add_outer(p, q, grads[0], grads[1], weight);
     }
+
+    fn scalar_at_point(
+        &mut self,
+        weight: f64,
+        vertices: &[usize],
+        coeffs: &[f64],
+        grad: [f64; 3],
+        r: f64,
+    ) {
+        self.normal.cost += weight * r * r;
+        for (x, (&p, &cp)) in vertices.iter().zip(coeffs).enumerate() {
+            for k in 0..3 {
+                self.normal.g[3 * p + k] += weight * cp * grad[k] * r;
+            }
+            for (&q, &cq) in vertices[..=x].iter().zip(&coeffs[..=x]) {
+                self.add_outer(p, q, grad, grad, weight * cp * cq);
+            }
+        }
+    }
 }

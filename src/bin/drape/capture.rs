@@ -2,9 +2,10 @@
 
 use anyhow::{Context, Result};
 use drape::capture::{self, CaptureReport, FrameSink, ObjWriter};
-use drape::cost::Weights;
+use drape::cost::appearance::AppearanceOptions;
 use drape::export::sinks::{GlbWriter, PlyMeshWriter, RegisteredWriter};
 use drape::export::GlbOptions;
+use drape::fit::material::{Material, WeightOverrides};
 use drape::fit::{CaptureOptions, FrameStatus};
 use drape::io::sequence::{Layout, ReadOptions, Sequence};
 use drape::solver::lm::LmOptions;
@@ -40,18 +41,32 @@ pub struct Args {
     /// Neighbouring depths z1, z2 belong to one surface when |z1 - z2| <= ratio * min(z1, z2).
     #[arg(long, default_value_t = ReadOptions::default().jump_ratio)]
     pub jump_ratio: f64,
-    /// lambda_b, weight of the boundary attraction.
-    #[arg(long, default_value_t = Weights::default().boundary)]
-    pub boundary_weight: f64,
-    /// lambda_s, weight of the bending energy.
-    #[arg(long, default_value_t = Weights::default().bending)]
-    pub bending_weight: f64,
-    /// lambda_t, weight of the temporal smoothness.
-    #[arg(long, default_value_t = Weights::default().temporal)]
-    pub temporal_weight: f64,
-    /// lambda_x, weight of the inextensibility.
-    #[arg(long, default_value_t = Weights::default().inextensibility)]
-    pub inextensibility_weight: f64,
+    /// Weight preset: paper (stiff; the default) or cloth (stretches: lower inextensibility,
+    /// stronger colour term). Weights given explicitly override the preset's.
+    #[arg(long, value_enum, default_value_t = MaterialArg::Paper)]
+    pub material: MaterialArg,
+    /// lambda_b, weight of the boundary attraction [default: 1.5].
+    #[arg(long)]
+    pub boundary_weight: Option<f64>,
+    /// lambda_s, weight of the bending energy [default: 1].
+    #[arg(long)]
+    pub bending_weight: Option<f64>,
+    /// lambda_t, weight of the temporal smoothness [default: 0.01].
+    #[arg(long)]
+    pub temporal_weight: Option<f64>,
+    /// lambda_x, weight of the inextensibility [default: 10, cloth 0.3].
+    #[arg(long)]
+    pub inextensibility_weight: Option<f64>,
+    /// lambda_c, weight of the appearance term on frames with SEQ/color images [default: the
+    /// preset's, see README].
+    #[arg(long)]
+    pub color_weight: Option<f64>,
+    /// Distance between the appearance term's samples in the reference frame, pixels.
+    #[arg(long, default_value_t = AppearanceOptions::default().sample_spacing)]
+    pub color_spacing: f64,
+    /// Ignore SEQ/color even when present (no appearance term).
+    #[arg(long)]
+    pub no_color: bool,
     /// Maximum Levenberg-Marquardt steps per frame.
     #[arg(long, default_value_t = LmOptions::default().max_iterations)]
     pub max_iterations: usize,
@@ -75,6 +90,15 @@ pub struct Args {
     /// Also write OUT/registered/NNNNNN.ply: every data point with its (u, v) on the sheet.
     #[arg(long)]
     pub registered: bool,
+}
+
+/// `--material` values.
+#[derive(clap::ValueEnum, Debug, Clone, Copy)]
+pub enum MaterialArg {
+    /// Stiff sheets: lambda_x 10.
+    Paper,
+    /// Stretching cloth: lambda_x 0.3, stronger colour term.
+    Cloth,
 }
 
 /// `--layout` values.
@@ -117,15 +141,27 @@ impl Args {
             stride: self.stride,
             max_depth: self.max_depth,
             jump_ratio: self.jump_ratio,
+            use_color: !self.no_color,
         };
+        let material = match self.material {
+            MaterialArg::Paper => Material::Paper,
+            MaterialArg::Cloth => Material::Cloth,
+        };
+        let (weights, color_weight) = material.options(&WeightOverrides {
+            boundary: self.boundary_weight,
+            bending: self.bending_weight,
+            temporal: self.temporal_weight,
+            inextensibility: self.inextensibility_weight,
+            color: self.color_weight,
+        });
         let fit = CaptureOptions {
             rows: self.grid.0,
             cols: self.grid.1,
-            weights: Weights {
-                boundary: self.boundary_weight,
-                bending: self.bending_weight,
-                temporal: self.temporal_weight,
-                inextensibility: self.inextensibility_weight,
+            weights,
+            appearance: AppearanceOptions {
+                weight: color_weight,
+                sample_spacing: self.color_spacing,
+                ..AppearanceOptions::default()
             },
             lm: LmOptions {
                 max_iterations: self.max_iterations,

@@ -1,0 +1,665 @@
+//! Appearance (colour) term `e_c`: the sheet must look, in each frame's colour image, as it
+//! looked in the reference frame. This is the term that pins tangential motion, which the
+//! closest-point data terms leave free (drape's addition; not in the paper).
+//!
+//! **Samples.** The reference ([`AppearanceReference`]) is taken on the first fitted frame that
+//! has a colour image: a lattice of `k x k` material points inside every grid cell (bilinear in
+//! the cell's four vertices, `k` chosen so that samples are about `sample_spacing` pixels apart
+//! in that frame, 1 to 8), each with the luminance seen there (8-bit levels, after a Gaussian
+//! smoothing of `smoothing` pixels). A sample is kept only where the sheet is seen (its depth
+//! agrees with the depth image in a 3x3 neighbourhood, so the border's samples do not catch the
+//! background) and where the image has a gradient of at least `min_gradient` levels per pixel:
+//! **texture-less regions give no sample and so no pull**.
+//!
+//! **Residual.** For sample `i` at material point `X_i = sum_k w_k x_k`,
+//! `r_i = s_i * (g * I(pi(X_i)) + o - A_i)`: `I` is the frame's smoothed luminance sampled
+//! bilinearly, `pi` the pinhole projection, `A_i` the reference value, `g, o` the frame's
+//! **gain and offset** and `s_i = z_i / (f |grad A_i|)` converts levels to a length (metres at
+//! the sheet for range images: the displacement along the image gradient that explains the
+//! difference). So `r_i` is a length like every other residual of the cost, and
+//! `e_c = lc / N * sum_i r_i^2` with `N` the number of reference samples: a mean over the sheet's
+//! area, the same whatever the grid size. Its Jacobian is `s_i g grad I . d pi / dX * w_k` for
+//! vertex `k`, exact for the bilinear interpolant (checked against finite differences).
+//!
+//! **Per frame** ([`Appearance::new`], at the start of the frame's fit, from the rigidly
+//! pre-aligned mesh): the gain and offset by matching the mean and standard deviation of the
+//! visible samples' values to the reference's (robust to the small misalignment the fit is there
+//! to remove, unlike a regression); then the samples that are hidden (the depth image sees
+//! something more than 2% of the depth in front of the sample: **an occluder**), seen from
+//! behind, out of the image, or whose residual is an X84 outlier (`|r - median| > 5.2 MAD`)
+//! are dropped for this frame. All of this is held fixed while the frame's LM runs, so the term
+//! is a fixed smooth function of the vertices.
+//!
+//! **Blur.** Both images are smoothed with the same Gaussian before sampling, which widens the
+//! basin (a few pixels) and makes a blurred frame and a sharp reference comparable. There is no
+//! image pyramid: the fit starts from the pre-aligned previous mesh, whose sliding per frame is
+//! well inside that basin on the generated sequences. The reference is not refreshed at
+//! keyframes: the first appearance is kept for the whole sequence (no drift of the reference
+//! itself), and material not seen in the reference frame gets no sample.
+
+use super::{Correspondences, ResidualSink, Term};
+use crate::io::color::ColorFrame;
+use crate::io::intrinsics::Intrinsics;
+use serde::{Deserialize, Serialize};
+
+/// Settings of the appearance term.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct AppearanceOptions {
+    /// lc, the weight of `e_c` (0 turns the term off).
+    pub weight: f64,
+    /// Standard deviation of the Gaussian smoothing of both images, pixels (default 1).
+    pub smoothing: f64,
+    /// Target distance between samples in the reference frame, pixels (default 3).
+    pub sample_spacing: f64,
+    /// Smallest reference gradient for a sample, 8-bit levels per pixel (default 2).
+    pub min_gradient: f64,
+}
+
+impl Default for AppearanceOptions {
+    fn default() -> Self {
+        AppearanceOptions {
+            weight: 0.0,
+            smoothing: 1.0,
+            sample_spacing: 3.0,
+            min_gradient: 2.0,
+        }
+    }
+}
+
+impl AppearanceOptions {
+    /// Checks every field, naming the broken one.
+    pub fn validate(&self) -> crate::Result<()> {
+        for (field, v, lo, hi) in [
+            ("color-weight", self.weight, 0.0, f64::MAX),
+            ("color-smoothing", self.smoothing, 0.0, 10.0),
+            ("color-sample-spacing", self.sample_spacing, 0.25, 100.0),
+            ("color-min-gradient", self.min_gradient, 0.0, 255.0),
+        ] {
+            if !(v.is_finite() && v >= lo && v <= hi) {
+                return Err(crate::DrapeError::InvalidOption {
+                    field,
+                    message: format!("must be a finite number in [{lo}, {hi}], got {v}"),
+                });
+            }
+        }
+        Ok(())
+    }
+}
+
+/// Relative depth difference beyond which a sample is hidden behind something else.
+const OCCLUSION_RATIO: f64 = 0.02;
+/// Pixels kept between a sample and the image border.
+const BORDER: f64 = 2.0;
+/// The X84 rule's multiple of the MAD.
+const X84_MADS: f64 = 5.2;
+
+/// A luminance image (8-bit levels) smoothed over a rectangle of interest; outside it, nothing.
+#[derive(Debug, Clone)]
+pub struct SmoothImage {
+    /// Full image width and height, pixels.
+    pub size: [usize; 2],
+    /// Top-left pixel of the stored window.
+    pub origin: [usize; 2],
+    /// Window width and height.
+    pub window: [usize; 2],
+    /// Window values, row-major.
+    pub data: Vec<f32>,
+}
+
+impl SmoothImage {
+    /// The luminance of `frame` inside `[x0, x1) x [y0, y1)` (clamped to the image), smoothed
+    /// with a Gaussian of `sigma` pixels (borders of the window clamped).
+    pub fn new(frame: &ColorFrame, bounds: [f64; 4], sigma: f64) -> SmoothImage {
+        let (w, h) = (frame.image.width, frame.image.height);
+        let clamp = |v: f64, n: usize| (v.max(0.0) as usize).min(n);
+        let (x0, y0) = (clamp(bounds[0].floor(), w), clamp(bounds[1].floor(), h));
+        let (x1, y1) = (clamp(bounds[2].ceil(), w), clamp(bounds[3].ceil(), h));
+        let (ww, wh) = (x1.saturating_sub(x0), y1.saturating_sub(y0));
+        let rgb = &frame.image.rgb;
+        let mut data = vec![0f32; ww * wh];
+        for y in 0..wh {
+            for x in 0..ww {
+                let p = 3 * ((y0 + y) * w + x0 + x);
+                data[y * ww + x] =
+                    0.299 * rgb[p] as f32 + 0.587 * rgb[p + 1] as f32 + 0.114 * rgb[p + 2] as f32;
+            }
+        }
+        if sigma > 0.0 && ww > 0 && wh > 0 {
+            blur(&mut data, ww, wh, sigma);
+        }
+        SmoothImage {
+            size: [w, h],
+            origin: [x0, y0],
+            window: [ww, wh],
+            data,
+        }
+    }
+
+    /// Value and gradient (levels, levels per pixel) of the bilinear interpolant at pixel
+    /// `(x, y)` of the full image, or `None` outside the window (less one pixel).
+    #[inline]
+    pub fn sample(&self, x: f64, y: f64) -> Option<(f64, [f64; 2])> {
+        let (lx, ly) = (x - self.origin[0] as f64, y - self.origin[1] as f64);
+        if !(lx >= 0.0 && ly >= 0.0) {
+            return None;
+        }
+        let (ix, iy) = (lx.floor() as usize, ly.floor() as usize);
+        if ix + 1 >= self.window[0] || iy + 1 >= self.window[1] {
+            return None;
+        }
+        let (fx, fy) = (lx - ix as f64, ly - iy as f64);
+        let ww = self.window[0];
+        let at = |x: usize, y: usize| self.data[y * ww + x] as f64;
+        let (a, b) = (at(ix, iy), at(ix + 1, iy));
+        let (c, d) = (at(ix, iy + 1), at(ix + 1, iy + 1));
+        let top = a + (b - a) * fx;
+        let bottom = c + (d - c) * fx;
+        let value = top + (bottom - top) * fy;
+        let gx = (b - a) * (1.0 - fy) + (d - c) * fy;
+        let gy = bottom - top;
+        Some((value, [gx, gy]))
+    }
+}
+
+/// Separable Gaussian blur of a single-channel image in place (borders clamped).
+fn blur(data: &mut [f32], w: usize, h: usize, sigma: f64) {
+    let radius = (3.0 * sigma).ceil() as isize;
+    let mut kernel: Vec<f32> = (-radius..=radius)
+        .map(|x| (-((x * x) as f64) / (2.0 * sigma * sigma)).exp() as f32)
+        .collect();
+    let total: f32 = kernel.iter().sum();
+    kernel.iter_mut().for_each(|k| *k /= total);
+    let mut tmp = vec![0f32; data.len()];
+    let (wi, hi) = (w as isize, h as isize);
+    for y in 0..h {
+        let row = &data[y * w..(y + 1) * w];
+        for x in 0..w {
+            let mut acc = 0.0;
+            for (k, &kw) in kernel.iter().enumerate() {
+                let xx = (x as isize + k as isize - radius).clamp(0, wi - 1) as usize;
+                acc += kw * row[xx];
+            }
+            tmp[y * w + x] = acc;
+        }
+    }
+    for y in 0..h {
+        for x in 0..w {
+            let mut acc = 0.0;
+            for (k, &kw) in kernel.iter().enumerate() {
+                let yy = (y as isize + k as isize - radius).clamp(0, hi - 1) as usize;
+                acc += kw * tmp[yy * w + x];
+            }
+            data[y * w + x] = acc;
+        }
+    }
+}
+
+/// One reference sample: a material point of a cell and how it looked.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Sample {
+    /// The cell's vertices (top-left, top-right, bottom-left, bottom-right).
+    pub vertices: [usize; 4],
+    /// Bilinear weights of the material point, same order.
+    pub coeffs: [f64; 4],
+    /// Reference luminance, 8-bit levels.
+    pub value: f64,
+    /// `s_i`: data units per level (depth over focal length over the gradient's norm).
+    pub scale: f64,
+}
+
+/// The sheet's reference appearance: samples at material points of the grid.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct AppearanceReference {
+    /// The samples kept (visible and with a gradient).
+    pub samples: Vec<Sample>,
+    /// Mean and standard deviation of the samples' values.
+    pub stats: [f64; 2],
+}
+
+/// The position of a sample given vertex positions.
+#[inline]
+fn point(s: &Sample, x: &[[f64; 3]]) -> [f64; 3] {
+    let mut p = [0.0; 3];
+    for (&v, &c) in s.vertices.iter().zip(&s.coeffs) {
+        for d in 0..3 {
+            p[d] += c * x[v][d];
+        }
+    }
+    p
+}
+
+/// The pixel window around the projection of `x`, with `margin` pixels of slack.
+fn bounds(x: &[[f64; 3]], k: &Intrinsics, margin: f64) -> Option<[f64; 4]> {
+    let mut b = [
+        f64::INFINITY,
+        f64::INFINITY,
+        f64::NEG_INFINITY,
+        f64::NEG_INFINITY,
+    ];
+    for p in x {
+        let q = k.project(*p)?;
+        b = [
+            b[0].min(q[0]),
+            b[1].min(q[1]),
+            b[2].max(q[0]),
+            b[3].max(q[1]),
+        ];
+    }
+    Some([b[0] - margin, b[1] - margin, b[2] + margin, b[3] + margin])
+}
+
+/// The depth image's value at the nearest pixel, if any.
+fn depth_at(frame: &ColorFrame, u: f64, v: f64) -> Option<f64> {
+    let (w, h) = (frame.image.width as isize, frame.image.height as isize);
+    let (iu, iv) = (u.round() as isize, v.round() as isize);
+    if iu < 0 || iv < 0 || iu >= w || iv >= h {
+        return None;
+    }
+    let d = frame.depth[(iv * w + iu) as usize] as f64;
+    (d > 0.0).then_some(d)
+}
+
+/// True when the cell's surface normal at `p` faces the camera.
+fn faces_camera(s: &Sample, x: &[[f64; 3]], p: [f64; 3]) -> bool {
+    let [a, b, c, d] = s.vertices.map(|v| x[v]);
+    let du = crate::grid::vec3::sub(crate::grid::vec3::add(b, d), crate::grid::vec3::add(a, c));
+    let dv = crate::grid::vec3::sub(crate::grid::vec3::add(c, d), crate::grid::vec3::add(a, b));
+    let n = crate::grid::vec3::cross(du, dv);
+    crate::grid::vec3::dot(n, p).abs()
+        > 1e-3 * crate::grid::vec3::norm(n) * crate::grid::vec3::norm(p)
+}
+
+fn mean_sd(v: impl Iterator<Item = f64> + Clone) -> [f64; 2] {
+    let n = v.clone().count().max(1) as f64;
+    let m = v.clone().sum::<f64>() / n;
+    let var = v.map(|x| (x - m) * (x - m)).sum::<f64>() / n;
+    [m, var.sqrt()]
+}
+
+impl AppearanceReference {
+    /// Samples the appearance of the fitted grid `x` (`rows x cols`, row-major, data units of
+    /// `frame`'s depth) in `frame`. `None` when no sample is usable (sheet out of view, no
+    /// texture).
+    pub fn new(
+        x: &[[f64; 3]],
+        rows: usize,
+        cols: usize,
+        frame: &ColorFrame,
+        opts: &AppearanceOptions,
+    ) -> Option<AppearanceReference> {
+        let k = &frame.intrinsics;
+        let win = bounds(x, k, 4.0 + 3.0 * opts.smoothing)?;
+        let image = SmoothImage::new(frame, win, opts.smoothing);
+        // Mean cell size in pixels, from the projected edges.
+        let mut px = 0.0f64;
+        let mut n = 0.0f64;
+        for r in 0..rows {
+            for c in 0..cols {
+                let i = r * cols + c;
+                for j in [
+                    (c + 1 < cols).then(|| i + 1),
+                    (r + 1 < rows).then(|| i + cols),
+                ]
+                .into_iter()
+                .flatten()
+                {
+                    if let (Some(a), Some(b)) = (k.project(x[i]), k.project(x[j])) {
+                        px += ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2)).sqrt();
+                        n += 1.0;
+                    }
+                }
+            }
+        }
+        let per_cell = ((px / n.max(1.0)) / opts.sample_spacing)
+            .round()
+            .clamp(1.0, 8.0) as usize;
+        let focal = 0.5 * (k.fx + k.fy);
+        let mut samples = Vec::new();
+        for r in 0..rows - 1 {
+            for c in 0..cols - 1 {
+                let v = [
+                    r * cols + c,
+                    r * cols + c + 1,
+                    (r + 1) * cols + c,
+                    (r + 1) * cols + c + 1,
+                ];
+                for i in 0..per_cell {
+                    for j in 0..per_cell {
+                        let (a, b) = (
+                            (j as f64 + 0.5) / per_cell as f64,
+                            (i as f64 + 0.5) / per_cell as f64,
+                        );
+                        let mut s = Sample {
+                            vertices: v,
+                            coeffs: [(1.0 - a) * (1.0 - b), a * (1.0 - b), (1.0 - a) * b, a * b],
+                            value: 0.0,
+                            scale: 0.0,
+                        };
+                        let p = point(&s, x);
+                        let Some(q) = k.project(p) else { continue };
+                        if !faces_camera(&s, x, p) || !seen_around(frame, q, p[2]) {
+                            continue;
+                        }
+                        let Some((value, g)) = image.sample(q[0], q[1]) else {
+                            continue;
+                        };
+                        let norm = (g[0] * g[0] + g[1] * g[1]).sqrt();
+                        if norm < opts.min_gradient.max(1e-6) {
+                            continue;
+                        }
+                        s.value = value;
+                        s.scale = p[2] / (focal * norm);
+                        samples.push(s);
+                    }
+                }
+            }
+        }
+        if samples.is_empty() {
+            return None;
+        }
+        let stats = mean_sd(samples.iter().map(|s| s.value));
+        Some(AppearanceReference { samples, stats })
+    }
+}
+
+/// True when the depth image sees depth `z` (within [`OCCLUSION_RATIO`]) at every pixel of the
+/// 3x3 neighbourhood of `q`.
+fn seen_around(frame: &ColorFrame, q: [f64; 2], z: f64) -> bool {
+    let (w, h) = (frame.image.width as f64, frame.image.height as f64);
+    if q[0] < BORDER || q[1] < BORDER || q[0] > w - 1.0 - BORDER || q[1] > h - 1.0 - BORDER {
+        return false;
+    }
+    for dv in [-1.0, 0.0, 1.0] {
+        for du in [-1.0, 0.0, 1.0] {
+            match depth_at(frame, q[0] + du, q[1] + dv) {
+                Some(d) if (d - z).abs() <= OCCLUSION_RATIO * z => {}
+                _ => return false,
+            }
+        }
+    }
+    true
+}
+
+/// The appearance term of one frame: the reference's samples active in this frame, the frame's
+/// smoothed image, gain and offset, all fixed for the frame's fit.
+#[derive(Debug, Clone)]
+pub struct Appearance {
+    samples: Vec<Sample>,
+    image: SmoothImage,
+    intrinsics: Intrinsics,
+    gain: f64,
+    offset: f64,
+    /// `lc / N`, the weight of one sample.
+    weight: f64,
+}
+
+impl Appearance {
+    /// The term for `frame` with the fit starting at `x`, or `None` when no sample is usable.
+    pub fn new(
+        reference: &AppearanceReference,
+        x: &[[f64; 3]],
+        frame: &ColorFrame,
+        opts: &AppearanceOptions,
+    ) -> Option<Appearance> {
+        let k = frame.intrinsics;
+        let win = bounds(x, &k, 8.0 + 3.0 * opts.smoothing)?;
+        let image = SmoothImage::new(frame, win, opts.smoothing);
+        // Visible samples and their values at the start.
+        let mut seen: Vec<(Sample, f64)> = Vec::new();
+        for s in &reference.samples {
+            let p = point(s, x);
+            let Some(q) = k.project(p) else { continue };
+            if !faces_camera(s, x, p) {
+                continue;
+            }
+            match depth_at(frame, q[0], q[1]) {
+                Some(d) if d >= p[2] * (1.0 - OCCLUSION_RATIO) => {}
+                _ => continue,
+            }
+            if let Some((value, _)) = image.sample(q[0], q[1]) {
+                seen.push((*s, value));
+            }
+        }
+        if seen.len() < 10 {
+            return None;
+        }
+        let stats = mean_sd(seen.iter().map(|s| s.1));
+        let gain = if stats[1] > 1e-9 {
+            reference.stats[1] / stats[1]
+        } else {
+            1.0
+        };
+        let offset = reference.stats[0] - gain * stats[0];
+        let mut r: Vec<f64> = seen
+            .iter()
+            .map(|(s, v)| gain * v + offset - s.value)
+            .collect();
+        let keep = x84_keep(&mut r);
+        let samples: Vec<Sample> = seen
+            .iter()
+            .zip(&r)
+            .filter(|(_, ri)| keep.contains(*ri))
+            .map(|(s, _)| s.0)
+            .collect();
+        Some(Appearance {
+            samples,
+            image,
+            intrinsics: k,
+            gain,
+            offset,
+            weight: opts.weight / reference.samples.len() as f64,
+        })
+    }
+
+    /// Number of samples active in this frame.
+    pub fn active_samples(&self) -> usize {
+        self.samples.len()
+    }
+
+    /// The frame's gain and offset (reference levels = gain * frame levels + offset).
+    pub fn exposure(&self) -> (f64, f64) {
+        (self.gain, self.offset)
+    }
+}
+
+/// The range of residuals the X84 rule keeps: median +- 5.2 MAD (all when the MAD is 0).
+fn x84_keep(r: &mut [f64]) -> std::ops::RangeInclusive<f64> {
+    let mut sorted = r.to_vec();
+    let med = crate::cost::x84::median_in_place(&mut sorted).unwrap_or(0.0);
+    let mut dev: Vec<f64> = r.iter().map(|v| (v - med).abs()).collect();
+    let mad = crate::cost::x84::median_in_place(&mut dev).unwrap_or(0.0);
+    if mad <= 0.0 {
+        return f64::NEG_INFINITY..=f64::INFINITY;
+    }
+    (med - X84_MADS * mad)..=(med + X84_MADS * mad)
+}
+
+impl Term for Appearance {
+    fn name(&self) -> &'static str {
+        "appearance"
+    }
+
+    fn evaluate(&self, x: &[[f64; 3]], _: &Correspondences, sink: &mut dyn ResidualSink) {
+        let k = &self.intrinsics;
+        for s in &self.samples {
+            let p = point(s, x);
+            if p[2] <= 0.0 {
+                continue;
+            }
+            let q = [k.fx * p[0] / p[2] + k.cx, k.fy * p[1] / p[2] + k.cy];
+            let (value, g) = match self.image.sample(q[0], q[1]) {
+                Some(v) => v,
+                // Left the window: a constant residual at the reference value, no pull.
+                None => ((s.value - self.offset) / self.gain, [0.0, 0.0]),
+            };
+            let r = s.scale * (self.gain * value + self.offset - s.value);
+            let c = s.scale * self.gain;
+            let (iz, gx, gy) = (1.0 / p[2], g[0] * k.fx, g[1] * k.fy);
+            let grad = [
+                c * gx * iz,
+                c * gy * iz,
+                -c * (gx * p[0] + gy * p[1]) * iz * iz,
+            ];
+            sink.scalar_at_point(self.weight, &s.vertices, &s.coeffs, grad, r);
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::cost::testing::DenseSink;
+    use crate::cost::{Correspondences, DataIndex};
+    use crate::io::color::ColorImage;
+
+    /// A textured plane at depth 1 m seen by a 160x120 camera: luminance a smooth pattern of
+    /// pixel coordinates, depth 1 m everywhere.
+    fn frame() -> ColorFrame {
+        let (w, h) = (160, 120);
+        let mut rgb = Vec::with_capacity(3 * w * h);
+        for v in 0..h {
+            for u in 0..w {
+                let l = 128.0 + 60.0 * (u as f64 * 0.31).sin() * (v as f64 * 0.23).cos();
+                rgb.extend_from_slice(&[l as u8; 3]);
+            }
+        }
+        ColorFrame {
+            image: ColorImage {
+                width: w,
+                height: h,
+                rgb,
+            },
+            depth: vec![1.0; w * h],
+            intrinsics: Intrinsics {
+                width: w,
+                height: h,
+                fx: 131.25,
+                fy: 131.25,
+                cx: 79.5,
+                cy: 59.5,
+            },
+        }
+    }
+
+    fn plane(rows: usize, cols: usize, shift: [f64; 2]) -> Vec<[f64; 3]> {
+        let mut x = Vec::new();
+        for r in 0..rows {
+            for c in 0..cols {
+                x.push([
+                    -0.2 + 0.4 * c as f64 / (cols - 1) as f64 + shift[0],
+                    -0.15 + 0.3 * r as f64 / (rows - 1) as f64 + shift[1],
+                    1.0,
+                ]);
+            }
+        }
+        x
+    }
+
+    fn options() -> AppearanceOptions {
+        AppearanceOptions {
+            weight: 1.0,
+            ..AppearanceOptions::default()
+        }
+    }
+
+    #[test]
+    fn jacobian_matches_finite_differences() {
+        let f = frame();
+        let x0 = plane(5, 6, [0.0, 0.0]);
+        let reference = AppearanceReference::new(&x0, 5, 6, &f, &options()).unwrap();
+        assert!(reference.samples.len() > 200, "{}", reference.samples.len());
+        // Away from the reference, with a little bend so that z varies.
+        let mut x = plane(5, 6, [0.004, -0.003]);
+        for (i, p) in x.iter_mut().enumerate() {
+            p[2] += 0.01 * ((i * 7) % 5) as f64;
+        }
+        let term = Appearance::new(&reference, &x, &f, &options()).unwrap();
+        let data = DataIndex::new(&crate::Frame {
+            interior: vec![[0.0, 0.0, 1.0]; 4],
+            boundary: vec![[0.0, 0.0, 1.0]; 4],
+        });
+        let mut corr = Correspondences::new(vec![], vec![], 0.0);
+        // Finite differences cross pixel boundaries of the bilinear interpolant, where its
+        // gradient jumps; a small step makes that rare, and the tolerance allows it.
+        let h = 1e-7;
+        let base = crate::cost::testing::dense(&term, &x, &mut corr, &data);
+        let (mut worst, mut largest) = (0.0f64, 0.0f64);
+        let mut wrong = 0;
+        for v in 0..x.len() {
+            for d in 0..3 {
+                let (mut xp, mut xm) = (x.clone(), x.clone());
+                xp[v][d] += h;
+                xm[v][d] -= h;
+                let rp = crate::cost::testing::dense(&term, &xp, &mut corr, &data).residuals;
+                let rm = crate::cost::testing::dense(&term, &xm, &mut corr, &data).residuals;
+                for i in 0..rp.len() {
+                    let fd = (rp[i] - rm[i]) / (2.0 * h);
+                    let e = (fd - base.jacobian[i][3 * v + d]).abs();
+                    largest = largest.max(base.jacobian[i][3 * v + d].abs());
+                    if e > 1e-6 {
+                        wrong += 1;
+                    }
+                    worst = worst.max(e);
+                }
+            }
+        }
+        assert!(largest > 1e-3, "the term has a gradient: {largest}");
+        let total = base.residuals.len() * 3 * x.len();
+        assert!(
+            wrong * 1000 < total,
+            "{wrong} of {total} entries off; worst {worst}"
+        );
+    }
+
+    #[test]
+    fn zero_at_the_reference_and_robust_to_gain_and_offset() {
+        let f = frame();
+        let x = plane(5, 6, [0.0, 0.0]);
+        let reference = AppearanceReference::new(&x, 5, 6, &f, &options()).unwrap();
+        let mut brighter = f.clone();
+        for b in brighter.image.rgb.iter_mut() {
+            *b = (0.8 * *b as f64 + 30.0).round() as u8;
+        }
+        let term = Appearance::new(&reference, &x, &brighter, &options()).unwrap();
+        let (g, o) = term.exposure();
+        assert!(
+            (g - 1.25).abs() < 0.02 && (o + 37.5).abs() < 2.0,
+            "gain {g} offset {o}"
+        );
+        let mut sink = DenseSink {
+            n: x.len(),
+            ..Default::default()
+        };
+        let corr = Correspondences::new(vec![], vec![], 0.0);
+        term.evaluate(&x, &corr, &mut sink);
+        let rms = (sink.residuals.iter().map(|r| r * r).sum::<f64>() / sink.residuals.len() as f64)
+            .sqrt();
+        // Rounding to 8 bits after the exposure change: well under a pixel (1 px = 7.6 mm).
+        assert!(rms < 0.2e-3, "rms residual {rms}");
+    }
+
+    #[test]
+    fn no_sample_without_texture_and_occluders_are_dropped() {
+        let mut f = frame();
+        let x = plane(5, 6, [0.0, 0.0]);
+        let flat = ColorFrame {
+            image: ColorImage {
+                rgb: vec![100; f.image.rgb.len()],
+                ..f.image.clone()
+            },
+            ..f.clone()
+        };
+        assert!(AppearanceReference::new(&x, 5, 6, &flat, &options()).is_none());
+        let reference = AppearanceReference::new(&x, 5, 6, &f, &options()).unwrap();
+        let all = Appearance::new(&reference, &x, &f, &options()).unwrap();
+        // A hand in front of the left half: 0.5 m from the camera.
+        for v in 0..f.image.height {
+            for u in 0..80 {
+                f.depth[v * f.image.width + u] = 0.5;
+            }
+        }
+        let hidden = Appearance::new(&reference, &x, &f, &options()).unwrap();
+        let share = hidden.active_samples() as f64 / all.active_samples() as f64;
+        assert!((0.4..0.6).contains(&share), "{share} of the samples kept");
+    }
+}
