@@ -353,6 +353,10 @@ fn open_checkpoint(
     }
     crate::io::atomic::write_atomic(&journal, kept.as_bytes())?;
     tracker.restore(&saved.tracker)?;
+    if let Some(k) = tracker.appearance_frame() {
+        let loaded = seq.load(k)?;
+        tracker.restore_appearance(loaded.color.as_ref());
+    }
     Ok(saved.next_frame)
 }
 

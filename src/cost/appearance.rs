@@ -45,7 +45,8 @@ use serde::{Deserialize, Serialize};
 /// Settings of the appearance term.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct AppearanceOptions {
-    /// lc, the weight of `e_c` (0 turns the term off).
+    /// lc, the weight of `e_c` (0 turns the term off; default
+    /// [`crate::fit::material::PAPER_COLOR_WEIGHT`], the `paper` preset's).
     pub weight: f64,
     /// Standard deviation of the Gaussian smoothing of both images, pixels (default 1).
     pub smoothing: f64,
@@ -58,7 +59,7 @@ pub struct AppearanceOptions {
 impl Default for AppearanceOptions {
     fn default() -> Self {
         AppearanceOptions {
-            weight: 0.0,
+            weight: crate::fit::material::PAPER_COLOR_WEIGHT,
             smoothing: 1.0,
             sample_spacing: 3.0,
             min_gradient: 2.0,

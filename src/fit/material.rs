@@ -18,9 +18,9 @@ pub enum Material {
 }
 
 /// The colour weight of the `paper` preset.
-pub const PAPER_COLOR_WEIGHT: f64 = 100.0;
+pub const PAPER_COLOR_WEIGHT: f64 = 1000.0;
 /// The colour weight of the `cloth` preset.
-pub const CLOTH_COLOR_WEIGHT: f64 = 300.0;
+pub const CLOTH_COLOR_WEIGHT: f64 = 1000.0;
 /// The inextensibility weight of the `cloth` preset.
 pub const CLOTH_INEXTENSIBILITY_WEIGHT: f64 = 0.3;
 

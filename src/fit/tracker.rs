@@ -57,6 +57,10 @@ pub struct TrackerState {
     pub missed: usize,
     /// RMS residuals of the last good frames, oldest first.
     pub residuals: Vec<f64>,
+    /// The frame and fitted mesh the reference appearance was taken from, if any (the
+    /// reference is taken again from that frame's colour image on resume).
+    #[serde(default)]
+    pub appearance_from: Option<(usize, Vec<[f64; 3]>)>,
 }
 
 /// What survives a re-initialisation: the sheet's size and rest lengths.
@@ -112,6 +116,8 @@ pub struct Tracker {
     residuals: VecDeque<f64>,
     /// The sheet's reference appearance, from the first fitted frame with a colour image.
     reference: Option<AppearanceReference>,
+    /// The frame index and mesh `reference` was taken from.
+    reference_from: Option<(usize, Vec<[f64; 3]>)>,
 }
 
 impl Tracker {
@@ -132,6 +138,7 @@ impl Tracker {
             missed: 0,
             residuals: VecDeque::new(),
             reference: None,
+            reference_from: None,
         })
     }
 
@@ -165,6 +172,7 @@ impl Tracker {
             developed_size: self.sheet.as_ref().map(|s| s.size),
             missed: self.missed,
             residuals: self.residuals.iter().copied().collect(),
+            appearance_from: self.reference_from.clone(),
         }
     }
 
@@ -195,7 +203,35 @@ impl Tracker {
         };
         self.missed = state.missed;
         self.residuals = state.residuals.iter().copied().collect();
+        if let Some((_, p)) = &state.appearance_from {
+            if p.len() != rows * cols {
+                return Err(bad(format!(
+                    "saved reference mesh does not fit a {rows}x{cols} grid"
+                )));
+            }
+        }
+        self.reference_from = state.appearance_from.clone();
+        self.reference = None;
         Ok(())
+    }
+
+    /// After [`Tracker::restore`]: the frame whose colour image the reference appearance must
+    /// be taken from again with [`Tracker::restore_appearance`], if any.
+    pub fn appearance_frame(&self) -> Option<usize> {
+        match (&self.reference, &self.reference_from) {
+            (None, Some((k, _))) => Some(k).copied(),
+            _ => None,
+        }
+    }
+
+    /// Takes the reference appearance again from `color`, the colour image of
+    /// [`Tracker::appearance_frame`], with the saved mesh: the same reference as before the
+    /// interruption.
+    pub fn restore_appearance(&mut self, color: Option<&ColorFrame>) {
+        if let (Some((_, x)), Some(c)) = (&self.reference_from, color) {
+            let (rows, cols) = (self.options.rows, self.options.cols);
+            self.reference = AppearanceReference::new(x, rows, cols, c, &self.options.appearance);
+        }
     }
 
     /// Forgets the sequence state: the next frame initialises again, rest lengths included.
@@ -205,6 +241,7 @@ impl Tracker {
         self.missed = 0;
         self.residuals.clear();
         self.reference = None;
+        self.reference_from = None;
     }
 
     /// The sheet's reference appearance, once taken.
@@ -363,6 +400,7 @@ impl Tracker {
             let t = Instant::now();
             self.reference =
                 AppearanceReference::new(&fit.x, rows, cols, c, &self.options.appearance);
+            self.reference_from = self.reference.as_ref().map(|_| (index, fit.x.clone()));
             summary.times.appearance += t.elapsed().as_secs_f64();
         }
         self.sheet = Some(sheet);

@@ -1,0 +1,251 @@
+//! The appearance (colour) term on generated sequences with registered colour images: drift with
+//! colour against drift without, on short versions (12 frames, 640x480, 15x20 grid) of the
+//! README's Colour table, with the tolerances stated here. Also the colour input's errors and the
+//! material presets on the command line.
+
+mod common;
+
+use common::*;
+use std::path::Path;
+
+const FRAMES: &str = "12";
+
+fn synth(kind: &str, dir: &Path, extra: &[&str]) {
+    let mut args = vec![
+        "synth",
+        kind,
+        dir.to_str().unwrap(),
+        "--frames",
+        FRAMES,
+        "--color",
+    ];
+    args.extend_from_slice(extra);
+    let o = drape(&args);
+    assert!(o.status.success(), "{}", text(&o));
+}
+
+/// Captures `seq` into `out` with `extra` flags; returns (rms, completeness, drift mean, drift
+/// max).
+fn capture(seq: &Path, out: &Path, extra: &[&str]) -> (f64, f64, f64, f64) {
+    let mut args = vec![
+        "capture",
+        seq.to_str().unwrap(),
+        "-o",
+        out.to_str().unwrap(),
+        "-q",
+    ];
+    args.extend_from_slice(extra);
+    let o = drape(&args);
+    assert!(o.status.success(), "{}", text(&o));
+    let name = format!("{} {}", seq.display(), extra.join(" "));
+    figures(&name, &score(seq, out))
+}
+
+/// With and without colour on one sequence, cloth preset.
+fn with_and_without(
+    kind: &str,
+    synth_flags: &[&str],
+    material: &str,
+) -> ((f64, f64, f64, f64), (f64, f64, f64, f64)) {
+    let dir = tempfile::tempdir().unwrap();
+    let seq = dir.path().join("seq");
+    synth(kind, &seq, synth_flags);
+    let on = capture(&seq, &dir.path().join("on"), &["--material", material]);
+    let off = capture(
+        &seq,
+        &dir.path().join("off"),
+        &["--material", material, "--no-color"],
+    );
+    (on, off)
+}
+
+#[test]
+fn stretching_blanket_light_sensor() {
+    let (on, off) = with_and_without("blanket", &["--sensor", "light"], "cloth");
+    // Measured (12 frames): with colour drift 0.5 mm, without 1.7 mm.
+    assert!(on.2 < 0.002, "drift with colour {} m >= 2 mm", on.2);
+    assert!(
+        on.2 < 0.6 * off.2,
+        "drift {} m not well below {} m without colour",
+        on.2,
+        off.2
+    );
+    assert!(on.0 < 0.001, "RMS {} m >= 1 mm", on.0);
+    assert!(on.1 >= 0.995, "completeness {} < 99.5%", on.1);
+}
+
+#[test]
+fn stretching_blanket_stereo_like_noise() {
+    let (on, off) = with_and_without("blanket", &["--sensor", "stereo"], "cloth");
+    assert!(on.2 < 0.003, "drift with colour {} m >= 3 mm", on.2);
+    assert!(
+        on.2 < 0.8 * off.2,
+        "drift {} m not below {} m without colour",
+        on.2,
+        off.2
+    );
+    assert!(on.0 < 0.003, "RMS {} m >= 3 mm", on.0);
+    assert!(on.1 >= 0.95, "completeness {} < 95%", on.1);
+}
+
+#[test]
+fn stretching_wave_with_colour() {
+    let (on, off) = with_and_without("wave", &[], "cloth");
+    assert!(on.2 < 0.003, "drift with colour {} m >= 3 mm", on.2);
+    assert!(
+        on.2 < 0.5 * off.2,
+        "drift {} m not well below {} m without colour",
+        on.2,
+        off.2
+    );
+}
+
+#[test]
+fn isometric_paper_is_not_worse_with_colour() {
+    let (on, off) = with_and_without("bend", &[], "paper");
+    assert!(
+        on.2 <= off.2,
+        "drift with colour {} m > {} m without",
+        on.2,
+        off.2
+    );
+    assert!(
+        on.0 <= off.0 + 0.00005,
+        "RMS with colour {} m > {} m without",
+        on.0,
+        off.0
+    );
+    assert!(
+        on.1 >= off.1 - 0.002,
+        "completeness {} < {} without",
+        on.1,
+        off.1
+    );
+}
+
+#[test]
+fn blurred_colour_with_gain_changes_still_pins_the_cloth() {
+    let (on, off) = with_and_without(
+        "blanket",
+        &["--sensor", "light", "--color-blur", "1.5"],
+        "cloth",
+    );
+    assert!(
+        on.2 < 0.7 * off.2,
+        "drift {} m not below {} m without colour",
+        on.2,
+        off.2
+    );
+}
+
+#[test]
+fn colour_of_the_wrong_size_is_a_carried_frame_naming_the_file() {
+    let dir = tempfile::tempdir().unwrap();
+    let seq = dir.path().join("seq");
+    let o = drape(&[
+        "synth",
+        "flat",
+        seq.to_str().unwrap(),
+        "--frames",
+        "4",
+        "--color",
+    ]);
+    assert!(o.status.success(), "{}", text(&o));
+    let bad = seq.join("color").join("000002.png");
+    image::RgbImage::new(20, 10).save(&bad).unwrap();
+    let out = dir.path().join("out");
+    let o = drape(&[
+        "capture",
+        seq.to_str().unwrap(),
+        "-o",
+        out.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", text(&o));
+    let report: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("report.json")).unwrap()).unwrap();
+    let f = &report["frames"][2];
+    assert_eq!(f["status"], "carried");
+    let reason = f["reason"].as_str().unwrap();
+    assert!(
+        reason.contains("000002.png") && reason.contains("20x10") && reason.contains("640x480"),
+        "{reason}"
+    );
+    assert_eq!(report["frames"][3]["status"], "fitted");
+    // A missing colour image stops the run at the start, naming it.
+    std::fs::remove_file(seq.join("color").join("000001.png")).unwrap();
+    let o = drape(&[
+        "capture",
+        seq.to_str().unwrap(),
+        "-o",
+        out.to_str().unwrap(),
+    ]);
+    assert!(!o.status.success());
+    let t = text(&o);
+    assert!(t.contains("000001.png") && t.contains("--no-color"), "{t}");
+    // --no-color ignores the folder.
+    let o = drape(&[
+        "capture",
+        seq.to_str().unwrap(),
+        "-o",
+        out.to_str().unwrap(),
+        "--no-color",
+        "-q",
+    ]);
+    assert!(o.status.success(), "{}", text(&o));
+}
+
+#[test]
+fn material_presets_and_explicit_weights_in_the_report() {
+    let dir = tempfile::tempdir().unwrap();
+    let seq = dir.path().join("seq");
+    let o = drape(&[
+        "synth",
+        "flat",
+        seq.to_str().unwrap(),
+        "--frames",
+        "2",
+        "--color",
+    ]);
+    assert!(o.status.success(), "{}", text(&o));
+    let options = |extra: &[&str]| -> serde_json::Value {
+        let out = dir.path().join("out");
+        let mut args = vec![
+            "capture",
+            seq.to_str().unwrap(),
+            "-o",
+            out.to_str().unwrap(),
+            "-q",
+        ];
+        args.extend_from_slice(extra);
+        let o = drape(&args);
+        assert!(o.status.success(), "{}", text(&o));
+        let r: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(out.join("report.json")).unwrap())
+                .unwrap();
+        r["options"].clone()
+    };
+    let paper = options(&[]);
+    assert_eq!(paper["weights"]["inextensibility"], 10.0);
+    assert_eq!(paper["appearance"]["weight"], 1000.0);
+    let cloth = options(&["--material", "cloth"]);
+    assert_eq!(cloth["weights"]["inextensibility"], 0.3);
+    let both = options(&[
+        "--material",
+        "cloth",
+        "--inextensibility-weight",
+        "2",
+        "--color-weight",
+        "50",
+    ]);
+    assert_eq!(both["weights"]["inextensibility"], 2.0);
+    assert_eq!(both["appearance"]["weight"], 50.0);
+    let o = drape(&[
+        "capture",
+        seq.to_str().unwrap(),
+        "-o",
+        dir.path().join("x").to_str().unwrap(),
+        "--color-weight=-1",
+    ]);
+    assert!(!o.status.success());
+    assert!(text(&o).contains("color-weight"), "{}", text(&o));
+}
