@@ -25,6 +25,7 @@
 //! assert_ne!(image.get_pixel(32, 24).0, RenderOptions::default().background);
 //! ```
 
+pub mod atlas;
 pub mod camera;
 pub mod folder;
 pub mod gif;

@@ -21,8 +21,19 @@ pub struct Args {
     pub output: PathBuf,
     /// Texture image (PNG or GIF) laid on every frame; u runs along the grid's columns, v along
     /// its rows, grid vertex (0, 0) at the image's top-left.
-    #[arg(long, conflicts_with_all = ["video", "checker"], required_unless_present_any = ["video", "checker"])]
+    #[arg(long, conflicts_with_all = ["video", "checker", "texture_from_color"], required_unless_present_any = ["video", "checker", "texture_from_color"])]
     pub texture: Option<PathBuf>,
+    /// The sheet's own look: SEQ/color unwrapped into the grid's texture space (an atlas from
+    /// the first frame, or averaged over all frames with --atlas-blend; also written to
+    /// DIR/atlas.png).
+    #[arg(long, conflicts_with_all = ["video", "checker"])]
+    pub texture_from_color: bool,
+    /// Average the atlas over every captured frame instead of taking the first.
+    #[arg(long, requires = "texture_from_color")]
+    pub atlas_blend: bool,
+    /// Atlas width in texels (its height keeps the first mesh's aspect).
+    #[arg(long, default_value_t = 1024, requires = "texture_from_color")]
+    pub atlas_width: usize,
     /// Image sequence laid on the sheet, frame k on mesh k, looping when shorter: a file
     /// pattern with * and ? in the file name ('movie/*.png', quoted) or a folder.
     #[arg(long, conflicts_with = "checker")]
@@ -230,6 +241,15 @@ pub fn run(args: Args) -> Result<()> {
     options.validate()?;
     let textures = if let Some(p) = &args.texture {
         Textures::One(Texture::load(p)?)
+    } else if args.texture_from_color {
+        std::fs::create_dir_all(&args.output)
+            .with_context(|| format!("creating {}", args.output.display()))?;
+        let path = args.output.join("atlas.png");
+        let atlas = crate::export::atlas_into(&folder, args.atlas_blend, args.atlas_width, &path)?;
+        if !args.quiet {
+            println!("{atlas}");
+        }
+        Textures::One(Texture::load(&path)?)
     } else if let Some(pattern) = &args.video {
         let files = glob::expand(pattern)?;
         Texture::load(&files[0])?;
