@@ -249,3 +249,91 @@ fn material_presets_and_explicit_weights_in_the_report() {
     assert!(!o.status.success());
     assert!(text(&o).contains("color-weight"), "{}", text(&o));
 }
+
+#[test]
+fn texture_from_color_unwraps_the_printed_pattern() {
+    let dir = tempfile::tempdir().unwrap();
+    let seq = dir.path().join("seq");
+    let o = drape(&[
+        "synth",
+        "bend",
+        seq.to_str().unwrap(),
+        "--frames",
+        "3",
+        "--color",
+    ]);
+    assert!(o.status.success(), "{}", text(&o));
+    let out = dir.path().join("out");
+    let o = drape(&[
+        "capture",
+        seq.to_str().unwrap(),
+        "-o",
+        out.to_str().unwrap(),
+        "-q",
+    ]);
+    assert!(o.status.success(), "{}", text(&o));
+    let render = dir.path().join("render");
+    let o = drape(&[
+        "render",
+        out.to_str().unwrap(),
+        "--texture-from-color",
+        "--atlas-width",
+        "256",
+        "--supersample",
+        "1",
+        "-o",
+        render.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", text(&o));
+    assert!(render.join("000002.png").is_file());
+    // The atlas is the sheet's print, seen through frame 0's exposure: compare with the pattern
+    // at each texel's material point, under the grid's unknown flip of u and v.
+    let atlas = image::open(render.join("atlas.png")).unwrap().to_rgb8();
+    let (w, h) = (atlas.width() as f64, atlas.height() as f64);
+    let (gain, offset) = drape::synth::color::ColorOptions::default().exposure(0);
+    let opts = drape::synth::SynthOptions::default();
+    let mut best = f64::INFINITY;
+    for (fu, fv) in [(false, false), (true, false), (false, true), (true, true)] {
+        let mut diff = 0.0;
+        let mut n = 0.0;
+        for ty in (0..atlas.height()).step_by(3) {
+            for tx in (0..atlas.width()).step_by(3) {
+                let mut u = (tx as f64 + 0.5) / w;
+                let mut v = (ty as f64 + 0.5) / h;
+                if fu {
+                    u = 1.0 - u;
+                }
+                if fv {
+                    v = 1.0 - v;
+                }
+                let p = drape::synth::color::pattern(u * opts.sheet_width, v * opts.sheet_height);
+                let a = atlas.get_pixel(tx, ty);
+                for d in 0..3 {
+                    diff += (a[d] as f64 - (gain * p[d] + offset).clamp(0.0, 255.0)).abs();
+                    n += 1.0;
+                }
+            }
+        }
+        best = best.min(diff / n);
+    }
+    // Measured: 13 levels (the mesh's border stops short of the sheet's edge, the
+    // pattern's sharp print edges are resampled twice).
+    eprintln!("atlas: mean difference to the print {best:.1} levels");
+    assert!(best < 20.0, "mean difference to the print {best} levels");
+    // The glTF export embeds it.
+    let o = drape(&[
+        "export",
+        out.to_str().unwrap(),
+        "--texture-from-color",
+        "-q",
+    ]);
+    assert!(o.status.success(), "{}", text(&o));
+    let glb = std::fs::read(out.join("sequence.glb")).unwrap();
+    assert!(glb.windows(9).any(|w| w == b"image/png"));
+    assert!(out.join("atlas.png").is_file());
+    // Without colour images it is an error naming the folder.
+    std::fs::remove_dir_all(seq.join("color")).unwrap();
+    let o = drape(&["export", out.to_str().unwrap(), "--texture-from-color"]);
+    assert!(!o.status.success());
+    assert!(text(&o).contains("color"), "{}", text(&o));
+}

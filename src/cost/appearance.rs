@@ -50,7 +50,7 @@ pub struct AppearanceOptions {
     pub weight: f64,
     /// Standard deviation of the Gaussian smoothing of both images, pixels (default 1).
     pub smoothing: f64,
-    /// Target distance between samples in the reference frame, pixels (default 3).
+    /// Target distance between samples in the reference frame, pixels (default 4).
     pub sample_spacing: f64,
     /// Smallest reference gradient for a sample, 8-bit levels per pixel (default 2).
     pub min_gradient: f64,
@@ -61,7 +61,7 @@ impl Default for AppearanceOptions {
         AppearanceOptions {
             weight: crate::fit::material::PAPER_COLOR_WEIGHT,
             smoothing: 1.0,
-            sample_spacing: 3.0,
+            sample_spacing: 4.0,
             min_gradient: 2.0,
         }
     }
