@@ -559,6 +559,7 @@ mod tests {
     fn options() -> AppearanceOptions {
         AppearanceOptions {
             weight: 1.0,
+            sample_spacing: 2.0,
             ..AppearanceOptions::default()
         }
     }
