@@ -337,3 +337,75 @@ fn texture_from_color_unwraps_the_printed_pattern() {
     assert!(!o.status.success());
     assert!(text(&o).contains("color"), "{}", text(&o));
 }
+
+#[test]
+fn killed_then_resumed_with_colour_equals_uninterrupted() {
+    let lines = |p: &Path| {
+        std::fs::read_to_string(p)
+            .map(|t| t.lines().count())
+            .unwrap_or(0)
+    };
+    let dir = tempfile::tempdir().unwrap();
+    let seq = dir.path().join("seq");
+    let frames = 40;
+    let o = drape(&[
+        "synth",
+        "flat",
+        seq.to_str().unwrap(),
+        "--frames",
+        "40",
+        "--color",
+    ]);
+    assert!(o.status.success(), "{}", text(&o));
+    let (a, b) = (dir.path().join("a"), dir.path().join("b"));
+    let o = drape(&[
+        "capture",
+        seq.to_str().unwrap(),
+        "-o",
+        a.to_str().unwrap(),
+        "-q",
+    ]);
+    assert!(o.status.success(), "{}", text(&o));
+    let mut child = std::process::Command::new(env!("CARGO_BIN_EXE_drape"))
+        .args([
+            "capture",
+            seq.to_str().unwrap(),
+            "-o",
+            b.to_str().unwrap(),
+            "-q",
+        ])
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .unwrap();
+    let journal = b.join("progress.jsonl");
+    let t = std::time::Instant::now();
+    while lines(&journal) < 5 && t.elapsed() < std::time::Duration::from_secs(60) {
+        std::thread::sleep(std::time::Duration::from_millis(2));
+    }
+    child.kill().unwrap();
+    child.wait().unwrap();
+    let done = lines(&journal);
+    assert!(
+        done >= 5 && done < frames,
+        "not interrupted part-way ({done} frames done)"
+    );
+    let o = drape(&[
+        "capture",
+        seq.to_str().unwrap(),
+        "-o",
+        b.to_str().unwrap(),
+        "-q",
+        "--resume",
+    ]);
+    assert!(o.status.success(), "{}", text(&o));
+    for k in 0..frames {
+        let name = format!("frames/{k:06}.obj");
+        let x = std::fs::read(a.join(&name)).unwrap();
+        let y = std::fs::read(b.join(&name)).unwrap();
+        assert!(
+            x == y,
+            "{name} differs between the uninterrupted and the resumed run"
+        );
+    }
+}
