@@ -25,8 +25,8 @@
 //! pre-aligned mesh): the gain and offset by matching the mean and standard deviation of the
 //! visible samples' values to the reference's (robust to the small misalignment the fit is there
 //! to remove, unlike a regression); then the samples that are hidden (the depth image sees
-//! something more than 2% of the depth in front of the sample: **an occluder**), seen from
-//! behind, out of the image, or whose residual is an X84 outlier (`|r - median| > 5.2 MAD`)
+//! something more than 2% of the depth in front of the sample: **an occluder**), seen
+//! edge-on, out of the image, or whose residual is an X84 outlier (`|r - median| > 5.2 MAD`)
 //! are dropped for this frame. All of this is held fixed while the frame's LM runs, so the term
 //! is a fixed smooth function of the vertices.
 //!
