@@ -154,6 +154,11 @@ impl Args {
             inextensibility: self.inextensibility_weight,
             color: self.color_weight,
         });
+        // With a zero colour weight the colour images are not even read.
+        let read = ReadOptions {
+            use_color: read.use_color && color_weight > 0.0,
+            ..read
+        };
         let fit = CaptureOptions {
             rows: self.grid.0,
             cols: self.grid.1,
