@@ -244,7 +244,13 @@ pub fn run_with(
                         boundary: l.boundary_seconds,
                         ..Default::default()
                     };
-                    let r = match tracker.track(k, name, &l.frame, times) {
+                    let r = match tracker.track_with_color(
+                        k,
+                        name,
+                        &l.frame,
+                        l.color.as_ref(),
+                        times,
+                    ) {
                         Ok(r) => r,
                         Err(e @ (DrapeError::Unusable { .. } | DrapeError::Solver(_))) => {
                             let mut r = tracker.carry(k, name, e.to_string(), times);
@@ -372,6 +378,10 @@ fn open_checkpoint(
     }
     crate::io::atomic::write_atomic(&journal, kept.as_bytes())?;
     tracker.restore(&saved.tracker)?;
+    if let Some(k) = tracker.appearance_frame() {
+        let loaded = seq.load(k)?;
+        tracker.restore_appearance(loaded.color.as_ref());
+    }
     Ok(saved.next_frame)
 }
 
@@ -419,6 +429,7 @@ fn totals(frames: &[FrameSummary], n: usize, wall: f64) -> Totals {
         factorization: mean(&|s| s.times.factorization, &all),
         write: mean(&|s| s.times.write, &all),
         quality: mean(&|s| s.times.quality, &all),
+        appearance: mean(&|s| s.times.appearance, &all),
         total: mean(&|s| s.times.total, &all),
     };
     Totals {

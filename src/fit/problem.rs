@@ -29,6 +29,9 @@ pub struct StageTimes {
     /// Measuring the fit quality (data-to-mesh distances, `fit::quality`).
     #[serde(default)]
     pub quality: f64,
+    /// Preparing the appearance term (smoothing the colour image, exposure, visibility).
+    #[serde(default)]
+    pub appearance: f64,
     /// Whole frame, end to end.
     pub total: f64,
 }

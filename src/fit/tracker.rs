@@ -16,10 +16,12 @@ use super::init::{developed_size, place_grid, regular_rest_lengths};
 use super::options::CaptureOptions;
 use super::problem::{build_cost, FrameProblem, StageTimes};
 use super::summary::{FrameStatus, FrameSummary};
+use crate::cost::appearance::{Appearance, AppearanceReference};
 use crate::cost::{Correspondences, DataIndex};
 use crate::error::{DrapeError, Result};
 use crate::frame::Frame;
 use crate::grid::Grid;
+use crate::io::color::ColorFrame;
 use crate::solver::lm::{Problem, Termination, Workspace};
 use std::collections::VecDeque;
 use std::time::Instant;
@@ -55,6 +57,10 @@ pub struct TrackerState {
     pub missed: usize,
     /// RMS residuals of the last good frames, oldest first.
     pub residuals: Vec<f64>,
+    /// The frame and fitted mesh the reference appearance was taken from, if any (the
+    /// reference is taken again from that frame's colour image on resume).
+    #[serde(default)]
+    pub appearance_from: Option<(usize, Vec<[f64; 3]>)>,
 }
 
 /// What survives a re-initialisation: the sheet's size and rest lengths.
@@ -108,6 +114,10 @@ pub struct Tracker {
     current: Option<Grid>,
     missed: usize,
     residuals: VecDeque<f64>,
+    /// The sheet's reference appearance, from the first fitted frame with a colour image.
+    reference: Option<AppearanceReference>,
+    /// The frame index and mesh `reference` was taken from.
+    reference_from: Option<(usize, Vec<[f64; 3]>)>,
 }
 
 impl Tracker {
@@ -127,6 +137,8 @@ impl Tracker {
             current: None,
             missed: 0,
             residuals: VecDeque::new(),
+            reference: None,
+            reference_from: None,
         })
     }
 
@@ -160,6 +172,7 @@ impl Tracker {
             developed_size: self.sheet.as_ref().map(|s| s.size),
             missed: self.missed,
             residuals: self.residuals.iter().copied().collect(),
+            appearance_from: self.reference_from.clone(),
         }
     }
 
@@ -190,7 +203,35 @@ impl Tracker {
         };
         self.missed = state.missed;
         self.residuals = state.residuals.iter().copied().collect();
+        if let Some((_, p)) = &state.appearance_from {
+            if p.len() != rows * cols {
+                return Err(bad(format!(
+                    "saved reference mesh does not fit a {rows}x{cols} grid"
+                )));
+            }
+        }
+        self.reference_from = state.appearance_from.clone();
+        self.reference = None;
         Ok(())
+    }
+
+    /// After [`Tracker::restore`]: the frame whose colour image the reference appearance must
+    /// be taken from again with [`Tracker::restore_appearance`], if any.
+    pub fn appearance_frame(&self) -> Option<usize> {
+        match (&self.reference, &self.reference_from) {
+            (None, Some((k, _))) => Some(k).copied(),
+            _ => None,
+        }
+    }
+
+    /// Takes the reference appearance again from `color`, the colour image of
+    /// [`Tracker::appearance_frame`], with the saved mesh: the same reference as before the
+    /// interruption.
+    pub fn restore_appearance(&mut self, color: Option<&ColorFrame>) {
+        if let (Some((_, x)), Some(c)) = (&self.reference_from, color) {
+            let (rows, cols) = (self.options.rows, self.options.cols);
+            self.reference = AppearanceReference::new(x, rows, cols, c, &self.options.appearance);
+        }
     }
 
     /// Forgets the sequence state: the next frame initialises again, rest lengths included.
@@ -199,6 +240,13 @@ impl Tracker {
         self.current = None;
         self.missed = 0;
         self.residuals.clear();
+        self.reference = None;
+        self.reference_from = None;
+    }
+
+    /// The sheet's reference appearance, once taken.
+    pub fn appearance_reference(&self) -> Option<&AppearanceReference> {
+        self.reference.as_ref()
     }
 
     /// Fits frame `index` (file stem `name`). `times` carries the read and boundary times.
@@ -209,8 +257,24 @@ impl Tracker {
         index: usize,
         name: &str,
         frame: &Frame,
+        times: StageTimes,
+    ) -> Result<FrameResult> {
+        self.track_with_color(index, name, frame, None, times)
+    }
+
+    /// [`Tracker::track`] with the frame's registered colour image, if any: the appearance
+    /// term ([`crate::cost::appearance`]) joins the cost when its weight is positive, once a
+    /// reference appearance has been taken (after the first fitted frame with colour). Frames
+    /// placed anew are fitted without it.
+    pub fn track_with_color(
+        &mut self,
+        index: usize,
+        name: &str,
+        frame: &Frame,
+        color: Option<&ColorFrame>,
         mut times: StageTimes,
     ) -> Result<FrameResult> {
+        let color = color.filter(|_| self.options.appearance.weight > 0.0);
         let start = Instant::now();
         let unusable = |message: String| DrapeError::Unusable {
             path: name.into(),
@@ -253,7 +317,7 @@ impl Tracker {
                 } else {
                     Some(grid.positions.as_slice())
                 };
-                let fit = self.fit(x, previous, &sheet, &data, &mut work, &mut times);
+                let fit = self.fit(x, previous, &sheet, &data, color, &mut work, &mut times);
                 match self.lost(&fit) {
                     None => (fit, sheet),
                     Some(why) => {
@@ -263,7 +327,7 @@ impl Tracker {
                             .positions;
                         reinitialised = Some(format!("tracking lost ({why}); placed anew"));
                         (
-                            self.fit(x, None, &sheet, &data, &mut work, &mut times),
+                            self.fit(x, None, &sheet, &data, None, &mut work, &mut times),
                             sheet,
                         )
                     }
@@ -279,7 +343,7 @@ impl Tracker {
                     self.missed
                 ));
                 (
-                    self.fit(x, None, &sheet, &data, &mut work, &mut times),
+                    self.fit(x, None, &sheet, &data, None, &mut work, &mut times),
                     sheet,
                 )
             }
@@ -288,7 +352,7 @@ impl Tracker {
                     .initialise(frame, &data, &mut work, &mut times)
                     .map_err(unusable)?;
                 (
-                    self.fit(x, None, &sheet, &data, &mut work, &mut times),
+                    self.fit(x, None, &sheet, &data, None, &mut work, &mut times),
                     sheet,
                 )
             }
@@ -314,7 +378,7 @@ impl Tracker {
             super::quality::measure(&grid, frame, &sheet.edges, &sheet.rest, sheet.spacing);
         times.quality += t.elapsed().as_secs_f64();
         times.total += start.elapsed().as_secs_f64();
-        let summary = FrameSummary {
+        let mut summary = FrameSummary {
             index,
             name: name.to_string(),
             status: FrameStatus::Fitted,
@@ -338,6 +402,13 @@ impl Tracker {
         self.residuals.push_back(rms_residual);
         if self.residuals.len() > 20 {
             self.residuals.pop_front();
+        }
+        if let (None, Some(c), None) = (&self.reference, color, &summary.reinitialised) {
+            let t = Instant::now();
+            self.reference =
+                AppearanceReference::new(&fit.x, rows, cols, c, &self.options.appearance);
+            self.reference_from = self.reference.as_ref().map(|_| (index, fit.x.clone()));
+            summary.times.appearance += t.elapsed().as_secs_f64();
         }
         self.sheet = Some(sheet);
         self.current = Some(grid.clone());
@@ -431,24 +502,35 @@ impl Tracker {
         Ok((x, Sheet::new(rows, cols, size)))
     }
 
-    /// The full fit of eq. (1) from `x`, with the temporal term against `previous` if given.
+    /// The full fit of eq. (1) from `x`, with the temporal term against `previous` if given
+    /// and the appearance term when `color` is given and a reference exists.
+    #[allow(clippy::too_many_arguments)]
     fn fit(
         &mut self,
         mut x: Vec<[f64; 3]>,
         previous: Option<&[[f64; 3]]>,
         sheet: &Sheet,
         data: &DataIndex,
+        color: Option<&ColorFrame>,
         work: &mut Work,
         times: &mut StageTimes,
     ) -> Fit {
         let (rows, cols) = (self.options.rows, self.options.cols);
-        let cost = build_cost(
+        let t = Instant::now();
+        let appearance = match (&self.reference, color) {
+            (Some(r), Some(c)) => Appearance::new(r, &x, c, &self.options.appearance),
+            _ => None,
+        };
+        times.appearance += t.elapsed().as_secs_f64();
+        let mut cost = build_cost(
             rows,
             cols,
             &self.options.weights,
             previous,
             Some((&sheet.edges, &sheet.rest)),
         );
+        cost.terms
+            .extend(appearance.map(|a| Box::new(a) as Box<dyn crate::cost::Term>));
         let corr = self.correspondences(sheet.spacing);
         let mut problem = FrameProblem::new(cost, data, corr, &self.pattern);
         problem.evaluate(&x, None);
