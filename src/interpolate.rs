@@ -122,7 +122,7 @@ impl Isometric {
             edges: grid.edges(),
             rest: regular_rest_lengths(&grid, size),
             spacing: 0.5 * (size[0] / (cols - 1) as f64 + size[1] / (rows - 1) as f64),
-            workspace: Workspace::new(rows, cols)?,
+            workspace: Workspace::with_solver(rows, cols, options.lm.linear_solver)?,
             no_data: DataIndex::new(&Frame::default()),
             rows,
             cols,

@@ -13,4 +13,4 @@ pub use summary::{FrameStatus, FrameSummary};
 pub use tracker::{FrameResult, Tracker};
 
 #[cfg(test)]
-mod tests;
+pub(crate) mod tests;

@@ -114,7 +114,8 @@ impl Tracker {
     /// Validates the options and does the per-sequence symbolic work.
     pub fn new(options: CaptureOptions) -> Result<Tracker> {
         options.validate()?;
-        let workspace = Workspace::new(options.rows, options.cols)?;
+        let workspace =
+            Workspace::with_solver(options.rows, options.cols, options.lm.linear_solver)?;
         let pattern = workspace.pattern.clone();
         let grid = Grid::zeros(options.rows, options.cols);
         Ok(Tracker {

@@ -36,9 +36,12 @@ pub struct NotPositiveDefinite;
 impl SparseCholesky {
     /// Analyses the pattern once (fill-reducing ordering and symbolic factor).
     pub fn analyse(pattern: &Pattern) -> Result<SparseCholesky> {
-        let n = pattern.dim();
-        let a =
-            SymbolicSparseColMatRef::new_checked(n, n, &pattern.col_ptr, None, &pattern.row_idx);
+        Self::analyse_lower(pattern.dim(), &pattern.col_ptr, &pattern.row_idx)
+    }
+
+    /// Analyses any `n x n` lower-triangular CSC pattern (row indices sorted per column).
+    pub fn analyse_lower(n: usize, col_ptr: &[usize], row_idx: &[usize]) -> Result<SparseCholesky> {
+        let a = SymbolicSparseColMatRef::new_checked(n, n, col_ptr, None, row_idx);
         let symbolic = factorize_symbolic_cholesky(
             a,
             Side::Lower,
@@ -67,9 +70,19 @@ impl SparseCholesky {
         values: &[f64],
         rhs: &mut [f64],
     ) -> std::result::Result<(), NotPositiveDefinite> {
-        let n = pattern.dim();
-        let sym =
-            SymbolicSparseColMatRef::new_checked(n, n, &pattern.col_ptr, None, &pattern.row_idx);
+        self.solve_lower(&pattern.col_ptr, &pattern.row_idx, values, rhs)
+    }
+
+    /// As [`SparseCholesky::solve`], for the pattern given to [`SparseCholesky::analyse_lower`].
+    pub fn solve_lower(
+        &mut self,
+        col_ptr: &[usize],
+        row_idx: &[usize],
+        values: &[f64],
+        rhs: &mut [f64],
+    ) -> std::result::Result<(), NotPositiveDefinite> {
+        let n = col_ptr.len() - 1;
+        let sym = SymbolicSparseColMatRef::new_checked(n, n, col_ptr, None, row_idx);
         let a = SparseColMatRef::new(sym, values);
         let stack = MemStack::new(&mut self.buffer);
         let llt = self

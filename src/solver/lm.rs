@@ -12,7 +12,7 @@
 //! exceeds 1e12 without an acceptable step. `length_scale` is the grid spacing, so every rule
 //! is independent of the data's units.
 
-use super::cholesky::SparseCholesky;
+use super::linear::{LinearSolver, LinearSolverKind};
 use super::normal::NormalEquations;
 use super::pattern::Pattern;
 use crate::error::Result;
@@ -39,6 +39,9 @@ pub struct LmOptions {
     pub step_tolerance: f64,
     /// Stop when the largest gradient component is below this many grid spacings.
     pub gradient_tolerance: f64,
+    /// Linear solver of each step (`auto`: Cholesky on small grids, multigrid on dense ones).
+    #[serde(default)]
+    pub linear_solver: LinearSolverKind,
 }
 
 impl Default for LmOptions {
@@ -49,6 +52,7 @@ impl Default for LmOptions {
             cost_tolerance: 1e-3,
             step_tolerance: 1e-5,
             gradient_tolerance: 1e-12,
+            linear_solver: LinearSolverKind::Auto,
         }
     }
 }
@@ -122,7 +126,7 @@ pub struct LmSummary {
 pub struct Workspace {
     /// The grid's fixed pattern.
     pub pattern: Pattern,
-    cholesky: SparseCholesky,
+    linear: LinearSolver,
     normal: NormalEquations,
     trial: NormalEquations,
     damped: Vec<f64>,
@@ -139,15 +143,20 @@ impl std::fmt::Debug for Workspace {
 impl Workspace {
     /// Builds the pattern and its symbolic Cholesky for an R x C grid.
     pub fn new(rows: usize, cols: usize) -> Result<Workspace> {
+        Self::with_solver(rows, cols, LinearSolverKind::Auto)
+    }
+
+    /// Builds the pattern and the linear solver `kind` (resolved by the grid's size).
+    pub fn with_solver(rows: usize, cols: usize, kind: LinearSolverKind) -> Result<Workspace> {
         let pattern = Pattern::new(rows, cols);
-        let cholesky = SparseCholesky::analyse(&pattern)?;
+        let linear = LinearSolver::new(&pattern, kind)?;
         let normal = NormalEquations::new(&pattern);
         Ok(Workspace {
             trial: normal.clone(),
             damped: vec![0.0; pattern.nnz()],
             step: vec![0.0; pattern.dim()],
             x_trial: vec![[0.0; 3]; rows * cols],
-            cholesky,
+            linear,
             normal,
             pattern,
         })
@@ -199,11 +208,15 @@ impl Workspace {
                 }
                 let t = Instant::now();
                 let solved = self
-                    .cholesky
+                    .linear
                     .solve(&self.pattern, &self.damped, &mut self.step);
                 summary.factorization_seconds += t.elapsed().as_secs_f64();
                 summary.factorizations += 1;
-                if solved.is_err() || self.step.iter().any(|v| !v.is_finite()) {
+                let leftover = match solved {
+                    Ok(v) if self.step.iter().all(|v| v.is_finite()) => v,
+                    _ => f64::NAN,
+                };
+                if leftover.is_nan() {
                     mu *= nu;
                     nu *= 2.0;
                     if mu > 1e12 {
@@ -217,7 +230,9 @@ impl Workspace {
                     summary.termination = Termination::StepTolerance;
                     break 'outer;
                 }
-                let mut predicted = 0.0;
+                // Model reduction -2 g.s - s.H s; with (H + mu D) s = -g - r this is
+                // -g.s + mu s.D s + s.r, where s.r is what an inexact solve leaves.
+                let mut predicted = leftover;
                 for k in 0..n {
                     let dk = self.normal.h[self.pattern.col_ptr[k]].max(d_min);
                     predicted +=

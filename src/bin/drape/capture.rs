@@ -7,6 +7,7 @@ use drape::export::sinks::{GlbWriter, PlyMeshWriter, RegisteredWriter};
 use drape::export::GlbOptions;
 use drape::fit::{CaptureOptions, FrameStatus};
 use drape::io::sequence::{Layout, ReadOptions, Sequence};
+use drape::solver::linear::LinearSolverKind;
 use drape::solver::lm::LmOptions;
 use indicatif::{ProgressBar, ProgressStyle};
 use std::path::PathBuf;
@@ -55,6 +56,10 @@ pub struct Args {
     /// Maximum Levenberg-Marquardt steps per frame.
     #[arg(long, default_value_t = LmOptions::default().max_iterations)]
     pub max_iterations: usize,
+    /// Linear solver of each LM step: auto (Cholesky under 1500 vertices, multigrid from
+    /// there on), cholesky (exact, the reference), multigrid (CG with a multigrid V-cycle).
+    #[arg(long, value_enum, default_value_t = SolverArg::Auto)]
+    pub solver: SolverArg,
     /// No progress bar and no summary (errors are still printed).
     #[arg(short, long)]
     pub quiet: bool,
@@ -75,6 +80,17 @@ pub struct Args {
     /// Also write OUT/registered/NNNNNN.ply: every data point with its (u, v) on the sheet.
     #[arg(long)]
     pub registered: bool,
+}
+
+/// `--solver` values.
+#[derive(clap::ValueEnum, Debug, Clone, Copy)]
+pub enum SolverArg {
+    /// Cholesky on small grids, multigrid on dense ones.
+    Auto,
+    /// Sparse Cholesky.
+    Cholesky,
+    /// Multigrid-preconditioned CG.
+    Multigrid,
 }
 
 /// `--layout` values.
@@ -129,6 +145,11 @@ impl Args {
             },
             lm: LmOptions {
                 max_iterations: self.max_iterations,
+                linear_solver: match self.solver {
+                    SolverArg::Auto => LinearSolverKind::Auto,
+                    SolverArg::Cholesky => LinearSolverKind::Cholesky,
+                    SolverArg::Multigrid => LinearSolverKind::Multigrid,
+                },
                 ..LmOptions::default()
             },
             ..CaptureOptions::default()

@@ -1,0 +1,259 @@
+//! Symmetric matrices of 3x3 blocks (one block row per grid vertex) in full block-CSR storage,
+//! for the multigrid solver: products, block Gauss-Seidel sweeps and the gather from the
+//! lower-triangular CSC values of [`Pattern`].
+
+use super::pattern::Pattern;
+use rayon::prelude::*;
+
+/// Products over at least this many block rows run on the rayon pool.
+pub const PARALLEL_ROWS: usize = 4096;
+
+/// Block rows per parallel task.
+const PARALLEL_CHUNK: usize = 1024;
+
+/// A 3x3 block, row-major.
+pub type Block = [f64; 9];
+
+/// Symmetric block matrix, both triangles stored. Block row `i` holds the blocks
+/// `blocks[row_ptr[i]..row_ptr[i + 1]]` at block columns `col[..]`, sorted; `diag[i]` is the
+/// position of the diagonal block.
+#[derive(Debug, Clone)]
+pub struct BlockMatrix {
+    /// Block rows (= block columns).
+    pub n: usize,
+    /// Row pointers, length `n + 1`.
+    pub row_ptr: Vec<usize>,
+    /// Block column of each stored block.
+    pub col: Vec<u32>,
+    /// Position of each row's diagonal block in `blocks`.
+    pub diag: Vec<usize>,
+    /// Block values.
+    pub blocks: Vec<Block>,
+}
+
+impl BlockMatrix {
+    /// A zero matrix with the given sorted rows of block columns (each row must hold its
+    /// diagonal).
+    pub fn from_rows(rows: &[Vec<u32>]) -> BlockMatrix {
+        let n = rows.len();
+        let mut row_ptr = Vec::with_capacity(n + 1);
+        let mut col = Vec::new();
+        let mut diag = Vec::with_capacity(n);
+        row_ptr.push(0);
+        for (i, r) in rows.iter().enumerate() {
+            let d = r
+                .iter()
+                .position(|&j| j as usize == i)
+                .expect("every block row holds its diagonal");
+            diag.push(col.len() + d);
+            col.extend_from_slice(r);
+            row_ptr.push(col.len());
+        }
+        let nnz = col.len();
+        BlockMatrix {
+            n,
+            row_ptr,
+            col,
+            diag,
+            blocks: vec![[0.0; 9]; nnz],
+        }
+    }
+
+    /// Position of block `(i, j)`, if stored.
+    pub fn find(&self, i: usize, j: usize) -> Option<usize> {
+        let r = &self.col[self.row_ptr[i]..self.row_ptr[i + 1]];
+        r.binary_search(&(j as u32))
+            .ok()
+            .map(|k| self.row_ptr[i] + k)
+    }
+
+    /// `y = A x` (vectors of length `3 n`, vertex-major). Rows are split over the rayon pool
+    /// from [`PARALLEL_ROWS`] block rows on.
+    pub fn multiply(&self, x: &[f64], y: &mut [f64]) {
+        let rows = |first: usize, y: &mut [f64]| {
+            for (d, out) in y.chunks_exact_mut(3).enumerate() {
+                let i = first + d;
+                let mut s = [0.0; 3];
+                for k in self.row_ptr[i]..self.row_ptr[i + 1] {
+                    let j = self.col[k] as usize;
+                    add_mul(&mut s, &self.blocks[k], &x[3 * j..3 * j + 3]);
+                }
+                out.copy_from_slice(&s);
+            }
+        };
+        if self.n < PARALLEL_ROWS {
+            rows(0, y);
+        } else {
+            y.par_chunks_mut(3 * PARALLEL_CHUNK)
+                .enumerate()
+                .for_each(|(c, part)| rows(c * PARALLEL_CHUNK, part));
+        }
+    }
+
+    /// A forward block Gauss-Seidel sweep on `A x = b` from `x = 0`, then the residual
+    /// `t = b - A x` of its result: together the cost of one product, as the sweep only needs
+    /// the lower triangle and the residual only the upper one.
+    pub fn gauss_seidel_from_zero(&self, inv: &[Block], b: &[f64], x: &mut [f64], t: &mut [f64]) {
+        for i in 0..self.n {
+            let mut s = [b[3 * i], b[3 * i + 1], b[3 * i + 2]];
+            for k in self.row_ptr[i]..self.diag[i] {
+                let j = self.col[k] as usize;
+                sub_mul(&mut s, &self.blocks[k], &x[3 * j..3 * j + 3]);
+            }
+            let mut xi = [0.0; 3];
+            add_mul(&mut xi, &inv[i], &s);
+            x[3 * i..3 * i + 3].copy_from_slice(&xi);
+        }
+        for i in 0..self.n {
+            let mut s = [0.0; 3];
+            for k in self.diag[i] + 1..self.row_ptr[i + 1] {
+                let j = self.col[k] as usize;
+                sub_mul(&mut s, &self.blocks[k], &x[3 * j..3 * j + 3]);
+            }
+            t[3 * i..3 * i + 3].copy_from_slice(&s);
+        }
+    }
+
+    /// Inverses of the diagonal blocks into `inv`; `false` when one is not positive definite.
+    pub fn invert_diagonal(&self, inv: &mut Vec<Block>) -> bool {
+        inv.resize(self.n, [0.0; 9]);
+        for (i, out) in inv.iter_mut().enumerate() {
+            match invert_spd(&self.blocks[self.diag[i]]) {
+                Some(b) => *out = b,
+                None => return false,
+            }
+        }
+        true
+    }
+
+    /// One block Gauss-Seidel sweep on `A x = b`, rows in increasing order when `forward`,
+    /// else decreasing. `inv` holds the inverted diagonal blocks.
+    pub fn gauss_seidel(&self, inv: &[Block], b: &[f64], x: &mut [f64], forward: bool) {
+        let mut row = |i: usize| {
+            let mut s = [b[3 * i], b[3 * i + 1], b[3 * i + 2]];
+            for k in self.row_ptr[i]..self.row_ptr[i + 1] {
+                let j = self.col[k] as usize;
+                if j != i {
+                    sub_mul(&mut s, &self.blocks[k], &x[3 * j..3 * j + 3]);
+                }
+            }
+            let mut xi = [0.0; 3];
+            add_mul(&mut xi, &inv[i], &s);
+            x[3 * i..3 * i + 3].copy_from_slice(&xi);
+        };
+        if forward {
+            (0..self.n).for_each(&mut row);
+        } else {
+            (0..self.n).rev().for_each(&mut row);
+        }
+    }
+}
+
+/// For every block of the full 13-point block matrix of `pattern`, the 9 indices (row-major)
+/// of its entries in the pattern's lower-triangular CSC values.
+pub fn gather_map(pattern: &Pattern) -> (BlockMatrix, Vec<[u32; 9]>) {
+    let (rows, cols) = (pattern.rows, pattern.cols);
+    let n = rows * cols;
+    let mut lists = Vec::with_capacity(n);
+    for i in 0..n {
+        let (r, c) = ((i / cols) as isize, (i % cols) as isize);
+        let mut list = Vec::with_capacity(13);
+        for dr in -2..=2isize {
+            for dc in -2..=2isize {
+                if dr.abs() + dc.abs() > 2 {
+                    continue;
+                }
+                let (r2, c2) = (r + dr, c + dc);
+                if r2 < 0 || c2 < 0 || r2 >= rows as isize || c2 >= cols as isize {
+                    continue;
+                }
+                let j = r2 as usize * cols + c2 as usize;
+                if pattern.slot(i, j).is_some() {
+                    list.push(j as u32);
+                }
+            }
+        }
+        list.sort_unstable();
+        lists.push(list);
+    }
+    let m = BlockMatrix::from_rows(&lists);
+    let mut map = vec![[0u32; 9]; m.col.len()];
+    for i in 0..n {
+        for k in m.row_ptr[i]..m.row_ptr[i + 1] {
+            let j = m.col[k] as usize;
+            let slot = pattern.slot(i, j).expect("stencil neighbour");
+            for a in 0..3 {
+                for b in 0..3 {
+                    // Entry (3i+a, 3j+b) of the full matrix; the lower triangle stores
+                    // (3 max + ., 3 min + .).
+                    let (ra, cb) = if i > j || (i == j && a >= b) {
+                        (a, b)
+                    } else {
+                        (b, a)
+                    };
+                    map[k][3 * a + b] = pattern.value_index(slot, ra, cb) as u32;
+                }
+            }
+        }
+    }
+    (m, map)
+}
+
+#[inline]
+fn add_mul(s: &mut [f64; 3], m: &Block, x: &[f64]) {
+    s[0] += m[0] * x[0] + m[1] * x[1] + m[2] * x[2];
+    s[1] += m[3] * x[0] + m[4] * x[1] + m[5] * x[2];
+    s[2] += m[6] * x[0] + m[7] * x[1] + m[8] * x[2];
+}
+
+#[inline]
+fn sub_mul(s: &mut [f64; 3], m: &Block, x: &[f64]) {
+    s[0] -= m[0] * x[0] + m[1] * x[1] + m[2] * x[2];
+    s[1] -= m[3] * x[0] + m[4] * x[1] + m[5] * x[2];
+    s[2] -= m[6] * x[0] + m[7] * x[1] + m[8] * x[2];
+}
+
+/// Inverse of a symmetric 3x3 block, `None` unless positive definite (leading minors > 0).
+fn invert_spd(m: &Block) -> Option<Block> {
+    let (a, b, c, d, e, f) = (m[0], m[1], m[2], m[4], m[5], m[8]);
+    let c00 = d * f - e * e;
+    let c01 = c * e - b * f;
+    let c02 = b * e - c * d;
+    let det = a * c00 + b * c01 + c * c02;
+    if !(a > 0.0 && a * d - b * b > 0.0 && det > 0.0) {
+        return None;
+    }
+    let c11 = a * f - c * c;
+    let c12 = b * c - a * e;
+    let c22 = a * d - b * b;
+    let s = 1.0 / det;
+    Some([
+        c00 * s,
+        c01 * s,
+        c02 * s,
+        c01 * s,
+        c11 * s,
+        c12 * s,
+        c02 * s,
+        c12 * s,
+        c22 * s,
+    ])
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn inverse_of_a_symmetric_block() {
+        let m = [4.0, 1.0, 0.5, 1.0, 3.0, 0.2, 0.5, 0.2, 2.0];
+        let inv = invert_spd(&m).unwrap();
+        for r in 0..3 {
+            for c in 0..3 {
+                let v: f64 = (0..3).map(|k| m[3 * r + k] * inv[3 * k + c]).sum();
+                assert!((v - if r == c { 1.0 } else { 0.0 }).abs() < 1e-12);
+            }
+        }
+        assert!(invert_spd(&[1.0, 2.0, 0.0, 2.0, 1.0, 0.0, 0.0, 0.0, 1.0]).is_none());
+    }
+}

@@ -1,0 +1,81 @@
+//! The linear solver of each LM step: the sparse Cholesky reference path or the
+//! multigrid-preconditioned CG for dense grids, chosen by [`LinearSolverKind`].
+
+use super::cholesky::{NotPositiveDefinite, SparseCholesky};
+use super::multigrid::{Multigrid, MultigridOptions};
+use super::pattern::Pattern;
+use crate::error::Result;
+use serde::{Deserialize, Serialize};
+
+/// Under `auto`, grids with at least this many vertices use multigrid, smaller ones Cholesky.
+pub const AUTO_MULTIGRID_VERTICES: usize = 1500;
+
+/// Which linear solver LM uses.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum LinearSolverKind {
+    /// Cholesky below [`AUTO_MULTIGRID_VERTICES`] vertices, multigrid from there on.
+    #[default]
+    Auto,
+    /// Sparse Cholesky (supernodal, AMD ordering): exact, the reference path.
+    Cholesky,
+    /// CG preconditioned by a geometric multigrid V-cycle ([`super::multigrid`]).
+    Multigrid,
+}
+
+impl LinearSolverKind {
+    /// The solver actually used on a grid of `vertices` vertices.
+    pub fn resolve(self, vertices: usize) -> LinearSolverKind {
+        match self {
+            LinearSolverKind::Auto if vertices >= AUTO_MULTIGRID_VERTICES => {
+                LinearSolverKind::Multigrid
+            }
+            LinearSolverKind::Auto => LinearSolverKind::Cholesky,
+            other => other,
+        }
+    }
+}
+
+/// A linear solver set up for one pattern.
+#[derive(Debug)]
+pub enum LinearSolver {
+    /// Exact sparse Cholesky.
+    Cholesky(SparseCholesky),
+    /// Multigrid-preconditioned CG.
+    Multigrid(Box<Multigrid>),
+}
+
+impl LinearSolver {
+    /// Does the per-pattern (symbolic) work for `kind` (resolved by the grid's size).
+    pub fn new(pattern: &Pattern, kind: LinearSolverKind) -> Result<LinearSolver> {
+        Ok(match kind.resolve(pattern.rows * pattern.cols) {
+            LinearSolverKind::Multigrid => LinearSolver::Multigrid(Box::new(Multigrid::new(
+                pattern,
+                MultigridOptions::default(),
+            )?)),
+            _ => LinearSolver::Cholesky(SparseCholesky::analyse(pattern)?),
+        })
+    }
+
+    /// The kind in use.
+    pub fn kind(&self) -> LinearSolverKind {
+        match self {
+            LinearSolver::Cholesky(_) => LinearSolverKind::Cholesky,
+            LinearSolver::Multigrid(_) => LinearSolverKind::Multigrid,
+        }
+    }
+
+    /// Solves `A x = rhs` in place (`values`: lower triangle in `pattern` order). Returns
+    /// `x . (rhs - A x)`, zero for an exact solve.
+    pub fn solve(
+        &mut self,
+        pattern: &Pattern,
+        values: &[f64],
+        rhs: &mut [f64],
+    ) -> std::result::Result<f64, NotPositiveDefinite> {
+        match self {
+            LinearSolver::Cholesky(c) => c.solve(pattern, values, rhs).map(|()| 0.0),
+            LinearSolver::Multigrid(m) => m.solve(values, rhs),
+        }
+    }
+}

@@ -1,0 +1,473 @@
+//! Conjugate gradients preconditioned by one geometric multigrid V-cycle, on the damped normal
+//! equations of an R x C grid: the linear solver for dense grids, whose cost per iteration grows
+//! linearly with the number of vertices.
+//!
+//! **Hierarchy.** The grid is its own hierarchy: a coarser level keeps every second row and
+//! column (and the last one), so a 128x128 grid has levels 65x65, 33x33, 17x17, 9x9. Coarsening
+//! stops at [`COARSEST_VERTICES`] vertices. Prolongation `P` is bilinear interpolation on the
+//! grid (the same weights for x, y and z); the coarse matrices are the Galerkin products
+//! `A_c = P^T A P`, computed per solve in two passes (`A P`, then `P^T (A P)`) from index lists
+//! built once per grid size, so the coarse levels see the frame's data, damping included.
+//!
+//! **V-cycle.** One forward block Gauss-Seidel sweep (3x3 vertex blocks) before the coarse
+//! correction, one backward sweep after it, a sparse Cholesky solve on the coarsest level: a
+//! symmetric positive definite preconditioner, so CG applies.
+//!
+//! **Stopping.** CG stops when the residual's norm falls under [`MultigridOptions::tolerance`]
+//! times the right-hand side's (1e-3 by default: an inexact Newton step; 1e-2 to 1e-6 gave the
+//! same accuracy on the generated sequences at 64x64, 1e-6 took 2-3 times as long), or after
+//! [`MultigridOptions::max_iterations`]. The LM model
+//! reduction accounts for the remaining residual (see [`Multigrid::solve`]), so the gain ratio
+//! stays exact for the step actually taken.
+
+use super::block::{gather_map, Block, BlockMatrix};
+use super::cholesky::{NotPositiveDefinite, SparseCholesky};
+use super::pattern::Pattern;
+use crate::error::Result;
+use serde::{Deserialize, Serialize};
+
+/// Levels stop coarsening once they hold at most this many vertices.
+pub const COARSEST_VERTICES: usize = 150;
+
+/// Stopping rules of the preconditioned CG.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct MultigridOptions {
+    /// Stop when `|r| <= tolerance * |b|`.
+    pub tolerance: f64,
+    /// Most CG iterations per solve.
+    pub max_iterations: usize,
+}
+
+impl Default for MultigridOptions {
+    fn default() -> Self {
+        MultigridOptions {
+            tolerance: 1e-3,
+            max_iterations: 200,
+        }
+    }
+}
+
+/// Bilinear prolongation from a coarse level onto a fine one and the Galerkin index lists.
+#[derive(Debug)]
+struct Transfer {
+    /// Per fine vertex `i`: its coarse parents and weights, `parents[parent_ptr[i]..]`.
+    parent_ptr: Vec<usize>,
+    parents: Vec<(u32, f64)>,
+    /// `A P` blocks: `ap[d] += w * a[s]` for every `(d, s, w)` of `first`.
+    ap: Vec<Block>,
+    first: Vec<(u32, u32, f64)>,
+    /// `P^T (A P)`: `coarse[d] += w * ap[s]` for every `(d, s, w)` of `second`.
+    second: Vec<(u32, u32, f64)>,
+}
+
+/// One level: its matrix, inverted diagonal blocks and vectors.
+#[derive(Debug)]
+struct Level {
+    a: BlockMatrix,
+    inv: Vec<Block>,
+    x: Vec<f64>,
+    b: Vec<f64>,
+    t: Vec<f64>,
+    /// Transfer to the next coarser level (absent on the coarsest).
+    down: Option<Transfer>,
+}
+
+/// The coarsest level's direct solver: its lower-triangular CSC pattern and the block entries
+/// the values come from.
+struct Coarsest {
+    col_ptr: Vec<usize>,
+    row_idx: Vec<usize>,
+    source: Vec<(u32, u8)>,
+    values: Vec<f64>,
+    cholesky: SparseCholesky,
+}
+
+/// What the last solve did.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct CgSummary {
+    /// CG iterations.
+    pub iterations: usize,
+    /// Final `|r| / |b|`.
+    pub relative_residual: f64,
+}
+
+/// The multigrid-preconditioned CG solver of one grid size (see the module docs).
+pub struct Multigrid {
+    map: Vec<[u32; 9]>,
+    levels: Vec<Level>,
+    coarsest: Coarsest,
+    options: MultigridOptions,
+    r: Vec<f64>,
+    p: Vec<f64>,
+    q: Vec<f64>,
+    z: Vec<f64>,
+    /// The last solve's summary.
+    pub last: CgSummary,
+}
+
+impl std::fmt::Debug for Multigrid {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let sizes: Vec<usize> = self.levels.iter().map(|l| l.a.n).collect();
+        write!(f, "Multigrid(levels of {sizes:?} vertices)")
+    }
+}
+
+/// Fine indices kept by the coarser level along one axis of `n` vertices: every second one and
+/// the last.
+fn coarse_points(n: usize) -> Vec<usize> {
+    let mut c: Vec<usize> = (0..n).step_by(2).collect();
+    if *c.last().unwrap() != n - 1 {
+        c.push(n - 1);
+    }
+    c
+}
+
+/// Linear interpolation weights along one axis: per fine index, `(coarse index, weight)`.
+fn weights_1d(n: usize, coarse: &[usize]) -> Vec<Vec<(usize, f64)>> {
+    let mut out = vec![Vec::new(); n];
+    for k in 0..coarse.len() {
+        let c = coarse[k];
+        out[c].push((k, 1.0));
+        if k + 1 < coarse.len() {
+            let d = coarse[k + 1];
+            for (i, w) in out.iter_mut().enumerate().take(d).skip(c + 1) {
+                let t = (i - c) as f64 / (d - c) as f64;
+                w.push((k, 1.0 - t));
+                w.push((k + 1, t));
+            }
+        }
+    }
+    out
+}
+
+impl Transfer {
+    /// Prolongation from the coarse grid of `(rows, cols)` and the Galerkin lists for `fine`.
+    /// Returns the transfer, the coarse matrix (zero values) and the coarse grid size.
+    fn new(fine: &BlockMatrix, rows: usize, cols: usize) -> (Transfer, BlockMatrix, usize, usize) {
+        let cr = if rows >= 5 {
+            coarse_points(rows)
+        } else {
+            (0..rows).collect()
+        };
+        let cc = if cols >= 5 {
+            coarse_points(cols)
+        } else {
+            (0..cols).collect()
+        };
+        let (wr, wc) = (weights_1d(rows, &cr), weights_1d(cols, &cc));
+        let ncols = cc.len();
+        let mut parent_ptr = vec![0];
+        let mut parents = Vec::new();
+        for r in 0..rows {
+            for c in 0..cols {
+                for &(kr, a) in &wr[r] {
+                    for &(kc, b) in &wc[c] {
+                        parents.push(((kr * ncols + kc) as u32, a * b));
+                    }
+                }
+                parent_ptr.push(parents.len());
+            }
+        }
+        let par = |i: usize| &parents[parent_ptr[i]..parent_ptr[i + 1]];
+        // A P: fine rows, coarse columns.
+        let n = rows * cols;
+        let mut ap_rows: Vec<Vec<u32>> = Vec::with_capacity(n);
+        for i in 0..n {
+            let mut list: Vec<u32> = (fine.row_ptr[i]..fine.row_ptr[i + 1])
+                .flat_map(|k| par(fine.col[k] as usize).iter().map(|&(jc, _)| jc))
+                .collect();
+            list.sort_unstable();
+            list.dedup();
+            ap_rows.push(list);
+        }
+        let mut ap_ptr = vec![0usize];
+        for r in &ap_rows {
+            ap_ptr.push(ap_ptr.last().unwrap() + r.len());
+        }
+        let ap_at = |i: usize, jc: u32| ap_ptr[i] + ap_rows[i].binary_search(&jc).unwrap();
+        let mut first = Vec::new();
+        for i in 0..n {
+            for k in fine.row_ptr[i]..fine.row_ptr[i + 1] {
+                for &(jc, w) in par(fine.col[k] as usize) {
+                    first.push((ap_at(i, jc) as u32, k as u32, w));
+                }
+            }
+        }
+        // P^T (A P): coarse rows and columns.
+        let nc = cr.len() * ncols;
+        let mut c_rows: Vec<Vec<u32>> = vec![Vec::new(); nc];
+        for i in 0..n {
+            for &(ic, _) in par(i) {
+                c_rows[ic as usize].extend_from_slice(&ap_rows[i]);
+            }
+        }
+        for r in &mut c_rows {
+            r.sort_unstable();
+            r.dedup();
+        }
+        let coarse = BlockMatrix::from_rows(&c_rows);
+        let mut second = Vec::new();
+        for i in 0..n {
+            for &(ic, w) in par(i) {
+                for (k, &jc) in ap_rows[i].iter().enumerate() {
+                    let d = coarse.find(ic as usize, jc as usize).unwrap();
+                    second.push((d as u32, (ap_ptr[i] + k) as u32, w));
+                }
+            }
+        }
+        let transfer = Transfer {
+            parent_ptr,
+            parents,
+            ap: vec![[0.0; 9]; *ap_ptr.last().unwrap()],
+            first,
+            second,
+        };
+        (transfer, coarse, cr.len(), ncols)
+    }
+
+    /// Fills `coarse` with `P^T fine P`.
+    fn galerkin(&mut self, fine: &BlockMatrix, coarse: &mut BlockMatrix) {
+        self.ap.fill([0.0; 9]);
+        for &(d, s, w) in &self.first {
+            let (dst, src) = (&mut self.ap[d as usize], &fine.blocks[s as usize]);
+            for e in 0..9 {
+                dst[e] += w * src[e];
+            }
+        }
+        coarse.blocks.fill([0.0; 9]);
+        for &(d, s, w) in &self.second {
+            let (dst, src) = (&mut coarse.blocks[d as usize], &self.ap[s as usize]);
+            for e in 0..9 {
+                dst[e] += w * src[e];
+            }
+        }
+    }
+
+    /// `coarse = P^T fine` (restriction of a residual).
+    fn restrict(&self, fine: &[f64], coarse: &mut [f64]) {
+        coarse.fill(0.0);
+        for i in 0..self.parent_ptr.len() - 1 {
+            for &(ic, w) in &self.parents[self.parent_ptr[i]..self.parent_ptr[i + 1]] {
+                let ic = ic as usize;
+                for d in 0..3 {
+                    coarse[3 * ic + d] += w * fine[3 * i + d];
+                }
+            }
+        }
+    }
+
+    /// `fine += P coarse` (prolongation of a correction).
+    fn prolong_add(&self, coarse: &[f64], fine: &mut [f64]) {
+        for i in 0..self.parent_ptr.len() - 1 {
+            for &(ic, w) in &self.parents[self.parent_ptr[i]..self.parent_ptr[i + 1]] {
+                let ic = ic as usize;
+                for d in 0..3 {
+                    fine[3 * i + d] += w * coarse[3 * ic + d];
+                }
+            }
+        }
+    }
+}
+
+impl Coarsest {
+    fn new(a: &BlockMatrix) -> Result<Coarsest> {
+        let mut col_ptr = vec![0];
+        let mut row_idx = Vec::new();
+        let mut source = Vec::new();
+        for j in 0..a.n {
+            for b in 0..3 {
+                for k in a.row_ptr[j]..a.row_ptr[j + 1] {
+                    let i = a.col[k] as usize;
+                    if i < j {
+                        continue;
+                    }
+                    for r in if i == j { b } else { 0 }..3 {
+                        row_idx.push(3 * i + r);
+                        // Entry (3i+r, 3j+b) = block (j, i) entry (b, r).
+                        source.push((k as u32, (3 * b + r) as u8));
+                    }
+                }
+                col_ptr.push(row_idx.len());
+            }
+        }
+        let cholesky = SparseCholesky::analyse_lower(3 * a.n, &col_ptr, &row_idx)?;
+        Ok(Coarsest {
+            values: vec![0.0; row_idx.len()],
+            col_ptr,
+            row_idx,
+            source,
+            cholesky,
+        })
+    }
+
+    fn solve(
+        &mut self,
+        a: &BlockMatrix,
+        x: &mut [f64],
+    ) -> std::result::Result<(), NotPositiveDefinite> {
+        for (v, &(k, e)) in self.values.iter_mut().zip(&self.source) {
+            *v = a.blocks[k as usize][e as usize];
+        }
+        self.cholesky
+            .solve_lower(&self.col_ptr, &self.row_idx, &self.values, x)
+    }
+}
+
+fn dot(a: &[f64], b: &[f64]) -> f64 {
+    a.iter().zip(b).map(|(x, y)| x * y).sum()
+}
+
+impl Multigrid {
+    /// Builds the hierarchy and the Galerkin index lists for `pattern`'s grid.
+    pub fn new(pattern: &Pattern, options: MultigridOptions) -> Result<Multigrid> {
+        let (fine, map) = gather_map(pattern);
+        let (mut rows, mut cols) = (pattern.rows, pattern.cols);
+        let mut levels = Vec::new();
+        let mut a = fine;
+        while rows * cols > COARSEST_VERTICES && (rows >= 5 || cols >= 5) {
+            let (down, coarse, r2, c2) = Transfer::new(&a, rows, cols);
+            levels.push(Level::new(a, Some(down)));
+            a = coarse;
+            (rows, cols) = (r2, c2);
+        }
+        let coarsest = Coarsest::new(&a)?;
+        levels.push(Level::new(a, None));
+        let n = pattern.dim();
+        Ok(Multigrid {
+            map,
+            levels,
+            coarsest,
+            options,
+            r: vec![0.0; n],
+            p: vec![0.0; n],
+            q: vec![0.0; n],
+            z: vec![0.0; n],
+            last: CgSummary::default(),
+        })
+    }
+
+    /// Vertices per level, finest first.
+    pub fn level_sizes(&self) -> Vec<usize> {
+        self.levels.iter().map(|l| l.a.n).collect()
+    }
+
+    /// Solves `A x = rhs` in place, `A` given by its lower-triangular values in `pattern`
+    /// order (the pattern given to [`Multigrid::new`]). Returns `x . r` with `r = rhs - A x`
+    /// the residual left by CG, which the LM model reduction adds (exact steps give 0).
+    pub fn solve(
+        &mut self,
+        values: &[f64],
+        rhs: &mut [f64],
+    ) -> std::result::Result<f64, NotPositiveDefinite> {
+        self.prepare(values)?;
+        let b_norm = dot(rhs, rhs).sqrt();
+        self.r.copy_from_slice(rhs);
+        rhs.fill(0.0);
+        self.last = CgSummary::default();
+        if b_norm == 0.0 {
+            return Ok(0.0);
+        }
+        let goal = self.options.tolerance * b_norm;
+        self.precondition()?;
+        self.p.copy_from_slice(&self.z);
+        let mut rz = dot(&self.r, &self.z);
+        let mut r_norm = b_norm;
+        while self.last.iterations < self.options.max_iterations {
+            self.levels[0].a.multiply(&self.p, &mut self.q);
+            let pq = dot(&self.p, &self.q);
+            if !(pq > 0.0) {
+                return Err(NotPositiveDefinite);
+            }
+            let alpha = rz / pq;
+            for k in 0..rhs.len() {
+                rhs[k] += alpha * self.p[k];
+                self.r[k] -= alpha * self.q[k];
+            }
+            self.last.iterations += 1;
+            r_norm = dot(&self.r, &self.r).sqrt();
+            if r_norm <= goal {
+                break;
+            }
+            self.precondition()?;
+            let rz_new = dot(&self.r, &self.z);
+            let beta = rz_new / rz;
+            rz = rz_new;
+            for (p, z) in self.p.iter_mut().zip(&self.z) {
+                *p = z + beta * *p;
+            }
+        }
+        self.last.relative_residual = r_norm / b_norm;
+        Ok(dot(rhs, &self.r))
+    }
+
+    /// Gathers the fine matrix, forms the coarse ones and inverts every diagonal block.
+    fn prepare(&mut self, values: &[f64]) -> std::result::Result<(), NotPositiveDefinite> {
+        let fine = &mut self.levels[0].a;
+        for (blk, idx) in fine.blocks.iter_mut().zip(&self.map) {
+            for e in 0..9 {
+                blk[e] = values[idx[e] as usize];
+            }
+        }
+        for l in 0..self.levels.len() - 1 {
+            let (head, tail) = self.levels.split_at_mut(l + 1);
+            let fine = &mut head[l];
+            let down = fine.down.as_mut().unwrap();
+            down.galerkin(&fine.a, &mut tail[0].a);
+        }
+        let last = self.levels.len() - 1;
+        for level in &mut self.levels[..last] {
+            if !level.a.invert_diagonal(&mut level.inv) {
+                return Err(NotPositiveDefinite);
+            }
+        }
+        Ok(())
+    }
+
+    /// `z = M^-1 r`, one V-cycle.
+    fn precondition(&mut self) -> std::result::Result<(), NotPositiveDefinite> {
+        self.levels[0].b.copy_from_slice(&self.r);
+        let last = self.levels.len() - 1;
+        for l in 0..last {
+            let level = &mut self.levels[l];
+            level
+                .a
+                .gauss_seidel_from_zero(&level.inv, &level.b, &mut level.x, &mut level.t);
+            let (head, tail) = self.levels.split_at_mut(l + 1);
+            let down = head[l].down.as_ref().unwrap();
+            down.restrict(&head[l].t, &mut tail[0].b);
+        }
+        {
+            let level = &mut self.levels[last];
+            level.x.copy_from_slice(&level.b);
+            self.coarsest.solve(&level.a, &mut level.x)?;
+        }
+        for l in (0..last).rev() {
+            let (head, tail) = self.levels.split_at_mut(l + 1);
+            let level = &mut head[l];
+            level
+                .down
+                .as_ref()
+                .unwrap()
+                .prolong_add(&tail[0].x, &mut level.x);
+            level
+                .a
+                .gauss_seidel(&level.inv, &level.b, &mut level.x, false);
+        }
+        self.z.copy_from_slice(&self.levels[0].x);
+        Ok(())
+    }
+}
+
+impl Level {
+    fn new(a: BlockMatrix, down: Option<Transfer>) -> Level {
+        let n = 3 * a.n;
+        Level {
+            a,
+            inv: Vec::new(),
+            x: vec![0.0; n],
+            b: vec![0.0; n],
+            t: vec![0.0; n],
+            down,
+        }
+    }
+}
