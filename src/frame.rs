@@ -1,5 +1,7 @@
 //! One frame of data as the fitter sees it: surface points split into boundary (E_D) and the rest.
 
+use crate::geometry::projective::Camera;
+
 /// The data of one frame, in the input's units (metres for range images).
 ///
 /// `interior` is D \ E_D and `boundary` is E_D of the paper, both as (n, 3) arrays of points.
@@ -9,6 +11,9 @@ pub struct Frame {
     pub interior: Vec<[f64; 3]>,
     /// Boundary points of the surface's outer contour, shape (m, 3).
     pub boundary: Vec<[f64; 3]>,
+    /// For a range image, the camera every point was back-projected with (pixel windows then
+    /// answer closest-point queries, see `geometry::projective`); `None` for point clouds.
+    pub camera: Option<Camera>,
 }
 
 impl Frame {
@@ -33,6 +38,7 @@ impl Frame {
         Frame {
             interior: self.interior.iter().map(f).collect(),
             boundary: self.boundary.iter().map(f).collect(),
+            camera: self.camera,
         }
     }
 }

@@ -1,9 +1,16 @@
 //! Closest data points of the grid's vertices and their X84 outcome, refreshed once per
-//! evaluation point (the min operator of eqs. (3) and (4), computed exactly with a k-d tree).
+//! evaluation point (the min operator of eqs. (3) and (4), computed exactly: for range images
+//! a pixel window around each vertex's projection, proven exact by a bound or else replaced by
+//! a k-d tree query; for clouds the k-d tree). Queries run on the rayon pool from
+//! [`PARALLEL_VERTICES`] vertices on.
 
 use super::x84::x84_threshold;
 use crate::frame::Frame;
 use crate::geometry::closest::PointIndex;
+use rayon::prelude::*;
+
+/// Correspondence searches over at least this many vertices run on the rayon pool.
+pub const PARALLEL_VERTICES: usize = 2048;
 
 /// The frame's two point sets, indexed: D \ E_D for the global term, E_D for the boundary term.
 #[derive(Debug)]
@@ -18,8 +25,8 @@ impl DataIndex {
     /// Builds both k-d trees for a frame.
     pub fn new(frame: &Frame) -> DataIndex {
         DataIndex {
-            interior: PointIndex::new(frame.interior.clone()),
-            boundary: PointIndex::new(frame.boundary.clone()),
+            interior: PointIndex::with_camera(frame.interior.clone(), frame.camera),
+            boundary: PointIndex::with_camera(frame.boundary.clone(), frame.camera),
         }
     }
 }
@@ -53,14 +60,26 @@ impl Matches {
     }
 
     fn refresh(&mut self, x: &[[f64; 3]], points: &PointIndex, floor: f64, scratch: &mut Vec<f64>) {
-        for (k, &v) in self.vertices.iter().enumerate() {
-            match points.nearest(&x[v]) {
-                Some((i, d2)) => {
-                    self.target[k] = points.points()[i];
-                    self.distance[k] = d2.sqrt();
-                }
-                None => self.distance[k] = f64::INFINITY,
+        let query = |(v, (target, distance)): (&usize, (&mut [f64; 3], &mut f64))| match points
+            .nearest(&x[*v])
+        {
+            Some((i, d2)) => {
+                *target = points.points()[i];
+                *distance = d2.sqrt();
             }
+            None => *distance = f64::INFINITY,
+        };
+        if self.vertices.len() < PARALLEL_VERTICES {
+            self.vertices
+                .iter()
+                .zip(self.target.iter_mut().zip(self.distance.iter_mut()))
+                .for_each(query);
+        } else {
+            self.vertices
+                .par_iter()
+                .zip(self.target.par_iter_mut().zip(self.distance.par_iter_mut()))
+                .with_min_len(256)
+                .for_each(query);
         }
         self.threshold = if points.is_empty() {
             0.0

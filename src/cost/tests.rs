@@ -33,7 +33,11 @@ fn setup(grid: &Grid) -> (Correspondences, DataIndex) {
         }
     }
     let boundary: Vec<[f64; 3]> = (0..60).map(|k| [k as f64 * 0.01, -0.07, 1.02]).collect();
-    let data = DataIndex::new(&Frame { interior, boundary });
+    let data = DataIndex::new(&Frame {
+        interior,
+        boundary,
+        camera: None,
+    });
     let corr = Correspondences::new(grid.inner_vertices(), grid.border_vertices(), 0.0);
     (corr, data)
 }
@@ -162,6 +166,7 @@ fn data_terms_are_zero_on_the_data() {
     let frame = Frame {
         interior: inner.iter().map(|&v| g.positions[v]).collect(),
         boundary: border.iter().map(|&v| g.positions[v]).collect(),
+        camera: None,
     };
     let data = DataIndex::new(&frame);
     let mut corr = Correspondences::new(inner, border, 1e-9);
@@ -199,6 +204,7 @@ fn x84_rejects_vertices_over_planted_outliers() {
     let frame = Frame {
         interior,
         boundary: vec![[0.0, 0.0, 1.0]],
+        camera: None,
     };
     let data = DataIndex::new(&frame);
     let mut corr = Correspondences::new(g.inner_vertices(), g.border_vertices(), 0.0);

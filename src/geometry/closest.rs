@@ -1,12 +1,16 @@
-//! Exact closest-point queries on a frame's data points (k-d tree, with a brute-force twin for
-//! tests).
+//! Exact closest-point queries on a frame's data points: a k-d tree, and for the points of a
+//! range image first a window of pixels around the query's projection
+//! ([`super::projective`]), which answers most queries exactly in O(1). A brute-force twin is
+//! there for tests.
 
+use super::projective::{Camera, ProjectiveMap, WindowResult};
 use kiddo::{ImmutableKdTree, SquaredEuclidean};
 
 /// A point set with an exact nearest-neighbour index. Built once per frame.
 pub struct PointIndex {
     points: Vec<[f64; 3]>,
     tree: Option<ImmutableKdTree<f64, 3>>,
+    projective: Option<ProjectiveMap>,
 }
 
 impl std::fmt::Debug for PointIndex {
@@ -18,12 +22,28 @@ impl std::fmt::Debug for PointIndex {
 impl PointIndex {
     /// Indexes `points` (shape (n, 3)). An empty set gives an index whose queries return `None`.
     pub fn new(points: Vec<[f64; 3]>) -> PointIndex {
+        Self::with_camera(points, None)
+    }
+
+    /// As [`PointIndex::new`]; with the `camera` the points were back-projected from, queries
+    /// try a pixel window first (exact either way).
+    pub fn with_camera(points: Vec<[f64; 3]>, camera: Option<Camera>) -> PointIndex {
         let tree = if points.is_empty() {
             None
         } else {
             ImmutableKdTree::new_from_slice(&points).ok()
         };
-        PointIndex { points, tree }
+        let projective = camera.and_then(|c| ProjectiveMap::new(c, &points));
+        PointIndex {
+            points,
+            tree,
+            projective,
+        }
+    }
+
+    /// True when queries try the pixel window before the k-d tree.
+    pub fn is_projective(&self) -> bool {
+        self.projective.is_some()
     }
 
     /// The indexed points.
@@ -44,6 +64,17 @@ impl PointIndex {
     /// The exact closest point to `q`: `(index, squared distance)`.
     #[inline]
     pub fn nearest(&self, q: &[f64; 3]) -> Option<(usize, f64)> {
+        if let Some(map) = &self.projective {
+            if let WindowResult::Exact(i, d) = map.nearest(&self.points, q) {
+                return Some((i, d));
+            }
+        }
+        self.nearest_in_tree(q)
+    }
+
+    /// The exact closest point to `q` from the k-d tree alone.
+    #[inline]
+    pub fn nearest_in_tree(&self, q: &[f64; 3]) -> Option<(usize, f64)> {
         match &self.tree {
             Some(tree) => {
                 let nn = tree

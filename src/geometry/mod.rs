@@ -2,6 +2,7 @@
 
 pub mod closest;
 pub mod plane;
+pub mod projective;
 pub mod rectangle;
 pub mod rigid;
 pub mod triangle;

@@ -57,7 +57,11 @@ fn sparse_and_dense_agree() {
         }
     }
     let boundary = (0..60).map(|i| [i as f64 * 0.002, -0.001, 1.0]).collect();
-    let data = DataIndex::new(&Frame { interior, boundary });
+    let data = DataIndex::new(&Frame {
+        interior,
+        boundary,
+        camera: None,
+    });
     let edges = grid.edges();
     let rest: Vec<f64> = edges.iter().map(|_| 0.019).collect();
     let prev: Vec<[f64; 3]> = grid

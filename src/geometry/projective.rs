@@ -1,0 +1,257 @@
+//! Closest points of a range image's points in O(1) per query: project the query into the depth
+//! image and search a window of pixels around it, with a bound that proves the window's best
+//! candidate is the exact closest point (otherwise the caller asks the k-d tree).
+//!
+//! **Why the bound holds.** Every point of a range image lies on the ray of its pixel. Let `q`
+//! be a query at depth `z > 0` whose projection falls in pixel `(u0, v0)` (rounded), and let the
+//! window be the pixels within `w` of it along both axes. A pixel outside the window is more
+//! than `w + 1/2` pixels from `q`'s projection along one axis, so on the plane `z = 1` its ray
+//! passes at least `a = (w + 1/2) / max(fx, fy)` from `q / z`. That ray meets the plane at an
+//! angle whose sine is at least `1 / R`, `R` the largest `|(x, y, 1)|` over the image's pixels;
+//! so the ray, and every point on it, is at least `z a / R` from `q`. A window candidate closer
+//! than that is therefore the closest point of the whole set (ties aside).
+//!
+//! The map is built only when every point projects onto a pixel centre (within 1e-6 pixel) and
+//! no two points share a pixel, which holds for points back-projected from one range image;
+//! otherwise the set is queried with the k-d tree alone.
+
+/// A pinhole camera: image size, focal lengths and principal point in pixels (pixel centres at
+/// integer coordinates; x right, y down, z forward).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Camera {
+    /// Image width in pixels.
+    pub width: usize,
+    /// Image height in pixels.
+    pub height: usize,
+    /// Focal length along x, pixels.
+    pub fx: f64,
+    /// Focal length along y, pixels.
+    pub fy: f64,
+    /// Principal point x, pixels.
+    pub cx: f64,
+    /// Principal point y, pixels.
+    pub cy: f64,
+}
+
+/// Window half-widths tried in turn, in pixels.
+pub const WINDOWS: [usize; 2] = [3, 8];
+
+/// The pixel of each point of a set, for windowed closest-point queries.
+#[derive(Debug, Clone)]
+pub struct ProjectiveMap {
+    camera: Camera,
+    /// Per pixel, row-major: index of the point seen there plus one, 0 when none.
+    pixel: Vec<u32>,
+    /// `1 / (max(fx, fy) R)`: the bound per pixel of window margin and unit depth.
+    bound_scale: f64,
+}
+
+/// The outcome of a windowed query.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum WindowResult {
+    /// The exact closest point `(index, squared distance)`, proven by the bound.
+    Exact(usize, f64),
+    /// The window cannot prove its best candidate; ask the k-d tree.
+    Unknown,
+}
+
+impl ProjectiveMap {
+    /// Maps `points` onto `camera`'s pixels, or `None` when they are not one range image's
+    /// back-projected pixels (module docs).
+    pub fn new(camera: Camera, points: &[[f64; 3]]) -> Option<ProjectiveMap> {
+        let (w, h) = (camera.width, camera.height);
+        if w == 0
+            || h == 0
+            || !(camera.fx > 0.0 && camera.fy > 0.0)
+            || points.len() >= u32::MAX as usize
+        {
+            return None;
+        }
+        let mut pixel = vec![0u32; w * h];
+        for (i, p) in points.iter().enumerate() {
+            if !(p[2] > 0.0) {
+                return None;
+            }
+            let u = camera.fx * p[0] / p[2] + camera.cx;
+            let v = camera.fy * p[1] / p[2] + camera.cy;
+            let (ur, vr) = (u.round(), v.round());
+            if (u - ur).abs() > 1e-6 || (v - vr).abs() > 1e-6 {
+                return None;
+            }
+            if ur < 0.0 || vr < 0.0 || ur >= w as f64 || vr >= h as f64 {
+                return None;
+            }
+            let at = vr as usize * w + ur as usize;
+            if pixel[at] != 0 {
+                return None;
+            }
+            pixel[at] = i as u32 + 1;
+        }
+        let ex = ((0.0 - camera.cx)
+            .abs()
+            .max((w as f64 - 1.0 - camera.cx).abs()))
+            / camera.fx;
+        let ey = ((0.0 - camera.cy)
+            .abs()
+            .max((h as f64 - 1.0 - camera.cy).abs()))
+            / camera.fy;
+        let radius = (1.0 + ex * ex + ey * ey).sqrt();
+        Some(ProjectiveMap {
+            camera,
+            pixel,
+            bound_scale: 1.0 / (camera.fx.max(camera.fy) * radius),
+        })
+    }
+
+    /// The closest of `points` (the set given to [`ProjectiveMap::new`]) to `q`, when a window
+    /// of [`WINDOWS`] proves it.
+    #[inline]
+    pub fn nearest(&self, points: &[[f64; 3]], q: &[f64; 3]) -> WindowResult {
+        let c = &self.camera;
+        if !(q[2] > 0.0) {
+            return WindowResult::Unknown;
+        }
+        let u = (c.fx * q[0] / q[2] + c.cx).round();
+        let v = (c.fy * q[1] / q[2] + c.cy).round();
+        if !(u.is_finite() && v.is_finite()) {
+            return WindowResult::Unknown;
+        }
+        let (w, h) = (c.width as isize, c.height as isize);
+        // Queries far outside the image: clamp far enough that no window reaches the image.
+        let limit = 1 << 30;
+        let (u, v) = (
+            u.clamp(-limit as f64, limit as f64) as isize,
+            v.clamp(-limit as f64, limit as f64) as isize,
+        );
+        let mut best: Option<(usize, f64)> = None;
+        let mut done = 0isize;
+        for &radius in &WINDOWS {
+            let r = radius as isize;
+            // Scan only the pixels not scanned by the smaller window.
+            for row in (v - r).max(0)..=(v + r).min(h - 1) {
+                let inner_row = (row - v).abs() <= done && done > 0;
+                let line = &self.pixel[row as usize * c.width..(row as usize + 1) * c.width];
+                let mut col = (u - r).max(0);
+                while col <= (u + r).min(w - 1) {
+                    if inner_row && (col - u).abs() <= done {
+                        col = u + done + 1;
+                        continue;
+                    }
+                    let k = line[col as usize];
+                    if k != 0 {
+                        let i = (k - 1) as usize;
+                        let p = &points[i];
+                        let d =
+                            (p[0] - q[0]).powi(2) + (p[1] - q[1]).powi(2) + (p[2] - q[2]).powi(2);
+                        if best.is_none_or(|(_, b)| d < b) {
+                            best = Some((i, d));
+                        }
+                    }
+                    col += 1;
+                }
+            }
+            done = r;
+            if let Some((i, d)) = best {
+                let bound = q[2] * (radius as f64 + 0.5) * self.bound_scale;
+                if d <= bound * bound {
+                    return WindowResult::Exact(i, d);
+                }
+            }
+        }
+        WindowResult::Unknown
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::geometry::closest::{nearest_brute_force, PointIndex};
+
+    fn camera() -> Camera {
+        Camera {
+            width: 160,
+            height: 120,
+            fx: 131.0,
+            fy: 129.0,
+            cx: 79.5,
+            cy: 59.5,
+        }
+    }
+
+    /// A bent sheet seen by `camera()`: every `stride`-th pixel inside a disc, back-projected.
+    fn range_points(stride: usize) -> Vec<[f64; 3]> {
+        let c = camera();
+        let mut pts = Vec::new();
+        for v in (0..c.height).step_by(stride) {
+            for u in (0..c.width).step_by(stride) {
+                let (du, dv) = (u as f64 - 70.0, v as f64 - 60.0);
+                if du * du + dv * dv > 55.0 * 55.0 {
+                    continue;
+                }
+                let z = 1.0 + 0.15 * (du / 40.0).sin() + 0.002 * (dv / 3.0).cos();
+                pts.push([
+                    (u as f64 - c.cx) * z / c.fx,
+                    (v as f64 - c.cy) * z / c.fy,
+                    z,
+                ]);
+            }
+        }
+        pts
+    }
+
+    #[test]
+    fn window_queries_are_exact() {
+        let mut s = 777u64;
+        let mut rnd = || {
+            s = s
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (s >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+        };
+        for stride in [1, 2, 3] {
+            let pts = range_points(stride);
+            let index = PointIndex::with_camera(pts.clone(), Some(camera()));
+            assert!(index.is_projective());
+            let map = ProjectiveMap::new(camera(), &pts).unwrap();
+            let mut by_window = 0;
+            let queries = 2000;
+            for k in 0..queries {
+                let p = pts[(k * 7919) % pts.len()];
+                // Near the surface (the fit's case) and, for one query in ten, far off it.
+                let spread = if k % 10 == 0 { 0.2 } else { 0.006 };
+                let q = [
+                    p[0] + spread * rnd(),
+                    p[1] + spread * rnd(),
+                    p[2] + spread * rnd(),
+                ];
+                let (_, d) = index.nearest(&q).unwrap();
+                let (_, e) = nearest_brute_force(&pts, &q).unwrap();
+                assert!((d - e).abs() <= 1e-15, "stride {stride}: {d} vs exact {e}");
+                if let WindowResult::Exact(_, w) = map.nearest(&pts, &q) {
+                    assert!((w - e).abs() <= 1e-15);
+                    by_window += 1;
+                }
+            }
+            // Most queries near the surface are answered by the window alone.
+            assert!(
+                by_window as f64 > 0.8 * queries as f64,
+                "stride {stride}: {by_window} of {queries} by the window"
+            );
+        }
+    }
+
+    #[test]
+    fn points_off_pixel_centres_get_no_map() {
+        let mut pts = range_points(2);
+        assert!(ProjectiveMap::new(camera(), &pts).is_some());
+        pts[10][0] += 1e-4;
+        assert!(ProjectiveMap::new(camera(), &pts).is_none());
+        let mut twice = range_points(2);
+        twice.push(twice[5]);
+        assert!(ProjectiveMap::new(camera(), &twice).is_none());
+        // A query behind the camera is left to the tree.
+        let pts = range_points(2);
+        let map = ProjectiveMap::new(camera(), &pts).unwrap();
+        assert_eq!(map.nearest(&pts, &[0.0, 0.0, -1.0]), WindowResult::Unknown);
+    }
+}
