@@ -14,3 +14,6 @@ pub use tracker::{FrameResult, Tracker};
 
 #[cfg(test)]
 pub(crate) mod tests;
+
+#[cfg(test)]
+mod parallel_tests;

@@ -86,6 +86,61 @@ pub struct FrameProblem<'a> {
     pub closest_seconds: f64,
     /// Time in assembly so far.
     pub assembly_seconds: f64,
+    /// Second buffer of the parallel assembly (see [`assemble_in_parallel`]).
+    spare: Option<NormalEquations>,
+}
+
+/// Grids with at least this many vertices assemble the normal equations on two threads.
+pub const PARALLEL_ASSEMBLY_VERTICES: usize = 2048;
+
+/// Assembles the normal equations with the bending term (the largest) on one thread and the
+/// other terms on another, each into its own buffer, then sums the buffers. Fills `per_term`
+/// in term order, as [`Cost::evaluate_into`] does.
+fn assemble_in_parallel(
+    cost: &Cost,
+    x: &[[f64; 3]],
+    correspondences: &Correspondences,
+    pattern: &Pattern,
+    normal: &mut NormalEquations,
+    spare: &mut NormalEquations,
+    per_term: &mut Vec<f64>,
+) {
+    use rayon::prelude::*;
+    let split = cost
+        .terms
+        .iter()
+        .position(|t| t.name() == "bending")
+        .unwrap_or(0);
+    // Each term's cost is summed from zero, as `Cost::evaluate_into` does; the buffers' costs
+    // are set from the per-term costs at the end.
+    let run = |k: usize, normal: &mut NormalEquations| {
+        normal.cost = 0.0;
+        cost.terms[k].evaluate(x, correspondences, &mut NormalSink { pattern, normal });
+        normal.cost
+    };
+    spare.clear();
+    let (others, alone) = rayon::join(
+        || {
+            (0..cost.terms.len())
+                .filter(|&k| k != split)
+                .map(|k| (k, run(k, normal)))
+                .collect::<Vec<_>>()
+        },
+        || run(split, spare),
+    );
+    per_term.clear();
+    per_term.resize(cost.terms.len(), 0.0);
+    per_term[split] = alone;
+    for (k, c) in others {
+        per_term[k] = c;
+    }
+    normal
+        .h
+        .par_chunks_mut(1 << 16)
+        .zip(spare.h.par_chunks(1 << 16))
+        .for_each(|(a, b)| a.iter_mut().zip(b).for_each(|(a, b)| *a += b));
+    normal.g.iter_mut().zip(&spare.g).for_each(|(a, b)| *a += b);
+    normal.cost = per_term.iter().sum();
 }
 
 impl<'a> FrameProblem<'a> {
@@ -104,6 +159,7 @@ impl<'a> FrameProblem<'a> {
             per_term: Vec::new(),
             closest_seconds: 0.0,
             assembly_seconds: 0.0,
+            spare: None,
         }
     }
 
@@ -125,6 +181,22 @@ impl Problem for FrameProblem<'_> {
         self.closest_seconds += t.elapsed().as_secs_f64();
         let t = Instant::now();
         let cost = match normal {
+            Some(normal) if self.pattern.rows * self.pattern.cols >= PARALLEL_ASSEMBLY_VERTICES => {
+                let pattern = self.pattern;
+                let spare = self
+                    .spare
+                    .get_or_insert_with(|| NormalEquations::new(pattern));
+                assemble_in_parallel(
+                    &self.cost,
+                    x,
+                    &self.correspondences,
+                    pattern,
+                    normal,
+                    spare,
+                    &mut self.per_term,
+                );
+                normal.cost
+            }
             Some(normal) => {
                 let mut sink = NormalSink {
                     pattern: self.pattern,
