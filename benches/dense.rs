@@ -8,7 +8,7 @@
 //! - frames per second of the whole process (frames / wall-clock seconds, start-up included);
 //! - the report's mean milliseconds per tracked frame by stage (frames 1.., the first frame's
 //!   two-stage initialisation left out), LM steps and linear solves per frame;
-//! - the peak resident memory.
+//! - the CPU seconds (user + system) and the peak resident memory.
 //!
 //! It prints a Markdown table, the log-log slope of each stage against the vertex count (least
 //! squares over the grid sizes) and draws `docs/cost-by-stage.png`: ms per frame against
@@ -44,6 +44,7 @@ struct Row {
     fps: f64,
     wall: f64,
     peak_mb: Option<f64>,
+    cpu: Option<f64>,
     stage_ms: Vec<f64>,
     steps: f64,
     solves: f64,
@@ -104,6 +105,15 @@ fn main() {
             .find_map(|l| l.trim().strip_prefix("Maximum resident set size (kbytes):"))
             .and_then(|v| v.trim().parse::<f64>().ok())
             .map(|kb| kb / 1024.0);
+        let seconds = |key: &str| {
+            stderr
+                .lines()
+                .find_map(|l| l.trim().strip_prefix(key))
+                .and_then(|v| v.trim().parse::<f64>().ok())
+        };
+        let cpu = seconds("User time (seconds):")
+            .zip(seconds("System time (seconds):"))
+            .map(|(u, s)| u + s);
         let report: serde_json::Value = serde_json::from_str(
             &std::fs::read_to_string(out.join("report.json")).expect("report.json"),
         )
@@ -127,6 +137,7 @@ fn main() {
             fps: FRAMES as f64 / wall,
             wall,
             peak_mb,
+            cpu,
             stage_ms,
             steps: mean(&|v| v["iterations"].as_f64().unwrap_or(0.0)),
             solves: mean(&|v| v["factorizations"].as_f64().unwrap_or(0.0)),
@@ -161,16 +172,17 @@ fn load() -> String {
 }
 
 fn print_table(rows: &[Row]) {
-    print!("| grid | vertices | frames/s (whole process) | peak MB |");
+    print!("| grid | vertices | frames/s (whole process) | CPU s | peak MB |");
     for (_, name, _) in STAGES {
         print!(" {} ms |", name.to_lowercase());
     }
     println!(" LM steps | solves |");
-    println!("|{}", "---|".repeat(6 + STAGES.len()));
+    println!("|{}", "---|".repeat(7 + STAGES.len()));
     for row in rows {
         let peak = row.peak_mb.map_or("-".into(), |m| format!("{m:.0}"));
+        let cpu = row.cpu.map_or("-".into(), |s| format!("{s:.1}"));
         print!(
-            "| {}x{} | {} | {:.1} ({:.1} s) | {peak} |",
+            "| {}x{} | {} | {:.1} ({:.1} s) | {cpu} | {peak} |",
             row.grid.0,
             row.grid.1,
             row.grid.0 * row.grid.1,
