@@ -382,12 +382,10 @@ fn dashed(img: &mut RgbImage, x0: f64, y0: f64, x1: f64, y1: f64, c: Rgb<u8>) {
     let n = ((x1 - x0).abs().max((y1 - y0).abs()).ceil() as usize).max(1);
     for k in (0..=n).filter(|k| (k / 6) % 2 == 0) {
         let t = k as f64 / n as f64;
-        put(
-            img,
-            (x0 + t * (x1 - x0)).round() as i64,
-            (y0 + t * (y1 - y0)).round() as i64,
-            c,
-        );
+        let (x, y) = (x0 + t * (x1 - x0), y0 + t * (y1 - y0));
+        if y >= TOP {
+            put(img, x.round() as i64, y.round() as i64, c);
+        }
     }
 }
 
