@@ -8,7 +8,10 @@ use crate::error::Result;
 use serde::{Deserialize, Serialize};
 
 /// Under `auto`, grids with at least this many vertices use multigrid, smaller ones Cholesky.
-pub const AUTO_MULTIGRID_VERTICES: usize = 1500;
+/// Measured on 20 `bend` frames (CPU seconds of the whole capture, loaded 2-core machine):
+/// multigrid 0.39 s against Cholesky 0.50 s at 24x32, 0.6 against 0.8 at 32x32, 3.4 against 6.4
+/// at 64x64. The paper's 15x20 stays on the exact reference path.
+pub const AUTO_MULTIGRID_VERTICES: usize = 700;
 
 /// Which linear solver LM uses.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]

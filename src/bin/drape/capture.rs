@@ -56,7 +56,7 @@ pub struct Args {
     /// Maximum Levenberg-Marquardt steps per frame.
     #[arg(long, default_value_t = LmOptions::default().max_iterations)]
     pub max_iterations: usize,
-    /// Linear solver of each LM step: auto (Cholesky under 1500 vertices, multigrid from
+    /// Linear solver of each LM step: auto (Cholesky under 700 vertices, multigrid from
     /// there on), cholesky (exact, the reference), multigrid (CG with a multigrid V-cycle).
     #[arg(long, value_enum, default_value_t = SolverArg::Auto)]
     pub solver: SolverArg,
