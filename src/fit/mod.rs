@@ -16,4 +16,7 @@ pub use summary::{FrameStatus, FrameSummary};
 pub use tracker::{FrameResult, Tracker};
 
 #[cfg(test)]
-mod tests;
+pub(crate) mod tests;
+
+#[cfg(test)]
+mod parallel_tests;

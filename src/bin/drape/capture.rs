@@ -9,6 +9,7 @@ use drape::fit::material::{Material, WeightOverrides};
 use drape::fit::{CaptureOptions, FrameStatus};
 use drape::io::sequence::{Layout, ReadOptions, Sequence};
 use drape::output_folder::{OutputFolder, Reuse};
+use drape::solver::linear::LinearSolverKind;
 use drape::solver::lm::LmOptions;
 use indicatif::{ProgressBar, ProgressStyle};
 use std::io::IsTerminal;
@@ -72,6 +73,10 @@ pub struct Args {
     /// Maximum Levenberg-Marquardt steps per frame.
     #[arg(long, default_value_t = LmOptions::default().max_iterations)]
     pub max_iterations: usize,
+    /// Linear solver of each LM step: auto (Cholesky under 700 vertices, multigrid from
+    /// there on), cholesky (exact, the reference), multigrid (CG with a multigrid V-cycle).
+    #[arg(long, value_enum, default_value_t = SolverArg::Auto)]
+    pub solver: SolverArg,
     /// No progress bar and no summary (errors are still printed).
     #[arg(short, long)]
     pub quiet: bool,
@@ -106,6 +111,17 @@ pub enum MaterialArg {
     Paper,
     /// Stretching cloth: lambda_x 0.3, stronger colour term.
     Cloth,
+}
+
+/// `--solver` values.
+#[derive(clap::ValueEnum, Debug, Clone, Copy)]
+pub enum SolverArg {
+    /// Cholesky on small grids, multigrid on dense ones.
+    Auto,
+    /// Sparse Cholesky.
+    Cholesky,
+    /// Multigrid-preconditioned CG.
+    Multigrid,
 }
 
 /// `--layout` values.
@@ -177,6 +193,11 @@ impl Args {
             },
             lm: LmOptions {
                 max_iterations: self.max_iterations,
+                linear_solver: match self.solver {
+                    SolverArg::Auto => LinearSolverKind::Auto,
+                    SolverArg::Cholesky => LinearSolverKind::Cholesky,
+                    SolverArg::Multigrid => LinearSolverKind::Multigrid,
+                },
                 ..LmOptions::default()
             },
             ..CaptureOptions::default()
