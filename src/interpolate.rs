@@ -13,6 +13,7 @@
 
 use crate::cost::bending::Bending;
 use crate::cost::inextensibility::Inextensibility;
+use crate::cost::scale::Discretisation;
 use crate::cost::temporal::Temporal;
 use crate::cost::{Correspondences, Cost, DataIndex};
 use crate::error::{DrapeError, Result};
@@ -83,6 +84,7 @@ pub struct Isometric {
     options: IsometricOptions,
     edges: Vec<(usize, usize)>,
     rest: Vec<f64>,
+    disc: Discretisation,
     spacing: f64,
     workspace: Workspace,
     no_data: DataIndex,
@@ -121,7 +123,8 @@ impl Isometric {
             options,
             edges: grid.edges(),
             rest: regular_rest_lengths(&grid, size),
-            spacing: 0.5 * (size[0] / (cols - 1) as f64 + size[1] / (rows - 1) as f64),
+            disc: Discretisation::new(rows, cols, size),
+            spacing: Discretisation::new(rows, cols, size).reference,
             workspace: Workspace::new(rows, cols)?,
             no_data: DataIndex::new(&Frame::default()),
             rows,
@@ -158,15 +161,17 @@ impl Isometric {
                     rows: self.rows,
                     cols: self.cols,
                     weight: o.bending,
+                    metric: self.disc.bending_weights(),
                 }),
                 Box::new(Inextensibility {
                     edges: self.edges.clone(),
                     rest: self.rest.clone(),
                     weight: o.inextensibility,
+                    edge_weights: self.disc.edge_weights(&self.edges, &self.rest),
                 }),
                 Box::new(Temporal {
                     previous: grid.positions.clone(),
-                    weight: o.target,
+                    weight: o.target * self.disc.area_weight(),
                 }),
             ],
         };

@@ -17,13 +17,17 @@ pub enum Attraction {
     Boundary,
 }
 
-/// A data term with its weight.
-#[derive(Debug, Clone, Copy)]
+/// A data term with its weights.
+#[derive(Debug, Clone)]
 pub struct AttractionTerm {
     /// Which of the two data terms.
     pub kind: Attraction,
-    /// Its weight (1 for the global term, lambda_b for the boundary term).
+    /// Its weight (1 for the global term, lambda_b for the boundary term), times any factor
+    /// common to all its residuals (see [`super::scale`]).
     pub weight: f64,
+    /// Per-vertex factor on `weight`, length R*C (each border vertex's share of the border's
+    /// length, see [`super::scale`]); empty means 1 for every vertex.
+    pub vertex_weights: Vec<f64>,
 }
 
 impl AttractionTerm {
@@ -51,8 +55,9 @@ impl Term for AttractionTerm {
             }
             let v = m.vertices[k];
             let (p, d) = (x[v], m.target[k]);
+            let w = self.vertex_weights.get(v).copied().unwrap_or(1.0);
             sink.linear(
-                self.weight,
+                self.weight * w,
                 &[v],
                 &[1.0],
                 [p[0] - d[0], p[1] - d[1], p[2] - d[2]],

@@ -8,11 +8,14 @@
 //!
 //! Units: every residual is a length, so the cost is in (data units)^2 and the weights are pure
 //! numbers: the same sequence in metres and in millimetres gives the same mesh up to the scale.
+//! Each term is the quadrature of one continuous energy over the sheet ([`scale`]), so the same
+//! weights give the same surface at any grid size.
 
 pub mod attraction;
 pub mod bending;
 pub mod correspondences;
 pub mod inextensibility;
+pub mod scale;
 pub mod temporal;
 pub mod x84;
 

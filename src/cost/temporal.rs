@@ -1,5 +1,6 @@
 //! Temporal smoothness (eq. 6): `|M - M_prev|^2`, each vertex against its position in the
-//! previous frame's result. Not used on the first frame.
+//! previous frame's result. Not used on the first frame. Each vertex stands for one cell's area:
+//! the weight is lambda_t times [`super::scale::Discretisation::area_weight`].
 
 use super::{Correspondences, ResidualSink, Term};
 
@@ -8,7 +9,7 @@ use super::{Correspondences, ResidualSink, Term};
 pub struct Temporal {
     /// The previous frame's fitted positions.
     pub previous: Vec<[f64; 3]>,
-    /// lambda_t.
+    /// lambda_t, times the area factor of [`super::scale`].
     pub weight: f64,
 }
 

@@ -52,21 +52,25 @@ fn terms(grid: &Grid) -> Vec<Box<dyn Term>> {
         Box::new(AttractionTerm {
             kind: Attraction::Global,
             weight: 1.0,
+            vertex_weights: Vec::new(),
         }),
         Box::new(AttractionTerm {
             kind: Attraction::Boundary,
             weight: 1.5,
+            vertex_weights: (0..grid.len()).map(|v| 0.5 + 0.1 * v as f64).collect(),
         }),
         Box::new(Bending {
             rows: grid.rows,
             cols: grid.cols,
             weight: 1.0,
+            metric: [1.3, 0.7, 1.1],
         }),
         Box::new(Temporal {
             previous,
             weight: 0.7,
         }),
         Box::new(Inextensibility {
+            edge_weights: (0..edges.len()).map(|e| 1.0 + 0.01 * e as f64).collect(),
             edges,
             rest,
             weight: 1.3,
@@ -106,6 +110,7 @@ fn bending_is_zero_on_any_plane_and_not_on_a_curve() {
         rows: 6,
         cols: 7,
         weight: 1.0,
+        metric: [1.0, 2.0, 0.5],
     };
     let r = dense(&bend, &g.positions, &mut corr, &data).residuals;
     assert!(r.iter().all(|v| v.abs() < 1e-12));
@@ -126,6 +131,7 @@ fn inextensibility_is_zero_under_rigid_motion() {
         edges,
         rest,
         weight: 1.0,
+        edge_weights: Vec::new(),
     };
     let (c, s) = (0.3f64.cos(), 0.3f64.sin());
     let moved: Vec<[f64; 3]> = g
@@ -166,7 +172,11 @@ fn data_terms_are_zero_on_the_data() {
     let data = DataIndex::new(&frame);
     let mut corr = Correspondences::new(inner, border, 1e-9);
     for kind in [Attraction::Global, Attraction::Boundary] {
-        let term = AttractionTerm { kind, weight: 1.0 };
+        let term = AttractionTerm {
+            kind,
+            weight: 1.0,
+            vertex_weights: Vec::new(),
+        };
         let r = dense(&term, &g.positions, &mut corr, &data).residuals;
         assert!(!r.is_empty() && r.iter().all(|v| v.abs() < 1e-15));
     }

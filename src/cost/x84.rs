@@ -3,9 +3,10 @@
 //! Gaussian.
 //!
 //! drape applies the rule one-sided, to residual *magnitudes* (distances): a distance far below
-//! the median is a good correspondence, never an outlier. A floor on the threshold (a fraction of
-//! the grid spacing, set by the caller) keeps exact data from rejecting vertices for differences
-//! at rounding level, where the MAD is zero.
+//! the median is a good correspondence, never an outlier. A floor on the threshold (a length in
+//! data units set by the caller: the capture uses the reference spacing of [`super::scale`],
+//! which depends on the sheet and not on the grid) keeps exact data from rejecting vertices for
+//! differences at rounding level, where the MAD is zero.
 
 /// The paper's constant: 5.2 MAD.
 pub const X84_MADS: f64 = 5.2;

@@ -12,11 +12,14 @@ pub struct CaptureOptions {
     pub rows: usize,
     /// Grid columns C (along the long side). Default 20.
     pub cols: usize,
-    /// Weights of eq. (1).
+    /// Weights of eq. (1): pure numbers, each multiplying a continuous energy (see
+    /// `cost::scale`), so the same weights give the same surface at any grid size.
     pub weights: Weights,
     /// Levenberg-Marquardt settings.
     pub lm: LmOptions,
-    /// Floor of the X84 threshold, as a fraction of the grid spacing (see `cost::x84`).
+    /// Floor of the X84 threshold, as a multiple of the reference spacing `h0` (the spacing of
+    /// the paper's 15x20 grid on the sheet, a length fixed by the sheet's developed size and not
+    /// by the grid; see `cost::scale` and `cost::x84`). Default 1.
     pub x84_floor: f64,
 }
 

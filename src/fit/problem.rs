@@ -4,6 +4,7 @@
 use crate::cost::attraction::{Attraction, AttractionTerm};
 use crate::cost::bending::Bending;
 use crate::cost::inextensibility::Inextensibility;
+use crate::cost::scale::Discretisation;
 use crate::cost::temporal::Temporal;
 use crate::cost::{Correspondences, Cost, CostSink, DataIndex, Term, Weights};
 use crate::solver::lm::Problem;
@@ -30,34 +31,39 @@ pub struct StageTimes {
     pub total: f64,
 }
 
-/// The cost terms of one frame: `previous` enables the temporal term, `rest` the
-/// inextensibility term (rest length per edge of `grid.edges()`).
+/// The cost terms of one frame on the grid and sheet of `disc`: `previous` enables the temporal
+/// term, `rest` the inextensibility term (rest length per edge of `grid.edges()`). Each term is
+/// weighted as a quadrature of its continuous energy ([`crate::cost::scale`]), so `weights`
+/// mean the same at every grid size.
 pub fn build_cost(
-    rows: usize,
-    cols: usize,
+    disc: &Discretisation,
     weights: &Weights,
     previous: Option<&[[f64; 3]]>,
     edges_and_rest: Option<(&[(usize, usize)], &[f64])>,
 ) -> Cost {
+    let area = disc.area_weight();
     let mut terms: Vec<Box<dyn Term>> = vec![
         Box::new(AttractionTerm {
             kind: Attraction::Global,
-            weight: 1.0,
+            weight: area,
+            vertex_weights: Vec::new(),
         }),
         Box::new(AttractionTerm {
             kind: Attraction::Boundary,
             weight: weights.boundary,
+            vertex_weights: disc.border_weights(),
         }),
         Box::new(Bending {
-            rows,
-            cols,
+            rows: disc.rows,
+            cols: disc.cols,
             weight: weights.bending,
+            metric: disc.bending_weights(),
         }),
     ];
     if let Some(prev) = previous {
         terms.push(Box::new(Temporal {
             previous: prev.to_vec(),
-            weight: weights.temporal,
+            weight: weights.temporal * area,
         }));
     }
     if let Some((edges, rest)) = edges_and_rest {
@@ -65,6 +71,7 @@ pub fn build_cost(
             edges: edges.to_vec(),
             rest: rest.to_vec(),
             weight: weights.inextensibility,
+            edge_weights: disc.edge_weights(edges, rest),
         }));
     }
     Cost { terms }

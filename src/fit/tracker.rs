@@ -8,7 +8,8 @@
 //! [`MAX_MISSED`] consecutive frames without usable data, the stale mesh is not trusted either.
 //! In both cases the grid is placed anew on the frame (plane fit and rectangle, as on the first
 //! frame) and fitted with the sequence's rest lengths; the frame's summary says so. A *jump*
-//! (the rigid pre-alignment moves a vertex more than [`JUMP_SPACINGS`] grid spacings) is fitted
+//! (the rigid pre-alignment moves a vertex more than [`JUMP_SPACINGS`] reference spacings, those
+//! of the paper's 15x20 grid on the sheet, see [`crate::cost::scale`]) is fitted
 //! from the moved mesh without the temporal term, which would otherwise hold the mesh back
 //! towards where the sheet was (by lambda_t / (1 + lambda_t) of the jump).
 
@@ -16,6 +17,7 @@ use super::init::{developed_size, place_grid, regular_rest_lengths};
 use super::options::CaptureOptions;
 use super::problem::{build_cost, FrameProblem, StageTimes};
 use super::summary::{FrameStatus, FrameSummary};
+use crate::cost::scale::Discretisation;
 use crate::cost::{Correspondences, DataIndex};
 use crate::error::{DrapeError, Result};
 use crate::frame::Frame;
@@ -27,7 +29,8 @@ use std::time::Instant;
 /// Consecutive frames without usable data after which the tracker re-initialises.
 pub const MAX_MISSED: usize = 3;
 
-/// A rigid pre-alignment moving some vertex farther than this many grid spacings is a jump.
+/// A rigid pre-alignment moving some vertex farther than this many reference spacings (of a
+/// 15x20 grid on the sheet, whatever the grid) is a jump.
 pub const JUMP_SPACINGS: f64 = 5.0;
 
 /// The outcome of one frame.
@@ -63,6 +66,8 @@ struct Sheet {
     edges: Vec<(usize, usize)>,
     rest: Vec<f64>,
     size: [f64; 2],
+    disc: Discretisation,
+    /// The reference spacing `disc.reference`: the length scale of every threshold.
     spacing: f64,
 }
 
@@ -70,11 +75,13 @@ impl Sheet {
     /// The rest lengths of a flat regular `rows x cols` grid of developed size `size`.
     fn new(rows: usize, cols: usize, size: [f64; 2]) -> Sheet {
         let g = Grid::zeros(rows, cols);
+        let disc = Discretisation::new(rows, cols, size);
         Sheet {
             edges: g.edges(),
             rest: regular_rest_lengths(&g, size),
             size,
-            spacing: 0.5 * (size[0] / (cols - 1) as f64 + size[1] / (rows - 1) as f64),
+            disc,
+            spacing: disc.reference,
         }
     }
 }
@@ -246,7 +253,7 @@ impl Tracker {
                 // was, so this frame is fitted without it, from the rigidly moved mesh.
                 let previous = if moved > JUMP_SPACINGS * sheet.spacing {
                     reinitialised = Some(format!(
-                        "jump of {moved:.3} ({:.1} grid spacings); temporal term dropped for this frame",
+                        "jump of {moved:.3} ({:.1} reference spacings); temporal term dropped for this frame",
                         moved / sheet.spacing
                     ));
                     None
@@ -396,10 +403,10 @@ impl Tracker {
         let (rows, cols) = (self.options.rows, self.options.cols);
         let placement = place_grid(frame, rows, cols)?;
         let mut x = placement.grid.positions.clone();
-        let spacing = 0.5
-            * (placement.rectangle.long / (cols - 1) as f64
-                + placement.rectangle.short / (rows - 1) as f64);
-        let cost = build_cost(rows, cols, &self.options.weights, None, None);
+        let rectangle = [placement.rectangle.long, placement.rectangle.short];
+        let disc = Discretisation::new(rows, cols, rectangle);
+        let spacing = disc.reference;
+        let cost = build_cost(&disc, &self.options.weights, None, None);
         let corr = self.correspondences(spacing);
         let mut problem = FrameProblem::new(cost, data, corr, &self.pattern);
         let s = self
@@ -431,10 +438,8 @@ impl Tracker {
         work: &mut Work,
         times: &mut StageTimes,
     ) -> Fit {
-        let (rows, cols) = (self.options.rows, self.options.cols);
         let cost = build_cost(
-            rows,
-            cols,
+            &sheet.disc,
             &self.options.weights,
             previous,
             Some((&sheet.edges, &sheet.rest)),

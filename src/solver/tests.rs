@@ -65,9 +65,9 @@ fn sparse_and_dense_agree() {
         .iter()
         .map(|p| [p[0], p[1], p[2] + 0.004])
         .collect();
+    let disc = crate::cost::scale::Discretisation::new(rows, cols, [0.12, 0.09]);
     let cost = build_cost(
-        rows,
-        cols,
+        &disc,
         &Weights::default(),
         Some(&prev),
         Some((&edges, &rest)),
