@@ -98,6 +98,12 @@ pub struct CaptureReport {
     /// The sheet's developed size `[width, height]` measured on the first fitted frame (data
     /// units): the rest lengths are `width/(C-1)` along rows, `height/(R-1)` along columns.
     pub developed_size: Option<[f64; 2]>,
+    /// Data points per grid vertex on the first fitted frame (see `fit::density`).
+    #[serde(default)]
+    pub data_density: Option<crate::fit::density::Density>,
+    /// Warnings about the whole capture (a grid denser than the data).
+    #[serde(default)]
+    pub warnings: Vec<String>,
     /// Totals.
     pub totals: Totals,
     /// One entry per input frame, in order.
@@ -196,6 +202,8 @@ pub fn run_with(
         options,
         read: ReadSettings::from(&seq.options),
         developed_size: None,
+        data_density: None,
+        warnings: Vec::new(),
         totals: Totals {
             frames: seq.len(),
             ..Default::default()
@@ -267,6 +275,8 @@ pub fn run_with(
         Ok(())
     });
     report.developed_size = tracker.developed_size();
+    report.data_density = tracker.density().map(|(d, _)| d);
+    report.warnings.extend(tracker.density_warning());
     report.totals = totals(&report.frames, seq.len(), start.elapsed().as_secs_f64());
     match outcome {
         Ok(()) if report.frames.len() == seq.len() => {

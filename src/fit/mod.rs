@@ -1,9 +1,11 @@
 //! Fitting the grid to frames: the per-frame problem, first-frame initialisation, and the
 //! sequence tracker that carries each frame's result into the next.
 
+pub mod density;
 pub mod init;
 pub mod options;
 pub mod prealign;
+pub mod predict;
 pub mod problem;
 pub mod summary;
 pub mod tracker;

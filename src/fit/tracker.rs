@@ -1,5 +1,6 @@
 //! The sequence tracker: initialises on the first usable frame, then fits every frame starting
-//! from the previous frame's result (moved rigidly onto the new data first). Holds the
+//! from the previous frame's result, extrapolated at constant velocity from the last two fits
+//! when there are two ([`super::predict`]), and moved rigidly onto the new data. Holds the
 //! per-sequence precomputation (sparsity pattern, symbolic Cholesky, rest lengths).
 //!
 //! **Tracking health.** Every fitted frame is checked: it is *lost* when fewer than 80% of the
@@ -13,6 +14,7 @@
 //! from the moved mesh without the temporal term, which would otherwise hold the mesh back
 //! towards where the sheet was (by lambda_t / (1 + lambda_t) of the jump).
 
+use super::density::Density;
 use super::init::{developed_size, place_grid, regular_rest_lengths};
 use super::options::CaptureOptions;
 use super::problem::{build_cost, FrameProblem, StageTimes};
@@ -54,6 +56,13 @@ pub struct TrackerState {
     pub current: Option<Vec<[f64; 3]>>,
     /// The sheet's developed size, once initialised.
     pub developed_size: Option<[f64; 2]>,
+    /// The fitted grid before `current`, when the two come from consecutive frames tracked
+    /// without a re-initialisation (the prediction's second mesh).
+    #[serde(default)]
+    pub before: Option<Vec<[f64; 3]>>,
+    /// Data points per vertex on the first fitted frame, and that frame's index.
+    #[serde(default)]
+    pub density: Option<(Density, usize)>,
     /// Consecutive frames without usable data.
     pub missed: usize,
     /// RMS residuals of the last good frames, oldest first.
@@ -113,6 +122,9 @@ pub struct Tracker {
     border: Vec<usize>,
     sheet: Option<Sheet>,
     current: Option<Grid>,
+    /// The fit before `current` (see [`TrackerState::before`]).
+    before: Option<Vec<[f64; 3]>>,
+    density: Option<(Density, usize)>,
     missed: usize,
     residuals: VecDeque<f64>,
 }
@@ -132,6 +144,8 @@ impl Tracker {
             border: grid.border_vertices(),
             sheet: None,
             current: None,
+            before: None,
+            density: None,
             missed: 0,
             residuals: VecDeque::new(),
         })
@@ -160,10 +174,23 @@ impl Tracker {
         self.sheet.as_ref().map(|s| s.size)
     }
 
+    /// Data points per vertex on the first fitted frame ([`super::density`]) and that frame.
+    pub fn density(&self) -> Option<(Density, usize)> {
+        self.density
+    }
+
+    /// The warning when the grid is denser than the data ([`super::density`]).
+    pub fn density_warning(&self) -> Option<String> {
+        let (d, frame) = self.density?;
+        d.warning(self.options.rows, self.options.cols, frame)
+    }
+
     /// The state to save for a later [`Tracker::restore`].
     pub fn state(&self) -> TrackerState {
         TrackerState {
             current: self.current.as_ref().map(|g| g.positions.clone()),
+            before: self.before.clone(),
+            density: self.density,
             developed_size: self.sheet.as_ref().map(|s| s.size),
             missed: self.missed,
             residuals: self.residuals.iter().copied().collect(),
@@ -195,6 +222,13 @@ impl Tracker {
             Some(size) => return Err(bad(format!("saved sheet size {size:?} is not positive"))),
             None => None,
         };
+        self.before = match &state.before {
+            Some(b) if b.len() != rows * cols => {
+                return Err(bad(format!("saved mesh does not fit a {rows}x{cols} grid")))
+            }
+            b => b.clone(),
+        };
+        self.density = state.density;
         self.missed = state.missed;
         self.residuals = state.residuals.iter().copied().collect();
         Ok(())
@@ -204,6 +238,7 @@ impl Tracker {
     pub fn reset(&mut self) {
         self.sheet = None;
         self.current = None;
+        self.before = None;
         self.missed = 0;
         self.residuals.clear();
     }
@@ -238,7 +273,13 @@ impl Tracker {
         let mut reinitialised = None;
         let (fit, sheet) = match (self.sheet.clone(), self.current.clone()) {
             (Some(sheet), Some(grid)) if self.missed < MAX_MISSED => {
-                let mut x = grid.positions.clone();
+                // Constant velocity from the last two fits (module docs of `predict`): the start of
+                // the pre-alignment and the temporal term's target.
+                let predicted = match &self.before {
+                    Some(before) => super::predict::constant_velocity(&grid.positions, before),
+                    None => grid.positions.clone(),
+                };
+                let mut x = predicted.clone();
                 let t = Instant::now();
                 let mut corr = self.correspondences(sheet.spacing);
                 let moved = super::prealign::prealign(
@@ -258,7 +299,7 @@ impl Tracker {
                     ));
                     None
                 } else {
-                    Some(grid.positions.as_slice())
+                    Some(predicted.as_slice())
                 };
                 let fit = self.fit(x, previous, &sheet, &data, &mut work, &mut times);
                 match self.lost(&fit) {
@@ -294,10 +335,15 @@ impl Tracker {
                 let (x, sheet) = self
                     .initialise(frame, &data, &mut work, &mut times)
                     .map_err(unusable)?;
-                (
-                    self.fit(x, None, &sheet, &data, &mut work, &mut times),
-                    sheet,
-                )
+                let fit = self.fit(x, None, &sheet, &data, &mut work, &mut times);
+                let (rows, cols) = (self.options.rows, self.options.cols);
+                let fitted = Grid {
+                    rows,
+                    cols,
+                    positions: fit.x.clone(),
+                };
+                self.density = Some((Density::measure(&fitted, &frame.interior), index));
+                (fit, sheet)
             }
         };
         if fit.x.iter().any(|p| p.iter().any(|v| !v.is_finite())) {
@@ -317,6 +363,7 @@ impl Tracker {
             positions: fit.x.clone(),
         };
         times.total += start.elapsed().as_secs_f64();
+        let tracked = reinitialised.is_none() && self.missed == 0;
         let summary = FrameSummary {
             index,
             name: name.to_string(),
@@ -340,7 +387,8 @@ impl Tracker {
             self.residuals.pop_front();
         }
         self.sheet = Some(sheet);
-        self.current = Some(grid.clone());
+        let last = self.current.replace(grid.clone());
+        self.before = last.filter(|_| tracked).map(|g| g.positions);
         self.missed = 0;
         Ok(FrameResult {
             grid: Some(grid),
@@ -360,6 +408,7 @@ impl Tracker {
         times: StageTimes,
     ) -> FrameResult {
         self.missed += 1;
+        self.before = None;
         let grid = self.current.clone();
         let status = if grid.is_some() {
             FrameStatus::Carried

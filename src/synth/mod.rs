@@ -1,7 +1,7 @@
 //! Generated range sequences of a deforming sheet with exact ground truth.
 //!
-//! Three kinds of motion ([`SynthKind`]): a flat sheet under rigid motion, an isometric bend and a
-//! stretching wave. Each frame holds the dense true surface as a material grid
+//! Five kinds of motion ([`SynthKind`]): a flat sheet under rigid motion, an isometric bend, a
+//! stretching wave, and an isometric curl and wave ([`developable`]). Each frame holds the dense true surface as a material grid
 //! ([`surface::SurfaceFrame::grid`]), a 16-bit depth image rendered from it through a simulated
 //! sensor ([`sensor`]), the sheet's mask and the back-projected point cloud. [`write()`] lays a
 //! sequence out on disk in the layout the capture reads; [`crate::eval`] scores a capture
@@ -15,6 +15,7 @@
 //! assert_eq!(seq.frames[1].depth.len(), 160 * 120);
 //! ```
 
+pub mod developable;
 pub mod mask;
 mod rng;
 pub mod sensor;
@@ -49,11 +50,24 @@ pub enum SynthKind {
     /// A travelling wave normal to the sheet (1.5 to 2.5 cm amplitude) over an in-plane stretch of
     /// up to 10%, with moderate rigid motion. Not isometric.
     Wave,
+    /// A page curling up from its middle towards one short edge (the edge's tangent turning 20 to
+    /// 100 degrees, [`developable`]), with moderate rigid motion. Exactly isometric.
+    Curl,
+    /// A travelling wave of 1.4 to 2.1 cm amplitude that keeps the sheet's lengths
+    /// ([`developable`]), with moderate rigid motion. Exactly isometric.
+    #[serde(rename = "isowave")]
+    IsoWave,
 }
 
 impl SynthKind {
     /// Every kind, in the order of the documentation.
-    pub const ALL: [SynthKind; 3] = [SynthKind::Flat, SynthKind::Bend, SynthKind::Wave];
+    pub const ALL: [SynthKind; 5] = [
+        SynthKind::Flat,
+        SynthKind::Bend,
+        SynthKind::Wave,
+        SynthKind::Curl,
+        SynthKind::IsoWave,
+    ];
 
     /// The kind's name as on the command line and in `truth.json`.
     pub fn name(self) -> &'static str {
@@ -61,6 +75,8 @@ impl SynthKind {
             SynthKind::Flat => "flat",
             SynthKind::Bend => "bend",
             SynthKind::Wave => "wave",
+            SynthKind::Curl => "curl",
+            SynthKind::IsoWave => "isowave",
         }
     }
 }
@@ -80,7 +96,10 @@ impl FromStr for SynthKind {
             .find(|k| k.name().eq_ignore_ascii_case(s.trim()))
             .ok_or_else(|| DrapeError::InvalidOption {
                 field: "kind",
-                message: format!("unknown kind '{s}': expected one of flat, bend, wave"),
+                message: format!(
+                    "unknown kind '{s}': expected one of {}",
+                    SynthKind::ALL.map(SynthKind::name).join(", ")
+                ),
             })
     }
 }

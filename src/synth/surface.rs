@@ -172,6 +172,12 @@ enum Shape {
         axis_angle: f64,
         axis_offset: f64,
     },
+    /// A generalised cylinder ([`super::developable`]): lines across an axis at `axis_angle`
+    /// (radians from the t direction) bent into `profile`, lines along it straight.
+    Developable {
+        profile: super::developable::Profile,
+        axis_angle: f64,
+    },
     /// Height `amplitude * sin(wave_vector . (x, y) - phase)` over the stretched plane.
     Wave {
         amplitude: f64,
@@ -220,6 +226,20 @@ impl SurfaceFrame {
                 };
                 (shape, WAVE_MOTION.pose(k))
             }
+            SynthKind::Curl => {
+                let shape = Shape::Developable {
+                    profile: super::developable::curl(k, width),
+                    axis_angle: 0.1 * (0.07 * k).sin(),
+                };
+                (shape, BEND_MOTION.pose(k + 7.0))
+            }
+            SynthKind::IsoWave => {
+                let shape = Shape::Developable {
+                    profile: super::developable::wave(k),
+                    axis_angle: 15f64.to_radians(),
+                };
+                (shape, WAVE_MOTION.pose(k))
+            }
         };
         SurfaceFrame {
             width,
@@ -259,6 +279,16 @@ impl SurfaceFrame {
                 };
                 let a2 = axis_offset + across;
                 [a2 * cs - b * sn, a2 * sn + b * cs, normal]
+            }
+            Shape::Developable {
+                profile,
+                axis_angle,
+            } => {
+                let (sn, cs) = axis_angle.sin_cos();
+                let a = x * cs + y * sn;
+                let b = -x * sn + y * cs;
+                let [across, normal] = profile.point(a);
+                [across * cs - b * sn, across * sn + b * cs, normal]
             }
             Shape::Wave {
                 amplitude,
@@ -316,10 +346,13 @@ mod tests {
     }
 
     #[test]
-    fn bend_is_isometric() {
+    fn bend_curl_and_isowave_are_isometric() {
         // The metric tensor of the map (s, t) -> p is the identity everywhere.
-        for frame in [0, 7, 24, 40] {
-            let f = SurfaceFrame::new(SynthKind::Bend, frame, W, H);
+        for (kind, frame) in [SynthKind::Bend, SynthKind::Curl, SynthKind::IsoWave]
+            .into_iter()
+            .flat_map(|k| [0, 7, 24, 40].map(|f| (k, f)))
+        {
+            let f = SurfaceFrame::new(kind, frame, W, H);
             let h = 1e-6;
             for &(s, t) in &[(0.01, 0.02), (0.16, 0.12), (0.31, 0.23), (0.05, 0.2)] {
                 let ds = vec3::scale(vec3::sub(f.point(s + h, t), f.point(s - h, t)), 0.5 / h);

@@ -217,6 +217,9 @@ pub fn run(args: Args) -> Result<CaptureReport> {
         }
     };
     capture::write_report(&report_path, &report)?;
+    for w in &report.warnings {
+        eprintln!("warning: {w}");
+    }
     if !args.quiet {
         print_summary(&report, &args);
         for (on, dir) in [(args.ply, "meshes"), (args.registered, "registered")] {
@@ -267,6 +270,9 @@ fn print_summary(r: &CaptureReport, args: &Args) {
         t.wall_seconds,
         t.frames as f64 / t.wall_seconds.max(1e-9)
     );
+    for w in &r.warnings {
+        println!("  warning      {w}");
+    }
     println!(
         "  output       {} and {}",
         args.output.join("frames").display(),

@@ -7,7 +7,8 @@ use std::path::PathBuf;
 /// Options of `drape synth`.
 #[derive(clap::Args, Debug, Clone)]
 pub struct Args {
-    /// What to generate: flat (rigid motion), bend (isometric bend) or wave (stretching cloth).
+    /// What to generate: flat (rigid motion), bend (isometric bend), wave (stretching cloth),
+    /// curl (isometric page curl) or isowave (isometric travelling wave).
     pub kind: SynthKind,
     /// Folder to write (intrinsics.json, depth/, mask/, clouds/, truth/, truth.json).
     pub sequence: PathBuf,
