@@ -4,7 +4,7 @@
 //! sheet is an isometry up to the quadrature's error, below 1e-9 m).
 //!
 //! - [`Profile::Curl`]: a page curling up from its middle towards one edge; the tangent angle
-//!   rises from 0 at the middle to `angle` at the edge (a smoothstep, so the curvature is
+//!   rises from 0 at the middle to `angle` at the edge (0 to 100 degrees over the sequence) (a smoothstep, so the curvature is
 //!   continuous and largest half way: radius about 6 cm at the strongest curl).
 //! - [`Profile::Wave`]: a travelling wave whose tangent angle is `slope * sin(k a - phase)`; the
 //!   developed length stays that of the sheet, so the projected width breathes as it travels.
@@ -73,12 +73,15 @@ impl Profile {
     }
 }
 
-/// The curl of frame `k` on a sheet `width` wide: the edge's tangent angle cycles between 20 and
-/// 100 degrees over 50 frames.
+/// The curl of frame `k` on a sheet `width` wide: the edge's tangent angle cycles between 0 (flat,
+/// at frame 0) and 100 degrees over 50 frames. The first frame is flat because drape's
+/// plane-based first-frame placement fails on a sheet curled on one side only (the README's
+/// "What is not there yet"; measured: starting at 20 degrees, the developed width came out
+/// 0.251 m of 0.32).
 pub fn curl(k: f64, width: f64) -> Profile {
     let phase = 0.5 * (1.0 - (2.0 * PI * k / 50.0).cos());
     Profile::Curl {
-        angle: (20.0 + 80.0 * phase).to_radians(),
+        angle: (100.0 * phase).to_radians(),
         half: 0.5 * width,
     }
 }

@@ -50,8 +50,9 @@ pub enum SynthKind {
     /// A travelling wave normal to the sheet (1.5 to 2.5 cm amplitude) over an in-plane stretch of
     /// up to 10%, with moderate rigid motion. Not isometric.
     Wave,
-    /// A page curling up from its middle towards one short edge (the edge's tangent turning 20 to
-    /// 100 degrees, [`developable`]), with moderate rigid motion. Exactly isometric.
+    /// A page curling up from its middle towards one short edge (the edge's tangent turning from 0
+    /// at the flat first frame to 100 degrees, [`developable`]), with moderate rigid motion.
+    /// Exactly isometric.
     Curl,
     /// A travelling wave of 1.4 to 2.1 cm amplitude that keeps the sheet's lengths
     /// ([`developable`]), with moderate rigid motion. Exactly isometric.
