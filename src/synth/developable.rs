@@ -4,8 +4,9 @@
 //! sheet is an isometry up to the quadrature's error, below 1e-9 m).
 //!
 //! - [`Profile::Curl`]: a page curling up from its middle towards one edge; the tangent angle
-//!   rises from 0 at the middle to `angle` at the edge (0 to 100 degrees over the sequence) (a smoothstep, so the curvature is
-//!   continuous and largest half way: radius about 6 cm at the strongest curl).
+//!   rises from 0 at the middle to `angle` at the edge (0 to 60 degrees over the sequence) as a
+//!   smoothstep, so the curvature is continuous and largest half way (radius about 10 cm at the
+//!   strongest curl).
 //! - [`Profile::Wave`]: a travelling wave whose tangent angle is `slope * sin(k a - phase)`; the
 //!   developed length stays that of the sheet, so the projected width breathes as it travels.
 
@@ -74,14 +75,16 @@ impl Profile {
 }
 
 /// The curl of frame `k` on a sheet `width` wide: the edge's tangent angle cycles between 0 (flat,
-/// at frame 0) and 100 degrees over 50 frames. The first frame is flat because drape's
-/// plane-based first-frame placement fails on a sheet curled on one side only (the README's
-/// "What is not there yet"; measured: starting at 20 degrees, the developed width came out
-/// 0.251 m of 0.32).
+/// at frame 0) and 60 degrees over 50 frames. Beyond about 70 degrees the curled edge turns away
+/// from the sensor and the image's contour is the fold, not the sheet's edge (measured with a
+/// 100 degree curl: completeness fell to 66-78% from 80 degrees on). The first frame is flat
+/// because drape's plane-based first-frame placement fails on a sheet curled on one side only
+/// (the README's "What is not there yet"; measured: starting at 20 degrees, the developed width
+/// came out 0.251 m of 0.32).
 pub fn curl(k: f64, width: f64) -> Profile {
     let phase = 0.5 * (1.0 - (2.0 * PI * k / 50.0).cos());
     Profile::Curl {
-        angle: (100.0 * phase).to_radians(),
+        angle: (60.0 * phase).to_radians(),
         half: 0.5 * width,
     }
 }
@@ -117,6 +120,6 @@ mod tests {
     fn curl_rises_at_one_edge_only() {
         let p = curl(25.0, 0.32);
         assert_eq!(p.point(-0.16)[1], 0.0);
-        assert!(p.point(0.16)[1] > 0.05, "{:?}", p.point(0.16));
+        assert!(p.point(0.16)[1] > 0.04, "{:?}", p.point(0.16));
     }
 }

@@ -51,7 +51,7 @@ pub enum SynthKind {
     /// up to 10%, with moderate rigid motion. Not isometric.
     Wave,
     /// A page curling up from its middle towards one short edge (the edge's tangent turning from 0
-    /// at the flat first frame to 100 degrees, [`developable`]), with moderate rigid motion.
+    /// at the flat first frame to 60 degrees, [`developable`]), with moderate rigid motion.
     /// Exactly isometric.
     Curl,
     /// A travelling wave of 1.4 to 2.1 cm amplitude that keeps the sheet's lengths
