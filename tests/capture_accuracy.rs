@@ -118,3 +118,22 @@ fn isometric_bend_from_point_clouds_without_boundary_flags() {
     assert!(completeness > 0.95, "completeness {completeness} <= 95%");
     assert!(drift < 0.008, "mean drift {drift} m >= 8 mm");
 }
+
+#[test]
+fn isometric_curl_and_wave_from_range_images() {
+    for kind in [SynthKind::Curl, SynthKind::IsoWave] {
+        let (rms, completeness, drift, drift_max, lost) =
+            run(kind, ReadOptions::default(), CaptureOptions::default());
+        assert_eq!(lost, 0, "{kind}");
+        assert!(rms < 0.001, "{kind}: RMS {rms} m >= 1 mm");
+        assert!(
+            completeness > 0.98,
+            "{kind}: completeness {completeness} <= 98%"
+        );
+        assert!(drift < 0.004, "{kind}: mean drift {drift} m >= 4 mm");
+        assert!(
+            drift_max < 0.012,
+            "{kind}: largest drift {drift_max} m >= 12 mm"
+        );
+    }
+}
