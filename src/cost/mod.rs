@@ -60,16 +60,20 @@ impl ResidualSink for CostSink {
     }
 }
 
-/// Weights of eq. (1). The global attraction term has weight 1 by definition.
+/// Weights of eq. (1), pure numbers. The global attraction term has weight 1 by definition. Each
+/// multiplies a continuous energy written with the reference spacing `h0` of [`scale`] (a length
+/// of the sheet), so a weight means the same at every grid size and in every unit of length.
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Weights {
-    /// lambda_b, boundary attraction.
+    /// lambda_b, boundary attraction: `(lb/h0) * integral of dist^2 along the border`.
     pub boundary: f64,
-    /// lambda_s, bending (spatial smoothness).
+    /// lambda_s, bending (spatial smoothness): `ls * h0^2 * integral of the squared second
+    /// derivatives dA`.
     pub bending: f64,
-    /// lambda_t, temporal smoothness (not used on the first frame).
+    /// lambda_t, temporal smoothness (not used on the first frame): `(lt/h0^2) * integral of
+    /// abs(M - M_pred)^2 dA`.
     pub temporal: f64,
-    /// lambda_x, inextensibility.
+    /// lambda_x, inextensibility: `lx * integral of the squared edge strains dA`.
     pub inextensibility: f64,
 }
 
