@@ -9,8 +9,9 @@
 //! `gradient_tolerance * length_scale`; the largest step component under
 //! `step_tolerance * length_scale`; an accepted step lowers the cost by less than
 //! `cost_tolerance` relative; the cost reaches zero; `max_iterations` accepted steps; the damping
-//! exceeds 1e12 without an acceptable step. `length_scale` is the grid spacing, so every rule
-//! is independent of the data's units.
+//! exceeds 1e12 without an acceptable step. `length_scale` is a length of the problem (the
+//! capture passes the reference spacing of `cost::scale`, fixed by the sheet's size and not by
+//! the grid), so every rule is independent of the data's units and of the grid size.
 
 use super::cholesky::SparseCholesky;
 use super::normal::NormalEquations;
@@ -35,9 +36,10 @@ pub struct LmOptions {
     pub initial_damping: f64,
     /// Stop when an accepted step lowers the cost by less than this fraction.
     pub cost_tolerance: f64,
-    /// Stop when the largest step component is below this many grid spacings.
+    /// Stop when the largest step component is below this many length scales (reference
+    /// spacings in a capture).
     pub step_tolerance: f64,
-    /// Stop when the largest gradient component is below this many grid spacings.
+    /// Stop when the largest gradient component is below this many length scales.
     pub gradient_tolerance: f64,
 }
 
@@ -153,8 +155,8 @@ impl Workspace {
         })
     }
 
-    /// Minimises `problem` from `x` (updated in place). `length_scale` is the grid spacing in
-    /// data units, used by the stopping rules.
+    /// Minimises `problem` from `x` (updated in place). `length_scale` is a length of the
+    /// problem in data units (the capture's reference spacing), used by the stopping rules.
     pub fn minimize(
         &mut self,
         problem: &mut dyn Problem,
