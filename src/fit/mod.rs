@@ -1,10 +1,12 @@
 //! Fitting the grid to frames: the per-frame problem, first-frame initialisation, and the
 //! sequence tracker that carries each frame's result into the next.
 
+pub mod density;
 pub mod init;
 pub mod material;
 pub mod options;
 pub mod prealign;
+pub mod predict;
 pub mod problem;
 pub mod quality;
 pub mod summary;

@@ -30,8 +30,7 @@ fn parallel_assembly_matches_sequential() {
         .collect();
     let make = || {
         build_cost(
-            rows,
-            cols,
+            &crate::cost::scale::Discretisation::new(rows, cols, [0.3, 0.24]),
             &Weights::default(),
             Some(&previous),
             Some((&edges, &rest)),

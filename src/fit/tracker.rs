@@ -1,5 +1,6 @@
 //! The sequence tracker: initialises on the first usable frame, then fits every frame starting
-//! from the previous frame's result (moved rigidly onto the new data first). Holds the
+//! from the previous frame's result, extrapolated at constant velocity from the last two fits
+//! when there are two ([`super::predict`]), and moved rigidly onto the new data. Holds the
 //! per-sequence precomputation (sparsity pattern, symbolic Cholesky, rest lengths).
 //!
 //! **Tracking health.** Every fitted frame is checked: it is *lost* when fewer than 80% of the
@@ -8,15 +9,18 @@
 //! [`MAX_MISSED`] consecutive frames without usable data, the stale mesh is not trusted either.
 //! In both cases the grid is placed anew on the frame (plane fit and rectangle, as on the first
 //! frame) and fitted with the sequence's rest lengths; the frame's summary says so. A *jump*
-//! (the rigid pre-alignment moves a vertex more than [`JUMP_SPACINGS`] grid spacings) is fitted
+//! (the rigid pre-alignment moves a vertex more than [`JUMP_SPACINGS`] reference spacings, those
+//! of the paper's 15x20 grid on the sheet, see [`crate::cost::scale`]) is fitted
 //! from the moved mesh without the temporal term, which would otherwise hold the mesh back
 //! towards where the sheet was (by lambda_t / (1 + lambda_t) of the jump).
 
+use super::density::Density;
 use super::init::{developed_size, place_grid, regular_rest_lengths};
 use super::options::CaptureOptions;
 use super::problem::{build_cost, FrameProblem, StageTimes};
 use super::summary::{FrameStatus, FrameSummary};
 use crate::cost::appearance::{Appearance, AppearanceReference};
+use crate::cost::scale::Discretisation;
 use crate::cost::{Correspondences, DataIndex};
 use crate::error::{DrapeError, Result};
 use crate::frame::Frame;
@@ -29,7 +33,8 @@ use std::time::Instant;
 /// Consecutive frames without usable data after which the tracker re-initialises.
 pub const MAX_MISSED: usize = 3;
 
-/// A rigid pre-alignment moving some vertex farther than this many grid spacings is a jump.
+/// A rigid pre-alignment moving some vertex farther than this many reference spacings (of a
+/// 15x20 grid on the sheet, whatever the grid) is a jump.
 pub const JUMP_SPACINGS: f64 = 5.0;
 
 /// The outcome of one frame.
@@ -53,6 +58,13 @@ pub struct TrackerState {
     pub current: Option<Vec<[f64; 3]>>,
     /// The sheet's developed size, once initialised.
     pub developed_size: Option<[f64; 2]>,
+    /// The fitted grid before `current`, when the two come from consecutive frames tracked
+    /// without a re-initialisation (the prediction's second mesh).
+    #[serde(default)]
+    pub before: Option<Vec<[f64; 3]>>,
+    /// Data points per vertex on the first fitted frame, and that frame's index.
+    #[serde(default)]
+    pub density: Option<(Density, usize)>,
     /// Consecutive frames without usable data.
     pub missed: usize,
     /// RMS residuals of the last good frames, oldest first.
@@ -69,6 +81,8 @@ struct Sheet {
     edges: Vec<(usize, usize)>,
     rest: Vec<f64>,
     size: [f64; 2],
+    disc: Discretisation,
+    /// The reference spacing `disc.reference`: the length scale of every threshold.
     spacing: f64,
 }
 
@@ -76,11 +90,13 @@ impl Sheet {
     /// The rest lengths of a flat regular `rows x cols` grid of developed size `size`.
     fn new(rows: usize, cols: usize, size: [f64; 2]) -> Sheet {
         let g = Grid::zeros(rows, cols);
+        let disc = Discretisation::new(rows, cols, size);
         Sheet {
             edges: g.edges(),
             rest: regular_rest_lengths(&g, size),
             size,
-            spacing: 0.5 * (size[0] / (cols - 1) as f64 + size[1] / (rows - 1) as f64),
+            disc,
+            spacing: disc.reference,
         }
     }
 }
@@ -112,6 +128,9 @@ pub struct Tracker {
     border: Vec<usize>,
     sheet: Option<Sheet>,
     current: Option<Grid>,
+    /// The fit before `current` (see [`TrackerState::before`]).
+    before: Option<Vec<[f64; 3]>>,
+    density: Option<(Density, usize)>,
     missed: usize,
     residuals: VecDeque<f64>,
     /// The sheet's reference appearance, from the first fitted frame with a colour image.
@@ -136,6 +155,8 @@ impl Tracker {
             border: grid.border_vertices(),
             sheet: None,
             current: None,
+            before: None,
+            density: None,
             missed: 0,
             residuals: VecDeque::new(),
             reference: None,
@@ -166,10 +187,23 @@ impl Tracker {
         self.sheet.as_ref().map(|s| s.size)
     }
 
+    /// Data points per vertex on the first fitted frame ([`super::density`]) and that frame.
+    pub fn density(&self) -> Option<(Density, usize)> {
+        self.density
+    }
+
+    /// The warning when the grid is denser than the data ([`super::density`]).
+    pub fn density_warning(&self) -> Option<String> {
+        let (d, frame) = self.density?;
+        d.warning(self.options.rows, self.options.cols, frame)
+    }
+
     /// The state to save for a later [`Tracker::restore`].
     pub fn state(&self) -> TrackerState {
         TrackerState {
             current: self.current.as_ref().map(|g| g.positions.clone()),
+            before: self.before.clone(),
+            density: self.density,
             developed_size: self.sheet.as_ref().map(|s| s.size),
             missed: self.missed,
             residuals: self.residuals.iter().copied().collect(),
@@ -202,6 +236,13 @@ impl Tracker {
             Some(size) => return Err(bad(format!("saved sheet size {size:?} is not positive"))),
             None => None,
         };
+        self.before = match &state.before {
+            Some(b) if b.len() != rows * cols => {
+                return Err(bad(format!("saved mesh does not fit a {rows}x{cols} grid")))
+            }
+            b => b.clone(),
+        };
+        self.density = state.density;
         self.missed = state.missed;
         self.residuals = state.residuals.iter().copied().collect();
         if let Some((_, p)) = &state.appearance_from {
@@ -239,6 +280,7 @@ impl Tracker {
     pub fn reset(&mut self) {
         self.sheet = None;
         self.current = None;
+        self.before = None;
         self.missed = 0;
         self.residuals.clear();
         self.reference = None;
@@ -296,7 +338,13 @@ impl Tracker {
         let mut reinitialised = None;
         let (fit, sheet) = match (self.sheet.clone(), self.current.clone()) {
             (Some(sheet), Some(grid)) if self.missed < MAX_MISSED => {
-                let mut x = grid.positions.clone();
+                // Constant velocity from the last two fits (module docs of `predict`): the start of
+                // the pre-alignment and the temporal term's target.
+                let predicted = match &self.before {
+                    Some(before) => super::predict::constant_velocity(&grid.positions, before),
+                    None => grid.positions.clone(),
+                };
+                let mut x = predicted.clone();
                 let t = Instant::now();
                 let mut corr = self.correspondences(sheet.spacing);
                 let moved = super::prealign::prealign(
@@ -311,12 +359,12 @@ impl Tracker {
                 // was, so this frame is fitted without it, from the rigidly moved mesh.
                 let previous = if moved > JUMP_SPACINGS * sheet.spacing {
                     reinitialised = Some(format!(
-                        "jump of {moved:.3} ({:.1} grid spacings); temporal term dropped for this frame",
+                        "jump of {moved:.3} ({:.1} reference spacings); temporal term dropped for this frame",
                         moved / sheet.spacing
                     ));
                     None
                 } else {
-                    Some(grid.positions.as_slice())
+                    Some(predicted.as_slice())
                 };
                 let fit = self.fit(x, previous, &sheet, &data, color, &mut work, &mut times);
                 match self.lost(&fit) {
@@ -352,10 +400,15 @@ impl Tracker {
                 let (x, sheet) = self
                     .initialise(frame, &data, &mut work, &mut times)
                     .map_err(unusable)?;
-                (
-                    self.fit(x, None, &sheet, &data, None, &mut work, &mut times),
-                    sheet,
-                )
+                let fit = self.fit(x, None, &sheet, &data, None, &mut work, &mut times);
+                let (rows, cols) = (self.options.rows, self.options.cols);
+                let fitted = Grid {
+                    rows,
+                    cols,
+                    positions: fit.x.clone(),
+                };
+                self.density = Some((Density::measure(&fitted, &frame.interior), index));
+                (fit, sheet)
             }
         };
         if fit.x.iter().any(|p| p.iter().any(|v| !v.is_finite())) {
@@ -379,6 +432,7 @@ impl Tracker {
             super::quality::measure(&grid, frame, &sheet.edges, &sheet.rest, sheet.spacing);
         times.quality += t.elapsed().as_secs_f64();
         times.total += start.elapsed().as_secs_f64();
+        let tracked = reinitialised.is_none() && self.missed == 0;
         let mut summary = FrameSummary {
             index,
             name: name.to_string(),
@@ -412,7 +466,8 @@ impl Tracker {
             summary.times.appearance += t.elapsed().as_secs_f64();
         }
         self.sheet = Some(sheet);
-        self.current = Some(grid.clone());
+        let last = self.current.replace(grid.clone());
+        self.before = last.filter(|_| tracked).map(|g| g.positions);
         self.missed = 0;
         Ok(FrameResult {
             grid: Some(grid),
@@ -432,6 +487,7 @@ impl Tracker {
         times: StageTimes,
     ) -> FrameResult {
         self.missed += 1;
+        self.before = None;
         let grid = self.current.clone();
         let status = if grid.is_some() {
             FrameStatus::Carried
@@ -478,10 +534,10 @@ impl Tracker {
         let (rows, cols) = (self.options.rows, self.options.cols);
         let placement = place_grid(frame, rows, cols)?;
         let mut x = placement.grid.positions.clone();
-        let spacing = 0.5
-            * (placement.rectangle.long / (cols - 1) as f64
-                + placement.rectangle.short / (rows - 1) as f64);
-        let cost = build_cost(rows, cols, &self.options.weights, None, None);
+        let rectangle = [placement.rectangle.long, placement.rectangle.short];
+        let disc = Discretisation::new(rows, cols, rectangle);
+        let spacing = disc.reference;
+        let cost = build_cost(&disc, &self.options.weights, None, None);
         let corr = self.correspondences(spacing);
         let mut problem = FrameProblem::new(cost, data, corr, &self.pattern);
         let s = self
@@ -516,7 +572,6 @@ impl Tracker {
         work: &mut Work,
         times: &mut StageTimes,
     ) -> Fit {
-        let (rows, cols) = (self.options.rows, self.options.cols);
         let t = Instant::now();
         let appearance = match (&self.reference, color) {
             (Some(r), Some(c)) => Appearance::new(r, &x, c, &self.options.appearance),
@@ -524,8 +579,7 @@ impl Tracker {
         };
         times.appearance += t.elapsed().as_secs_f64();
         let mut cost = build_cost(
-            rows,
-            cols,
+            &sheet.disc,
             &self.options.weights,
             previous,
             Some((&sheet.edges, &sheet.rest)),

@@ -31,7 +31,8 @@ fn damped_system() -> (Pattern, Vec<f64>, Vec<f64>) {
     }
     let edges = grid.edges();
     let rest: Vec<f64> = edges.iter().map(|_| 0.0068).collect();
-    let cost = build_cost(rows, cols, &Weights::default(), None, Some((&edges, &rest)));
+    let disc = crate::cost::scale::Discretisation::new(rows, cols, [0.28, 0.24]);
+    let cost = build_cost(&disc, &Weights::default(), None, Some((&edges, &rest)));
     let mut corr = Correspondences::new(grid.inner_vertices(), grid.border_vertices(), 0.0);
     corr.refresh(&grid.positions, &data);
     let pattern = Pattern::new(rows, cols);

@@ -1,7 +1,7 @@
 //! Generated range sequences of a deforming sheet with exact ground truth.
 //!
-//! Three kinds of motion ([`SynthKind`]): a flat sheet under rigid motion, an isometric bend and a
-//! stretching wave. Each frame holds the dense true surface as a material grid
+//! Five kinds of motion ([`SynthKind`]): a flat sheet under rigid motion, an isometric bend, a
+//! stretching wave, and an isometric curl and wave ([`developable`]). Each frame holds the dense true surface as a material grid
 //! ([`surface::SurfaceFrame::grid`]), a 16-bit depth image rendered from it through a simulated
 //! sensor ([`sensor`]), the sheet's mask and the back-projected point cloud. [`write()`] lays a
 //! sequence out on disk in the layout the capture reads; [`crate::eval`] scores a capture
@@ -16,6 +16,7 @@
 //! ```
 
 pub mod color;
+pub mod developable;
 pub mod mask;
 mod rng;
 pub mod sensor;
@@ -53,14 +54,24 @@ pub enum SynthKind {
     /// A blanket sagging under its weight and stretched unevenly in its plane (up to 7% locally
     /// along `s`, 4% along `t`), with moderate rigid motion. Not isometric.
     Blanket,
+    /// A page curling up from its middle towards one short edge (the edge's tangent turning from 0
+    /// at the flat first frame to 60 degrees, [`developable`]), with moderate rigid motion.
+    /// Exactly isometric.
+    Curl,
+    /// A travelling wave of 1.4 to 2.1 cm amplitude that keeps the sheet's lengths
+    /// ([`developable`]), with moderate rigid motion. Exactly isometric.
+    #[serde(rename = "isowave")]
+    IsoWave,
 }
 
 impl SynthKind {
     /// Every kind, in the order of the documentation.
-    pub const ALL: [SynthKind; 4] = [
+    pub const ALL: [SynthKind; 6] = [
         SynthKind::Flat,
         SynthKind::Bend,
         SynthKind::Wave,
+        SynthKind::Curl,
+        SynthKind::IsoWave,
         SynthKind::Blanket,
     ];
 
@@ -71,6 +82,8 @@ impl SynthKind {
             SynthKind::Bend => "bend",
             SynthKind::Wave => "wave",
             SynthKind::Blanket => "blanket",
+            SynthKind::Curl => "curl",
+            SynthKind::IsoWave => "isowave",
         }
     }
 }
@@ -90,7 +103,10 @@ impl FromStr for SynthKind {
             .find(|k| k.name().eq_ignore_ascii_case(s.trim()))
             .ok_or_else(|| DrapeError::InvalidOption {
                 field: "kind",
-                message: format!("unknown kind '{s}': expected one of flat, bend, wave, blanket"),
+                message: format!(
+                    "unknown kind '{s}': expected one of {}",
+                    SynthKind::ALL.map(SynthKind::name).join(", ")
+                ),
             })
     }
 }
@@ -352,7 +368,7 @@ mod tests {
         assert_eq!("Bend".parse::<SynthKind>().unwrap(), SynthKind::Bend);
         let e = "twist".parse::<SynthKind>().unwrap_err().to_string();
         assert!(
-            e.contains("flat, bend, wave, blanket") && e.contains("twist"),
+            e.contains("flat, bend, wave, curl, isowave, blanket") && e.contains("twist"),
             "{e}"
         );
     }

@@ -294,7 +294,12 @@ pub fn run(args: Args) -> Result<CaptureReport> {
         }
     };
     capture::write_report(&report_path, &report)?;
-    for w in crate::capture_summary::warnings(&report) {
+    for w in report
+        .warnings
+        .iter()
+        .cloned()
+        .chain(crate::capture_summary::warnings(&report))
+    {
         eprintln!("warning: {w}");
     }
     if !args.quiet {
@@ -359,6 +364,9 @@ fn print_summary(r: &CaptureReport, args: &Args) {
         t.wall_seconds,
         t.frames as f64 / t.wall_seconds.max(1e-9)
     );
+    for w in &r.warnings {
+        println!("  warning      {w}");
+    }
     println!(
         "  output       {} and {}",
         args.output.join("frames").display(),

@@ -8,8 +8,9 @@ use std::path::PathBuf;
 /// Options of `drape synth`.
 #[derive(clap::Args, Debug, Clone)]
 pub struct Args {
-    /// What to generate: flat (rigid motion), bend (isometric bend), wave (stretching cloth) or
-    /// blanket (a sagging blanket stretched unevenly, up to 7%).
+    /// What to generate: flat (rigid motion), bend (isometric bend), wave (stretching cloth),
+    /// curl (isometric page curl), isowave (isometric travelling wave) or blanket (a sagging
+    /// blanket stretched unevenly, up to 7%).
     pub kind: SynthKind,
     /// Folder to write (intrinsics.json, depth/, mask/, clouds/, truth/, truth.json).
     pub sequence: PathBuf,
