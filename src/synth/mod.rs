@@ -17,6 +17,7 @@
 
 pub mod mask;
 mod rng;
+pub mod scene;
 pub mod sensor;
 pub mod surface;
 pub mod write;
@@ -49,11 +50,19 @@ pub enum SynthKind {
     /// A travelling wave normal to the sheet (1.5 to 2.5 cm amplitude) over an in-plane stretch of
     /// up to 10%, with moderate rigid motion. Not isometric.
     Wave,
+    /// The sheet rolled convex towards the camera through 150 to 200 degrees of arc: past half a
+    /// turn its ends turn away from the sensor and are hidden behind the roll. Exactly isometric.
+    Roll,
 }
 
 impl SynthKind {
     /// Every kind, in the order of the documentation.
-    pub const ALL: [SynthKind; 3] = [SynthKind::Flat, SynthKind::Bend, SynthKind::Wave];
+    pub const ALL: [SynthKind; 4] = [
+        SynthKind::Flat,
+        SynthKind::Bend,
+        SynthKind::Wave,
+        SynthKind::Roll,
+    ];
 
     /// The kind's name as on the command line and in `truth.json`.
     pub fn name(self) -> &'static str {
@@ -61,6 +70,7 @@ impl SynthKind {
             SynthKind::Flat => "flat",
             SynthKind::Bend => "bend",
             SynthKind::Wave => "wave",
+            SynthKind::Roll => "roll",
         }
     }
 }
@@ -80,7 +90,7 @@ impl FromStr for SynthKind {
             .find(|k| k.name().eq_ignore_ascii_case(s.trim()))
             .ok_or_else(|| DrapeError::InvalidOption {
                 field: "kind",
-                message: format!("unknown kind '{s}': expected one of flat, bend, wave"),
+                message: format!("unknown kind '{s}': expected one of flat, bend, wave, roll"),
             })
     }
 }
@@ -119,6 +129,9 @@ pub struct SynthOptions {
     pub depth_noise_mm: f64,
     /// A wall behind the sheet at [`WALL_DEPTH`] (default true).
     pub background: bool,
+    /// Hand, objects, rough mask, whole-scene or sparse clouds (default: none; see [`scene`]).
+    #[serde(default)]
+    pub scene: scene::Scene,
 }
 
 impl Default for SynthOptions {
@@ -139,6 +152,7 @@ impl Default for SynthOptions {
             noise: true,
             depth_noise_mm: 1.0,
             background: true,
+            scene: scene::Scene::default(),
         }
     }
 }
@@ -189,6 +203,9 @@ impl SynthOptions {
             if !(2..=1025).contains(&v) {
                 return Err(invalid(field, format!("{v} vertices is not in 2..=1025")));
             }
+        }
+        if let Err((field, message)) = self.scene.validate() {
+            return Err(invalid(field, message));
         }
         if !(self.depth_noise_mm.is_finite() && (0.0..=100.0).contains(&self.depth_noise_mm)) {
             return Err(invalid(
@@ -288,15 +305,26 @@ fn build_frame(kind: SynthKind, opts: &SynthOptions, index: usize) -> SynthFrame
     let surface = surface::SurfaceFrame::new(kind, index, opts.sheet_width, opts.sheet_height);
     let truth = surface.grid(opts.truth_rows, opts.truth_cols);
     let wall = opts.background.then_some(WALL_DEPTH);
-    let render = sensor::render(&truth, &k, wall);
-    let scan = if opts.noise {
-        let stream_seed = opts.seed ^ ((kind as u64) << 56);
+    let mut render = sensor::render(&truth, &k, wall);
+    scene::add_objects(&mut render, &truth, &k, &opts.scene);
+    let stream_seed = opts.seed ^ ((kind as u64) << 56);
+    let mut scan = if opts.noise {
         sensor::noisy_scan(&render, &k, opts.depth_noise_mm, stream_seed, index as u64)
     } else {
         sensor::exact_scan(&render)
     };
+    scan.mask = scene::scene_mask(scan.mask, &scan.silhouette, k.width, k.height, &opts.scene);
     let contour = mask::outer_contour(&scan.silhouette, k.width, k.height);
     let (points, boundary) = sensor::point_cloud(&scan.depth, &scan.mask, &contour, &k);
+    let (points, boundary) = scene::scene_cloud(
+        points,
+        boundary,
+        &scan.depth,
+        &k,
+        &opts.scene,
+        stream_seed,
+        index as u64,
+    );
     SynthFrame {
         index,
         depth: scan.depth,

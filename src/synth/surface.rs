@@ -145,6 +145,26 @@ const BEND_ARC: [f64; 2] = [
 ];
 /// Frames of one full cycle of the Bend's arc.
 const BEND_PERIOD: f64 = 48.0;
+/// Arc of the Roll at its flattest and at its tightest, radians (150 and 200 degrees).
+const ROLL_ARC: [f64; 2] = [
+    150.0 * std::f64::consts::PI / 180.0,
+    200.0 * std::f64::consts::PI / 180.0,
+];
+
+/// Roll: gentle motion, so that how much of the roll turns away is set by its arc.
+const ROLL_MOTION: Motion = Motion {
+    depth: 1.0,
+    translation: Path {
+        amplitude: [0.06, 0.04, 0.04],
+        frequency: [0.12, 0.15, 0.10],
+        phase: [0.7, 1.9, 0.4],
+    },
+    rotation: Path {
+        amplitude: [0.06, 0.06, 0.15],
+        frequency: [0.11, 0.09, 0.07],
+        phase: [1.0, 2.0, 3.0],
+    },
+};
 /// Wave amplitude range, metres.
 const WAVE_AMPLITUDE: [f64; 2] = [0.015, 0.025];
 /// Wavelength of the Wave, metres.
@@ -204,6 +224,16 @@ impl SurfaceFrame {
                     axis_offset: 0.03 * (0.1 * k + 0.5).sin(),
                 };
                 (shape, BEND_MOTION.pose(k))
+            }
+            SynthKind::Roll => {
+                // Negative curvature: the ends curl away from the camera, over the roll's top.
+                let arc = ROLL_ARC[0] + (ROLL_ARC[1] - ROLL_ARC[0]) * cycle(k, BEND_PERIOD, 0.0);
+                let shape = Shape::Bend {
+                    curvature: -arc / width,
+                    axis_angle: 0.1 * (0.08 * k).sin(),
+                    axis_offset: 0.0,
+                };
+                (shape, ROLL_MOTION.pose(k))
             }
             SynthKind::Wave => {
                 let direction = 15f64.to_radians();

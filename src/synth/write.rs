@@ -49,6 +49,9 @@ pub struct TruthInfo {
     pub background: bool,
     /// Depth of the wall, metres; `null` without one.
     pub wall_depth: Option<f64>,
+    /// Hand, objects, rough mask, whole-scene or sparse clouds.
+    #[serde(default)]
+    pub scene: super::scene::Scene,
 }
 
 impl TruthInfo {
@@ -68,6 +71,7 @@ impl TruthInfo {
             depth_noise_mm: o.depth_noise_mm,
             background: o.background,
             wall_depth: o.background.then_some(WALL_DEPTH),
+            scene: o.scene.clone(),
         }
     }
 
@@ -132,7 +136,12 @@ pub fn write(seq: &SynthSequence, dir: &Path) -> Result<()> {
             );
             return Err(DrapeError::format(cloud, Some(f.index), msg));
         }
-        crate::io::ply::write_cloud(&cloud, &f.points, Some(&f.boundary))?;
+        let flags = seq
+            .options
+            .scene
+            .cloud_flags()
+            .then_some(f.boundary.as_slice());
+        crate::io::ply::write_cloud(&cloud, &f.points, flags)?;
         crate::io::obj::write_grid(&name("truth", "obj"), &f.truth)
     })?;
     let info = serde_json::to_string_pretty(&TruthInfo::of(seq)).expect("plain data serialises");

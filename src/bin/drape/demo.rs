@@ -30,6 +30,11 @@ pub fn run(args: Args) -> Result<()> {
         clean: false,
         noise_mm: drape::synth::SynthOptions::default().depth_noise_mm,
         no_background: false,
+        hand: false,
+        box_mask: None,
+        near_box: false,
+        scene_clouds: false,
+        sparse_cloud: None,
     })?;
     use clap::Parser;
     #[derive(Parser)]

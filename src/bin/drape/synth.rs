@@ -7,7 +7,8 @@ use std::path::PathBuf;
 /// Options of `drape synth`.
 #[derive(clap::Args, Debug, Clone)]
 pub struct Args {
-    /// What to generate: flat (rigid motion), bend (isometric bend) or wave (stretching cloth).
+    /// What to generate: flat (rigid motion), bend (isometric bend), wave (stretching cloth) or
+    /// roll (past half a turn).
     pub kind: SynthKind,
     /// Folder to write (intrinsics.json, depth/, mask/, clouds/, truth/, truth.json).
     pub sequence: PathBuf,
@@ -26,6 +27,21 @@ pub struct Args {
     /// No wall behind the sheet.
     #[arg(long)]
     pub no_background: bool,
+    /// A hand (palm and fingers) in front of the sheet's first corner; the mask leaves it out.
+    #[arg(long)]
+    pub hand: bool,
+    /// The mask is the sheet's bounding box grown by this many pixels.
+    #[arg(long, value_name = "PX")]
+    pub box_mask: Option<usize>,
+    /// A 14 cm box nearer than the sheet.
+    #[arg(long)]
+    pub near_box: bool,
+    /// clouds/ hold the whole scene (wall and objects), without the boundary property.
+    #[arg(long)]
+    pub scene_clouds: bool,
+    /// clouds/ hold about N points of the masked sheet, without the boundary property.
+    #[arg(long, value_name = "N")]
+    pub sparse_cloud: Option<usize>,
 }
 
 impl Args {
@@ -37,6 +53,13 @@ impl Args {
             noise: !self.clean,
             depth_noise_mm: self.noise_mm,
             background: !self.no_background,
+            scene: synth::scene::Scene {
+                hand: self.hand,
+                box_mask: self.box_mask,
+                near_box: self.near_box,
+                scene_clouds: self.scene_clouds,
+                sparse_cloud: self.sparse_cloud,
+            },
             ..SynthOptions::default()
         }
     }
