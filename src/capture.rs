@@ -241,6 +241,8 @@ pub fn run_with(
                         }
                         Err(e) => return Err(e),
                     };
+                    let mut r = r;
+                    r.summary.region = l.region.clone();
                     data = Some(l.frame);
                     r
                 }

@@ -1,4 +1,6 @@
 //! Boundary points E_D: the outer contour of the surface, from masks, depth discontinuities or clouds.
 
 pub mod cloud;
+pub mod contour;
 pub mod range;
+pub mod region;

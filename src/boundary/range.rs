@@ -28,6 +28,8 @@
 //! runs, which gives the same regions as flood fills; with a few passes over flat arrays and no
 //! per-pixel allocation, a 640x480 frame takes 1 to 2 ms.
 
+use super::contour::{ContourClass, ContourContext};
+use super::region::{choose, Candidate, Region};
 use crate::frame::Frame;
 use crate::io::depth::DepthImage;
 use crate::io::intrinsics::Intrinsics;
@@ -44,10 +46,9 @@ pub struct RangeSegmentation {
     pub candidate_pixels: usize,
     /// Number of surface pixels after speckle removal (before the stride is applied).
     pub surface_pixels: usize,
+    /// The region taken as the sheet, when there were candidates.
+    pub region: Option<Region>,
 }
-
-/// Share of the candidates a component needs to be considered as the sheet without a mask.
-const MIN_COMPONENT_SHARE: f64 = 0.05;
 
 /// Finds the sheet in `depth` and returns its interior and boundary points (rules in the module
 /// docs). `mask`, row-major of length `width * height`, non-zero = surface of interest; pixels
@@ -66,25 +67,38 @@ pub fn range_frame(
         return out;
     }
 
-    // 1. Candidates, as raw depth (0 = not a candidate), shape (h, w).
-    let max_raw = max_raw_depth(opts);
-    let mut z = vec![0u16; w * h];
-    for (v, dst) in z.chunks_exact_mut(w).enumerate() {
+    // 1. Valid pixels (depth range, region of interest) and candidates (inside the mask), as
+    // raw depth (0 = not valid / not a candidate), shape (h, w).
+    let (min_raw, max_raw) = (min_raw_depth(opts), max_raw_depth(opts));
+    let [x0, y0, x1, y1] = opts.roi.unwrap_or([0, 0, w, h]);
+    let mut valid = vec![0u16; w * h];
+    for (v, dst) in valid.chunks_exact_mut(w).enumerate() {
+        if v < y0 || v >= y1 {
+            continue;
+        }
         let src = depth.data.get(v * w..).unwrap_or(&[]);
         let src = &src[..src.len().min(w)];
-        match mask {
-            None => dst
-                .iter_mut()
-                .zip(src)
-                .for_each(|(d, &s)| *d = if s <= max_raw { s } else { 0 }),
-            Some(m) => {
-                let m = m.get(v * w..).unwrap_or(&[]);
-                for ((d, &s), &mv) in dst.iter_mut().zip(src).zip(m) {
-                    *d = if s <= max_raw && mv != 0 { s } else { 0 };
-                }
-            }
+        for (u, (d, &s)) in dst.iter_mut().zip(src).enumerate() {
+            let inside = u >= x0 && u < x1;
+            *d = if inside && s >= min_raw && s <= max_raw {
+                s
+            } else {
+                0
+            };
         }
     }
+    let z = match mask {
+        None => valid.clone(),
+        Some(m) => (0..w * h)
+            .map(|i| {
+                if m.get(i).is_some_and(|&mv| mv != 0) {
+                    valid[i]
+                } else {
+                    0
+                }
+            })
+            .collect(),
+    };
 
     // 2. Depth-continuous 4-connected components, as horizontal runs joined across rows.
     let jump = opts.jump_ratio as f32;
@@ -116,12 +130,8 @@ pub fn range_frame(
         return out;
     }
 
-    // 3. Choose the surface component (a root run).
-    let largest = (0..sizes.len()).max_by_key(|&r| sizes[r]).unwrap_or(0);
-    let chosen = match mask {
-        Some(_) => largest,
-        None => nearest_big_component(&z, w, &candidates, &sizes).unwrap_or(largest),
-    };
+    // 3. Choose the surface component (a root run): the largest foreground component.
+    let (chosen, region) = choose_component(&z, &valid, w, h, &candidates, &sizes, opts);
 
     // 4. Surface, padded by one pixel, with speckle removal (3x3 counts from column sums).
     let mut raw = vec![0u8; pw * (h + 2)];
@@ -178,7 +188,8 @@ pub fn range_frame(
     }
 
     // 6. Points. Boundary flags are computed a row at a time (branch-free), then the rare
-    // boundary pixels and the strided interior pixels are collected.
+    // contour pixels are classified (physical edge, occlusion, grazing) and collected with the
+    // strided interior pixels; only physical-edge pixels are boundary points.
     let stride = opts.stride.max(1);
     out.surface_pixels = surface.iter().map(|&s| s as usize).sum();
     out.frame
@@ -186,6 +197,17 @@ pub fn range_frame(
         .reserve(out.surface_pixels / (stride * stride) + w + h);
     let mut flags = vec![0u8; w];
     let scale = opts.depth_scale;
+    let classes = ContourContext {
+        valid: &valid,
+        surface: &surface,
+        z: &z,
+        w,
+        h,
+        k,
+        scale,
+        jump: opts.jump_ratio,
+    };
+    let mut contour = [0usize; 3];
     for v in 0..h {
         let row = (v + 1) * pw;
         let s = &surface[row + 1..row + 1 + w];
@@ -203,8 +225,15 @@ pub fn range_frame(
         let zrow = &z[v * w..(v + 1) * w];
         for (u, _) in flags.iter().enumerate().filter(|(_, &f)| f != 0) {
             let point = k.back_project(u as f64, v as f64, zrow[u] as f64 / scale);
-            out.frame.boundary.push(point);
-            out.boundary_pixels.push([u as u32, v as u32]);
+            let class = classes.classify(u, v);
+            contour[class as usize] += 1;
+            if class == ContourClass::Edge {
+                out.frame.boundary.push(point);
+                out.boundary_pixels.push([u as u32, v as u32]);
+            } else if u % stride == 0 && v % stride == 0 {
+                // On the stride: an interior point like its neighbours.
+                out.frame.interior.push(point);
+            }
         }
         if v % stride != 0 {
             continue;
@@ -217,7 +246,110 @@ pub fn range_frame(
             }
         }
     }
+    out.region = region.map(|mut r| {
+        r.contour = contour;
+        r
+    });
     out
+}
+
+/// The smallest raw depth value within `min_depth` (1: 0 is no measurement).
+fn min_raw_depth(opts: &ReadOptions) -> u16 {
+    let Some(m) = opts.min_depth else {
+        return 1;
+    };
+    let r = (m * opts.depth_scale).ceil();
+    if r >= u16::MAX as f64 {
+        u16::MAX
+    } else {
+        (r as u16).max(1)
+    }
+}
+
+/// The component taken as the sheet (a root run of `runs`) by the rules of
+/// [`crate::boundary::region`], and its description (without contour counts). `z` holds the
+/// candidates' raw depths, `valid` every valid pixel's (mask not applied), both `h` x `w`.
+fn choose_component(
+    z: &[u16],
+    valid: &[u16],
+    w: usize,
+    h: usize,
+    runs: &Runs,
+    sizes: &[usize],
+    opts: &ReadOptions,
+) -> (usize, Option<Region>) {
+    const NONE: u32 = u32::MAX;
+    let mut label = vec![NONE; w * h];
+    for (v, r, (s, e)) in runs.iter() {
+        label[v * w + s..v * w + e].fill(r as u32);
+    }
+    let (mut front, mut back, mut border) = (
+        vec![0usize; sizes.len()],
+        vec![0usize; sizes.len()],
+        vec![0usize; sizes.len()],
+    );
+    let jump = opts.jump_ratio as f32;
+    let mut pair = |i: usize, j: usize| {
+        let (a, b) = (valid[i], valid[j]);
+        if a == 0 || b == 0 || (a.abs_diff(b) as f32) <= jump * a.min(b) as f32 {
+            return;
+        }
+        let (near, far) = if a < b { (i, j) } else { (j, i) };
+        if label[near] != NONE {
+            front[label[near] as usize] += 1;
+        }
+        if label[far] != NONE {
+            back[label[far] as usize] += 1;
+        }
+    };
+    for v in 0..h {
+        for u in 0..w {
+            let i = v * w + u;
+            if u + 1 < w {
+                pair(i, i + 1);
+            }
+            if v + 1 < h {
+                pair(i, i + w);
+            }
+        }
+    }
+    for v in 0..h {
+        for u in 0..w {
+            let on_border = v == 0 || v + 1 == h || u == 0 || u + 1 == w;
+            if on_border && label[v * w + u] != NONE {
+                border[label[v * w + u] as usize] += 1;
+            }
+        }
+    }
+    let roots: Vec<usize> = (0..sizes.len()).filter(|&r| sizes[r] > 0).collect();
+    let rim = (2 * (w + h)) as f64;
+    let cands: Vec<Candidate> = roots
+        .iter()
+        .map(|&r| Candidate {
+            size: sizes[r],
+            front: front[r],
+            back: back[r],
+            border: border[r] as f64 / rim,
+        })
+        .collect();
+    let Some((ci, runner)) = choose(&cands) else {
+        return (0, None);
+    };
+    let root = roots[ci];
+    let total: usize = sizes.iter().sum();
+    let min_size = ((super::region::MIN_SHARE * total as f64).ceil() as usize).max(1);
+    let distance = median_depth(z, w, runs, root, sizes[root])
+        .map_or(f64::NAN, |d| d as f64 / opts.depth_scale);
+    let region = Region {
+        size: sizes[root],
+        distance,
+        share: sizes[root] as f64 / (w * h) as f64,
+        candidates: cands.iter().filter(|c| c.size >= min_size).count(),
+        foreground: cands[ci].is_foreground(),
+        runner_up: runner.map(|j| cands[j].size as f64 / cands[ci].size as f64),
+        contour: [0; 3],
+    };
+    (root, Some(region))
 }
 
 /// The largest raw depth value within `max_depth`.
@@ -363,16 +495,6 @@ fn skip(buf: &[u8], mut u: usize, byte: u8) -> usize {
         u += 1;
     }
     u
-}
-
-/// Among components holding at least 5% of the candidates, the one of smallest median depth.
-/// `sizes` is indexed by root run.
-fn nearest_big_component(z: &[u16], w: usize, runs: &Runs, sizes: &[usize]) -> Option<usize> {
-    let total: usize = sizes.iter().sum();
-    let min_size = ((MIN_COMPONENT_SHARE * total as f64).ceil() as usize).max(1);
-    let big = (0..sizes.len()).filter(|&r| sizes[r] >= min_size);
-    let medians = big.filter_map(|r| Some((median_depth(z, w, runs, r, sizes[r])?, r)));
-    medians.min().map(|(_, r)| r)
 }
 
 /// Exact median raw depth of the component of root run `root` (`size` pixels): a histogram of

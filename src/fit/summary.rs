@@ -54,4 +54,8 @@ pub struct FrameSummary {
     pub rms_residual: f64,
     /// Time per stage, seconds.
     pub times: StageTimes,
+    /// The region of the frame taken as the sheet: size, distance, share of the frame, contour
+    /// classes, and whether another candidate came close.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub region: Option<crate::boundary::region::Region>,
 }

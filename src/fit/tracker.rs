@@ -327,6 +327,7 @@ impl Tracker {
             outlier_vertices: (0..n).filter(|&v| !inlier[v]).collect(),
             rms_residual,
             times,
+            region: None,
         };
         self.residuals.push_back(rms_residual);
         if self.residuals.len() > 20 {
@@ -380,6 +381,7 @@ impl Tracker {
                 outlier_vertices: Vec::new(),
                 rms_residual: 0.0,
                 times,
+                region: None,
             },
         }
     }

@@ -62,8 +62,17 @@ pub struct ReadOptions {
     /// Keep every `stride`-th pixel in x and y for interior points; boundary points are all
     /// kept (default 2).
     pub stride: usize,
-    /// Pixels farther than this, in metres, are ignored (default: none).
+    /// Pixels farther than this, in metres, are ignored (default: none). For clouds: points whose
+    /// z coordinate is larger, in the file's units.
     pub max_depth: Option<f64>,
+    /// Pixels nearer than this, in metres, are ignored (default: none). For clouds: points whose
+    /// z coordinate is smaller, in the file's units.
+    #[serde(default)]
+    pub min_depth: Option<f64>,
+    /// Range images: only pixels with `x0 <= u < x1` and `y0 <= v < y1` are used,
+    /// `[x0, y0, x1, y1]` (default: the whole image).
+    #[serde(default)]
+    pub roi: Option<[usize; 4]>,
     /// Neighbouring pixels are on the same surface when `|z1 - z2| <= jump_ratio * min(z1, z2)`
     /// (default 0.03).
     pub jump_ratio: f64,
@@ -77,6 +86,8 @@ impl Default for ReadOptions {
             use_mask: true,
             stride: 2,
             max_depth: None,
+            min_depth: None,
+            roi: None,
             jump_ratio: 0.03,
         }
     }
@@ -102,6 +113,28 @@ impl ReadOptions {
                 return bad(
                     "max-depth",
                     format!("must be a positive number of metres, got {m}"),
+                );
+            }
+        }
+        if let Some(m) = self.min_depth {
+            if !(m.is_finite() && m >= 0.0) {
+                return bad(
+                    "min-depth",
+                    format!("must be a non-negative number of metres, got {m}"),
+                );
+            }
+            if let Some(far) = self.max_depth.filter(|&far| far <= m) {
+                return bad(
+                    "min-depth",
+                    format!("{m} must be smaller than --max-depth {far}"),
+                );
+            }
+        }
+        if let Some([x0, y0, x1, y1]) = self.roi {
+            if x0 >= x1 || y0 >= y1 {
+                return bad(
+                    "roi",
+                    format!("x0,y0,x1,y1 = {x0},{y0},{x1},{y1} needs x0 < x1 and y0 < y1"),
                 );
             }
         }
@@ -155,6 +188,9 @@ pub struct LoadedFrame {
     /// For range images, pixel `(u, v)` of each boundary point, same order as `frame.boundary`;
     /// empty for clouds.
     pub boundary_pixels: Vec<[u32; 2]>,
+    /// The region taken as the sheet (see [`crate::boundary::region`]); `None` for clouds whose
+    /// file gives the boundary.
+    pub region: Option<crate::boundary::region::Region>,
 }
 
 impl Sequence {
@@ -211,6 +247,20 @@ impl Sequence {
             None
         };
 
+        if let (Some([_, _, x1, y1]), Some(k), LayoutKind::Range) = (options.roi, &intrinsics, kind)
+        {
+            if x1 > k.width || y1 > k.height {
+                return Err(DrapeError::InvalidOption {
+                    field: "roi",
+                    message: format!(
+                        "x1,y1 = {x1},{y1} is beyond the {}x{} images of {}",
+                        k.width,
+                        k.height,
+                        intrinsics_path.display()
+                    ),
+                });
+            }
+        }
         let mask_dir = root.join("mask");
         let masks = if kind == LayoutKind::Range && options.use_mask && mask_dir.is_dir() {
             let mut by_stem = BTreeMap::new();
@@ -327,6 +377,7 @@ impl Sequence {
             read_seconds,
             boundary_seconds,
             boundary_pixels: seg.boundary_pixels,
+            region: seg.region,
         };
         Ok((loaded, detail))
     }
@@ -370,6 +421,7 @@ fn load_cloud(src: &FrameSource, start: Instant) -> Result<(LoadedFrame, String)
         read_seconds,
         boundary_seconds,
         boundary_pixels: Vec::new(),
+        region: None,
     };
     Ok((loaded, detail))
 }

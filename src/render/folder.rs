@@ -127,6 +127,7 @@ impl CaptureFolder {
             stride: r.stride,
             max_depth: r.max_depth,
             jump_ratio: r.jump_ratio,
+            ..ReadOptions::default()
         });
         Ok(CaptureFolder {
             root: root.to_path_buf(),

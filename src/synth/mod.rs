@@ -50,7 +50,7 @@ pub enum SynthKind {
     /// A travelling wave normal to the sheet (1.5 to 2.5 cm amplitude) over an in-plane stretch of
     /// up to 10%, with moderate rigid motion. Not isometric.
     Wave,
-    /// The sheet rolled convex towards the camera through 150 to 200 degrees of arc: past half a
+    /// The sheet rolled convex towards the camera through 120 to 200 degrees of arc: past half a
     /// turn its ends turn away from the sensor and are hidden behind the roll. Exactly isometric.
     Roll,
 }

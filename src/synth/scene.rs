@@ -8,7 +8,7 @@
 //!   the silhouette, so the mask leaves it out, and the sheet behind it is hidden (the truth
 //!   still holds it).
 //! - **Near box** ([`Scene::near_box`]): an axis-aligned 14 cm cube whose front face is at
-//!   0.62 m, left of the sheet and below the image centre, ray-cast (front and visible sides).
+//!   0.68 m, left of the sheet and below the image centre, ray-cast (front and visible sides).
 //! - **Box mask** ([`Scene::box_mask`]): the mask is the silhouette's bounding box grown by the
 //!   given number of pixels, so it holds a ring of wall (or box) around the sheet.
 //! - **Whole-scene clouds** ([`Scene::scene_clouds`]): `clouds/` holds every valid depth pixel
@@ -30,7 +30,7 @@ const NEAR: f64 = 0.01;
 /// Edge length of the near box, metres.
 const BOX_SIZE: f64 = 0.14;
 /// Centre of the near box's front face, camera frame, metres.
-const BOX_FRONT: [f64; 3] = [-0.30, 0.14, 0.62];
+const BOX_FRONT: [f64; 3] = [-0.30, 0.14, 0.68];
 
 /// Scene options of a generated sequence (all off by default: the sheet in front of the wall).
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]

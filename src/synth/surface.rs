@@ -145,9 +145,9 @@ const BEND_ARC: [f64; 2] = [
 ];
 /// Frames of one full cycle of the Bend's arc.
 const BEND_PERIOD: f64 = 48.0;
-/// Arc of the Roll at its flattest and at its tightest, radians (150 and 200 degrees).
+/// Arc of the Roll at its flattest and at its tightest, radians (120 and 200 degrees).
 const ROLL_ARC: [f64; 2] = [
-    150.0 * std::f64::consts::PI / 180.0,
+    120.0 * std::f64::consts::PI / 180.0,
     200.0 * std::f64::consts::PI / 180.0,
 ];
 

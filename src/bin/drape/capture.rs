@@ -34,9 +34,15 @@ pub struct Args {
     /// Keep every N-th pixel (in x and y) as a non-boundary data point.
     #[arg(long, default_value_t = ReadOptions::default().stride)]
     pub stride: usize,
-    /// Ignore depths farther than this, metres.
+    /// Ignore depths farther than this, metres (clouds: z in the file's units).
     #[arg(long)]
     pub max_depth: Option<f64>,
+    /// Ignore depths nearer than this, metres (clouds: z in the file's units).
+    #[arg(long)]
+    pub min_depth: Option<f64>,
+    /// Range images: use only pixels x0 <= u < x1, y0 <= v < y1.
+    #[arg(long, value_name = "X0,Y0,X1,Y1", value_parser = parse_roi)]
+    pub roi: Option<[usize; 4]>,
     /// Neighbouring depths z1, z2 belong to one surface when |z1 - z2| <= ratio * min(z1, z2).
     #[arg(long, default_value_t = ReadOptions::default().jump_ratio)]
     pub jump_ratio: f64,
@@ -88,6 +94,19 @@ pub enum LayoutArg {
     Clouds,
 }
 
+fn parse_roi(s: &str) -> std::result::Result<[usize; 4], String> {
+    let parts: Vec<&str> = s.split(',').map(str::trim).collect();
+    let bad = || format!("'{s}' is not x0,y0,x1,y1 (four pixel coordinates)");
+    if parts.len() != 4 {
+        return Err(bad());
+    }
+    let mut out = [0usize; 4];
+    for (o, p) in out.iter_mut().zip(&parts) {
+        *o = p.parse().map_err(|_| bad())?;
+    }
+    Ok(out)
+}
+
 fn parse_grid(s: &str) -> std::result::Result<(usize, usize), String> {
     let (r, c) = s
         .split_once(['x', 'X'])
@@ -116,6 +135,8 @@ impl Args {
             use_mask: !self.no_mask,
             stride: self.stride,
             max_depth: self.max_depth,
+            min_depth: self.min_depth,
+            roi: self.roi,
             jump_ratio: self.jump_ratio,
         };
         let fit = CaptureOptions {

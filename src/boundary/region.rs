@@ -1,0 +1,140 @@
+//! Which region of a frame is the sheet: the scoring shared by range images and clouds, and the
+//! description of the region taken that goes into the frame's summary.
+//!
+//! A frame is split into depth-continuous components (pixels, [`crate::boundary::range`]) or 3D
+//! clusters (points, [`crate::boundary::cloud`]). Along the contour between two components, one
+//! of them is nearer to the sensor. A component is **foreground** when, along its contour, it is
+//! more often the nearer side than the farther one (the sheet in front of the wall, a box in
+//! front of the wall) and it does not run along more than [`BORDER_SHARE`] of the image's
+//! border; otherwise it is **background** (the wall, the ring of wall inside a rough mask, which
+//! is behind the sheet all along its inner contour). The sheet is the largest foreground
+//! component; when there is none, the largest component. Components smaller than
+//! [`MIN_SHARE`] of the candidates are not considered (speckle, outliers).
+
+use serde::{Deserialize, Serialize};
+
+/// Share of the image border a foreground component may run along.
+pub const BORDER_SHARE: f64 = 0.25;
+/// Smallest component considered, as a share of the candidate pixels or points.
+pub const MIN_SHARE: f64 = 0.002;
+/// A runner-up candidate at least this large relative to the region taken is reported as close.
+pub const CLOSE_RATIO: f64 = 0.7;
+
+/// What is known of one component for the choice.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Candidate {
+    /// Pixels or points.
+    pub size: usize,
+    /// Contour steps where this component is the nearer side of a depth jump.
+    pub front: usize,
+    /// Contour steps where this component is the farther side of a depth jump.
+    pub back: usize,
+    /// Share of the image border (or, for clouds, of the field of view's rim) it runs along.
+    pub border: f64,
+}
+
+impl Candidate {
+    /// True for a foreground component (module docs).
+    pub fn is_foreground(&self) -> bool {
+        self.front > self.back && self.border <= BORDER_SHARE
+    }
+}
+
+/// The index of the component taken (module docs), and of the runner-up foreground component.
+/// `None` when `candidates` is empty.
+pub fn choose(candidates: &[Candidate]) -> Option<(usize, Option<usize>)> {
+    let total: usize = candidates.iter().map(|c| c.size).sum();
+    let min_size = ((MIN_SHARE * total as f64).ceil() as usize).max(1);
+    let mut foreground: Vec<usize> = (0..candidates.len())
+        .filter(|&i| candidates[i].size >= min_size && candidates[i].is_foreground())
+        .collect();
+    foreground.sort_by_key(|&i| (std::cmp::Reverse(candidates[i].size), i));
+    if let Some(&first) = foreground.first() {
+        return Some((first, foreground.get(1).copied()));
+    }
+    let largest =
+        (0..candidates.len()).max_by_key(|&i| (candidates[i].size, std::cmp::Reverse(i)))?;
+    Some((largest, None))
+}
+
+/// The region taken as the sheet in one frame, for the frame's summary.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Region {
+    /// Pixels (range images) or points (clouds) of the region.
+    pub size: usize,
+    /// Median depth (range images: metres; clouds: the z coordinate, in the file's units).
+    pub distance: f64,
+    /// Share of the frame: of the image's pixels, or of the cloud's points.
+    pub share: f64,
+    /// Components large enough to be considered.
+    pub candidates: usize,
+    /// Whether the region is foreground (false: no foreground component, the largest was taken).
+    pub foreground: bool,
+    /// Size of the runner-up foreground component relative to this one, if there is one.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub runner_up: Option<f64>,
+    /// Contour points: physical edge (boundary points E_D), occlusion, grazing or self-occlusion.
+    #[serde(default)]
+    pub contour: [usize; 3],
+}
+
+impl Region {
+    /// A warning when the choice was close (a runner-up of at least [`CLOSE_RATIO`] of the size)
+    /// or when no foreground component was found.
+    pub fn warning(&self) -> Option<String> {
+        if !self.foreground {
+            return Some("no region in front of its surroundings; the largest was taken".into());
+        }
+        match self.runner_up {
+            Some(r) if r >= CLOSE_RATIO => Some(format!(
+                "another region is {:.0}% as large as the one taken",
+                100.0 * r
+            )),
+            _ => None,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn c(size: usize, front: usize, back: usize, border: f64) -> Candidate {
+        Candidate {
+            size,
+            front,
+            back,
+            border,
+        }
+    }
+
+    #[test]
+    fn background_is_not_chosen() {
+        // A wall (large, behind everything, along the border), the sheet, a smaller box.
+        let cands = [
+            c(250_000, 10, 900, 1.0),
+            c(20_000, 600, 5, 0.0),
+            c(15_000, 500, 0, 0.0),
+        ];
+        assert_eq!(choose(&cands), Some((1, Some(2))));
+        // A ring of wall inside a rough mask: behind the sheet along its inner contour.
+        let ring = [c(30_000, 3, 600, 0.0), c(21_000, 600, 2, 0.0)];
+        assert_eq!(choose(&ring), Some((1, None)));
+        // Nothing in front: the largest.
+        assert_eq!(
+            choose(&[c(10, 0, 0, 0.0), c(20, 0, 0, 0.0)]),
+            Some((1, None))
+        );
+        assert_eq!(choose(&[]), None);
+        let r = Region {
+            size: 100,
+            distance: 1.0,
+            share: 0.1,
+            candidates: 2,
+            foreground: true,
+            runner_up: Some(0.9),
+            contour: [1, 2, 3],
+        };
+        assert!(r.warning().unwrap().contains("90%"));
+    }
+}
