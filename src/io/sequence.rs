@@ -12,8 +12,9 @@
 //! files whose names start with a dot are skipped. The boundary points E_D come from
 //! [`crate::boundary::range`] and [`crate::boundary::cloud`].
 
-use crate::boundary::cloud::cloud_segmentation;
+use crate::boundary::cluster::sheet_cluster;
 use crate::boundary::range::range_frame;
+use crate::boundary::surface_edge::surface_edges;
 use crate::error::{DrapeError, Result};
 use crate::frame::Frame;
 use crate::io::depth::read_depth;
@@ -328,7 +329,7 @@ impl Sequence {
         let start = Instant::now();
         let (loaded, detail) = match self.kind {
             LayoutKind::Range => self.load_range(src, start)?,
-            LayoutKind::Clouds => load_cloud(src, start)?,
+            LayoutKind::Clouds => load_cloud(src, start, &self.options)?,
         };
         let unusable = |message: String| DrapeError::Unusable {
             path: src.path.clone(),
@@ -383,14 +384,24 @@ impl Sequence {
     }
 }
 
-fn load_cloud(src: &FrameSource, start: Instant) -> Result<(LoadedFrame, String)> {
+fn load_cloud(
+    src: &FrameSource,
+    start: Instant,
+    opts: &ReadOptions,
+) -> Result<(LoadedFrame, String)> {
     let cloud = read_cloud(&src.path).map_err(|e| with_frame(e, src.index))?;
     let read_seconds = start.elapsed().as_secs_f64();
     let t = Instant::now();
     let mut frame = Frame::default();
+    let (near, far) = (
+        opts.min_depth.unwrap_or(f64::NEG_INFINITY),
+        opts.max_depth.unwrap_or(f64::INFINITY),
+    );
+    let in_range = |p: &[f64; 3]| p.iter().all(|c| c.is_finite()) && p[2] >= near && p[2] <= far;
+    let mut region = None;
     let detail = match &cloud.boundary {
         Some(flags) => {
-            for (p, &b) in cloud.points.iter().zip(flags) {
+            for (p, &b) in cloud.points.iter().zip(flags).filter(|(p, _)| in_range(p)) {
                 if b {
                     frame.boundary.push(*p)
                 } else {
@@ -400,16 +411,32 @@ fn load_cloud(src: &FrameSource, start: Instant) -> Result<(LoadedFrame, String)
             format!("{} points, boundary from the file", cloud.points.len())
         }
         None => {
-            let seg = cloud_segmentation(&cloud.points);
-            for ((p, &keep), &b) in cloud.points.iter().zip(&seg.keep).zip(&seg.boundary) {
-                match (keep, b) {
-                    (true, true) => frame.boundary.push(*p),
-                    (true, false) => frame.interior.push(*p),
-                    _ => {}
+            let points: Vec<[f64; 3]> = cloud.points.iter().copied().filter(in_range).collect();
+            let sheet: Vec<[f64; 3]> = match sheet_cluster(&points, opts.jump_ratio) {
+                Some((keep, r)) => {
+                    region = Some(r);
+                    points
+                        .iter()
+                        .zip(&keep)
+                        .filter(|(_, &k)| k)
+                        .map(|(p, _)| *p)
+                        .collect()
+                }
+                None => points,
+            };
+            let (flags, outline) = surface_edges(&sheet);
+            for ((p, &b), q) in sheet.iter().zip(&flags).zip(&outline) {
+                if b {
+                    frame.boundary.push(*q)
+                } else {
+                    frame.interior.push(*p)
                 }
             }
+            if let Some(r) = region.as_mut() {
+                r.contour = [frame.boundary.len(), 0, 0];
+            }
             format!(
-                "{} points read, {} outliers dropped",
+                "{} points read, {} outside the depth range or not on the sheet",
                 cloud.points.len(),
                 cloud.points.len() - frame.len()
             )
@@ -421,7 +448,7 @@ fn load_cloud(src: &FrameSource, start: Instant) -> Result<(LoadedFrame, String)
         read_seconds,
         boundary_seconds,
         boundary_pixels: Vec::new(),
-        region: None,
+        region,
     };
     Ok((loaded, detail))
 }
