@@ -29,7 +29,7 @@ pub const GAP_DEGREES: f64 = 130.0;
 /// Boundary candidates closer than this many spacings are one chain.
 pub const LINK_SPACINGS: f64 = 3.0;
 /// Chains with fewer points than this share of the largest chain are dropped.
-pub const MIN_CHAIN_SHARE: f64 = 0.2;
+pub const MIN_CHAIN_SHARE: f64 = 0.05;
 
 /// Boundary flags of `points` (shape (n, 3), finite) by the rules in the module docs.
 pub fn surface_boundary(points: &[[f64; 3]]) -> Vec<bool> {

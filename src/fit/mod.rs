@@ -5,6 +5,7 @@ pub mod init;
 pub mod options;
 pub mod prealign;
 pub mod problem;
+pub mod reinit;
 pub mod summary;
 pub mod tracker;
 

@@ -6,8 +6,9 @@
 //! inner vertices or 60% of the border vertices have a corresponding data point, or when its RMS
 //! residual exceeds three times the median of the last 20 good frames (once 3 are known). After
 //! [`MAX_MISSED`] consecutive frames without usable data, the stale mesh is not trusted either.
-//! In both cases the grid is placed anew on the frame (plane fit and rectangle, as on the first
-//! frame) and fitted with the sequence's rest lengths; the frame's summary says so. A *jump*
+//! In both cases the last good mesh is placed anew on the frame, rigidly with a wide basin
+//! ([`super::reinit`]), and fitted from there with the sequence's rest lengths and without the
+//! temporal term, so a bent sheet is re-found bent; the frame's summary says so. A *jump*
 //! (the rigid pre-alignment moves a vertex more than [`JUMP_SPACINGS`] grid spacings) is fitted
 //! from the moved mesh without the temporal term, which would otherwise hold the mesh back
 //! towards where the sheet was (by lambda_t / (1 + lambda_t) of the jump).
@@ -257,11 +258,10 @@ impl Tracker {
                 match self.lost(&fit) {
                     None => (fit, sheet),
                     Some(why) => {
-                        let x = place_grid(frame, self.options.rows, self.options.cols)
-                            .map_err(unusable)?
-                            .grid
-                            .positions;
-                        reinitialised = Some(format!("tracking lost ({why}); placed anew"));
+                        let x = self.place_last_shape(frame, &data, &grid.positions, &sheet);
+                        reinitialised = Some(format!(
+                            "tracking lost ({why}); the last good mesh placed anew"
+                        ));
                         (
                             self.fit(x, None, &sheet, &data, &mut work, &mut times),
                             sheet,
@@ -269,13 +269,18 @@ impl Tracker {
                     }
                 }
             }
-            (Some(sheet), _) => {
-                let x = place_grid(frame, self.options.rows, self.options.cols)
-                    .map_err(unusable)?
-                    .grid
-                    .positions;
+            (Some(sheet), current) => {
+                let x = match current {
+                    Some(g) => self.place_last_shape(frame, &data, &g.positions, &sheet),
+                    None => {
+                        place_grid(frame, self.options.rows, self.options.cols)
+                            .map_err(unusable)?
+                            .grid
+                            .positions
+                    }
+                };
                 reinitialised = Some(format!(
-                    "{} frames without usable data; placed anew",
+                    "{} frames without usable data; the last good mesh placed anew",
                     self.missed
                 ));
                 (
@@ -491,6 +496,26 @@ impl Tracker {
             }
         }
         None
+    }
+
+    /// The last good mesh `shape` placed rigidly on the frame with a wide basin
+    /// ([`super::reinit::place_shape`]): the start of a re-initialised fit.
+    fn place_last_shape(
+        &self,
+        frame: &Frame,
+        data: &DataIndex,
+        shape: &[[f64; 3]],
+        sheet: &Sheet,
+    ) -> Vec<[f64; 3]> {
+        let mut corr = self.correspondences(sheet.spacing);
+        super::reinit::place_shape(
+            shape,
+            frame,
+            data,
+            &mut corr,
+            self.options.weights.boundary,
+            sheet.spacing,
+        )
     }
 
     fn correspondences(&self, spacing: f64) -> Correspondences {

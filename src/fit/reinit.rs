@@ -1,0 +1,125 @@
+//! Re-initialisation that keeps the sheet's shape: the last good mesh is placed on the new
+//! frame rigidly, with a wide basin, before the non-rigid fit starts from it.
+//!
+//! Candidates: the mesh's centroid moved onto the data's centroid and its principal axes turned
+//! onto the data's (the two in-plane axes matched largest to largest, with the four sign choices
+//! that keep a rotation), plus the mesh where it was. Each candidate is refined by the robust
+//! rigid ICP of [`super::prealign`], then scored both ways: the mean distance (capped at
+//! [`SCORE_CAP_SPACINGS`] grid spacings) from the mesh vertices to the data and from a sample of
+//! the data to the mesh vertices. The best-scoring candidate is kept, where a turned candidate
+//! must score below [`TURN_ADVANTAGE`] times the mesh refined where it was. A bent sheet is therefore
+//! placed bent, never as a flat rectangle.
+
+use super::prealign::prealign;
+use crate::cost::{Correspondences, DataIndex};
+use crate::frame::Frame;
+use crate::geometry::closest::PointIndex;
+use crate::geometry::plane::symmetric_eigen3;
+use crate::grid::vec3;
+
+/// Distances in the score are capped at this many grid spacings.
+pub const SCORE_CAP_SPACINGS: f64 = 10.0;
+/// A candidate turned onto the data's axes is taken only when its score is below this share of
+/// the score of the mesh refined where it was.
+pub const TURN_ADVANTAGE: f64 = 0.5;
+/// Data points sampled for the score and the principal axes.
+const SAMPLE: usize = 4000;
+
+/// Centroid and principal axes (ascending variance: the first is the normal) of `points`.
+fn frame_of(points: &[[f64; 3]]) -> Option<([f64; 3], [[f64; 3]; 3])> {
+    if points.len() < 3 {
+        return None;
+    }
+    let n = points.len() as f64;
+    let c = vec3::scale(
+        points.iter().fold([0.0; 3], |s, p| vec3::add(s, *p)),
+        1.0 / n,
+    );
+    let mut m = [[0.0; 3]; 3];
+    for p in points {
+        let d = vec3::sub(*p, c);
+        for i in 0..3 {
+            for j in 0..3 {
+                m[i][j] += d[i] * d[j];
+            }
+        }
+    }
+    let (_, v) = symmetric_eigen3(m);
+    Some((c, v))
+}
+
+/// Places `shape` (the last good mesh, shape (R*C, 3)) on `frame`'s data (module docs).
+/// Returns the placed positions.
+pub fn place_shape(
+    shape: &[[f64; 3]],
+    frame: &Frame,
+    data: &DataIndex,
+    corr: &mut Correspondences,
+    boundary_weight: f64,
+    spacing: f64,
+) -> Vec<[f64; 3]> {
+    let all: Vec<[f64; 3]> = frame.all_points().copied().collect();
+    let step = all.len().div_ceil(SAMPLE).max(1);
+    let sample: Vec<[f64; 3]> = all.iter().step_by(step).copied().collect();
+    let mut candidates = vec![shape.to_vec()];
+    if let (Some((cm, am)), Some((cd, ad))) = (frame_of(shape), frame_of(&sample)) {
+        for (s1, s2) in [(1.0, 1.0), (1.0, -1.0), (-1.0, 1.0), (-1.0, -1.0)] {
+            let b2 = vec3::scale(ad[2], s2);
+            let b1 = vec3::scale(ad[1], s1);
+            let b0 = vec3::cross(b2, b1);
+            let a0 = vec3::cross(am[2], am[1]);
+            // Rotation taking (a2, a1, a0) to (b2, b1, b0): R = B A^T.
+            let (a, b) = ([am[2], am[1], a0], [b2, b1, b0]);
+            let rotate = |d: [f64; 3]| {
+                let coords = [vec3::dot(a[0], d), vec3::dot(a[1], d), vec3::dot(a[2], d)];
+                vec3::add(
+                    vec3::add(vec3::scale(b[0], coords[0]), vec3::scale(b[1], coords[1])),
+                    vec3::scale(b[2], coords[2]),
+                )
+            };
+            candidates.push(
+                shape
+                    .iter()
+                    .map(|p| vec3::add(cd, rotate(vec3::sub(*p, cm))))
+                    .collect(),
+            );
+        }
+    }
+    let cap = SCORE_CAP_SPACINGS * spacing;
+    let mut best: Option<(f64, Vec<[f64; 3]>)> = None;
+    for (k, mut x) in candidates.into_iter().enumerate() {
+        prealign(&mut x, data, corr, boundary_weight, spacing);
+        let mut score = two_way_score(&x, &sample, data, cap);
+        if k > 0 {
+            // A turned candidate must be clearly better than the mesh where it was: a sheet
+            // is nearly symmetric, and turning it without need would swap its material points.
+            score /= TURN_ADVANTAGE;
+        }
+        if best.as_ref().is_none_or(|(s, _)| score < *s) {
+            best = Some((score, x));
+        }
+    }
+    best.map(|(_, x)| x).unwrap_or_else(|| shape.to_vec())
+}
+
+/// Mean capped distance from the vertices to the data plus from the data sample to the vertices.
+fn two_way_score(x: &[[f64; 3]], sample: &[[f64; 3]], data: &DataIndex, cap: f64) -> f64 {
+    let to_data: f64 = x
+        .iter()
+        .map(|p| {
+            let d = [&data.interior, &data.boundary]
+                .iter()
+                .filter_map(|idx| idx.nearest(p).map(|(_, d2)| d2.sqrt()))
+                .fold(f64::INFINITY, f64::min);
+            d.min(cap)
+        })
+        .sum::<f64>()
+        / x.len().max(1) as f64;
+    let mesh = PointIndex::new(x.to_vec());
+    let to_mesh: f64 = sample
+        .iter()
+        .map(|q| mesh.nearest(q).map_or(cap, |(_, d2)| d2.sqrt().min(cap)))
+        .sum::<f64>()
+        / sample.len().max(1) as f64;
+    to_data + to_mesh
+}

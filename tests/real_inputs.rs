@@ -1,0 +1,186 @@
+//! Real captures (issue 7): the sheet and only the sheet, its own edge, hands in the way, sparse
+//! clouds, and re-initialisation that keeps the shape. Short (12-frame) versions of the
+//! README's 60-frame measurements, with tolerances a little looser than the README's figures.
+
+mod common;
+
+use common::*;
+use drape::fit::{CaptureOptions, FrameStatus};
+use drape::io::sequence::{Layout, ReadOptions};
+use drape::synth::{self, scene::Scene, SynthKind, SynthOptions, SynthSequence};
+use std::path::Path;
+
+/// Generates `frames` frames of `kind` with `scene`, captures with `read`, returns the scores.
+fn case(kind: SynthKind, frames: usize, scene: Scene, read: ReadOptions) -> (f64, f64, f64, f64) {
+    let dir = tempfile::tempdir().unwrap();
+    let (seq, out) = (dir.path().join("seq"), dir.path().join("out"));
+    let opts = SynthOptions {
+        frames,
+        scene,
+        ..SynthOptions::default()
+    };
+    synth::write(&synth::generate(kind, &opts).unwrap(), &seq).unwrap();
+    let report = capture_into(&seq, &out, read, CaptureOptions::default());
+    assert!(report.complete);
+    assert!(report
+        .frames
+        .iter()
+        .all(|f| f.status == FrameStatus::Fitted));
+    assert!(report.frames.iter().all(|f| f.region.is_some()));
+    let s = score(&seq, &out);
+    assert_eq!(s.summary.lost_frames, 0);
+    let name = format!("{kind} {:?}", opts.scene);
+    figures(&name, &s)
+}
+
+fn check(name: &str, f: (f64, f64, f64, f64), rms: f64, completeness: f64, drift: f64) {
+    let (r, c, d, _) = f;
+    assert!(r < rms, "{name}: RMS {r} m >= {rms}");
+    assert!(
+        c > completeness,
+        "{name}: completeness {c} <= {completeness}"
+    );
+    assert!(d < drift, "{name}: drift {d} m >= {drift}");
+}
+
+#[test]
+fn rough_box_mask_takes_the_sheet_not_the_wall_ring() {
+    let scene = Scene {
+        box_mask: Some(40),
+        ..Scene::default()
+    };
+    let f = case(SynthKind::Bend, 12, scene, ReadOptions::default());
+    check("box mask", f, 0.001, 0.995, 0.003);
+}
+
+#[test]
+fn no_mask_and_a_nearer_box_takes_the_sheet() {
+    let scene = Scene {
+        near_box: true,
+        ..Scene::default()
+    };
+    let read = ReadOptions {
+        use_mask: false,
+        ..ReadOptions::default()
+    };
+    let f = case(SynthKind::Bend, 12, scene, read);
+    check("near box", f, 0.001, 0.995, 0.003);
+}
+
+#[test]
+fn hand_at_a_corner_is_an_occlusion_not_the_edge() {
+    let scene = Scene {
+        hand: true,
+        ..Scene::default()
+    };
+    let f = case(SynthKind::Bend, 12, scene, ReadOptions::default());
+    check("hand", f, 0.0015, 0.97, 0.004);
+}
+
+#[test]
+fn whole_scene_and_sparse_clouds_without_flags() {
+    let clouds = ReadOptions {
+        layout: Layout::Clouds,
+        ..ReadOptions::default()
+    };
+    let scene = Scene {
+        scene_clouds: true,
+        ..Scene::default()
+    };
+    let f = case(SynthKind::Bend, 10, scene, clouds);
+    check("whole-scene clouds", f, 0.001, 0.995, 0.003);
+    let sparse = Scene {
+        sparse_cloud: Some(1500),
+        ..Scene::default()
+    };
+    let f = case(SynthKind::Bend, 12, sparse, clouds);
+    check("sparse clouds", f, 0.0015, 0.99, 0.005);
+}
+
+#[test]
+fn depth_range_and_roi_are_checked() {
+    let dir = tempfile::tempdir().unwrap();
+    let seq = dir.path().join("seq");
+    synth_into(&seq, SynthKind::Flat, 1);
+    let s = seq.to_str().unwrap();
+    let out = dir.path().join("out");
+    let o = out.to_str().unwrap();
+    for (flag, value) in [
+        ("--roi", "10,10,5,20"),
+        ("--roi", "0,0,700,100"),
+        ("--roi", "1,2,3"),
+        ("--min-depth", "-1"),
+    ] {
+        let arg = format!("{flag}={value}");
+        let r = drape(&["capture", s, "-o", o, "-q", &arg]);
+        assert!(!r.status.success(), "{flag} {value} accepted");
+        assert!(
+            text(&r).contains(flag.trim_start_matches('-')),
+            "{}",
+            text(&r)
+        );
+    }
+    // A depth window that holds only the wall: no sheet in range, every frame unusable.
+    let r = drape(&["capture", s, "-o", o, "-q", "--min-depth", "1.7"]);
+    assert!(!r.status.success());
+    // An ROI around the sheet works.
+    let r = drape(&["capture", s, "-o", o, "-q", "--roi", "100,60,540,420"]);
+    assert!(r.status.success(), "{}", text(&r));
+}
+
+/// Frames 0-9 as generated, 10-19 empty, 20-24 as generated, then 25-29 = generated 40-44.
+fn gap_and_jump(full: SynthSequence, dir: &Path) {
+    let source: Vec<usize> = (0..25).chain(40..45).collect();
+    let mut frames = Vec::new();
+    for (k, &s) in source.iter().enumerate() {
+        let mut f = full.frames[s].clone();
+        f.index = k;
+        if (10..20).contains(&k) {
+            f.depth.iter_mut().for_each(|d| *d = 0);
+            f.points.clear();
+            f.boundary.clear();
+        }
+        frames.push(f);
+    }
+    let opts = SynthOptions {
+        frames: 30,
+        ..full.options.clone()
+    };
+    let seq = SynthSequence {
+        frames,
+        options: opts,
+        ..full
+    };
+    synth::write(&seq, dir).unwrap();
+}
+
+#[test]
+fn reinitialisation_on_a_bent_sheet_keeps_the_shape() {
+    let opts = SynthOptions {
+        frames: 45,
+        ..SynthOptions::default()
+    };
+    let full = synth::generate(SynthKind::Bend, &opts).unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    let (seq, out) = (dir.path().join("seq"), dir.path().join("out"));
+    gap_and_jump(full, &seq);
+    let report = capture_into(
+        &seq,
+        &out,
+        ReadOptions::default(),
+        CaptureOptions::default(),
+    );
+    assert!(report.frames[20].reinitialised.is_some());
+    let s = score(&seq, &out);
+    for f in &s.frames {
+        eprintln!("frame {}: {:?} {:?}", f.index, f.rms, f.completeness);
+    }
+    for f in &s.frames {
+        if f.index >= 21 {
+            let (rms, c) = (f.rms.unwrap(), f.completeness.unwrap());
+            assert!(rms <= 0.0015, "frame {}: RMS {rms} m", f.index);
+            // 98.4%: frames 20-24 of the uninterrupted bend are at 98.5% (README).
+            assert!(c >= 0.984, "frame {}: completeness {c}", f.index);
+        }
+    }
+}
