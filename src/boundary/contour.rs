@@ -6,8 +6,10 @@
 //! 1. **Occlusion**: something nearer hides the sheet. Walking outwards from the pixel, in each
 //!    of the four directions whose first neighbour is not sheet, over up to
 //!    [`OCCLUSION_REACH`] pixels, some valid pixel (the mask is not consulted: a hand the mask
-//!    leaves out still counts) is nearer than the contour pixel by a depth jump
-//!    (`z_contour - z > jump_ratio * z`).
+//!    leaves out still counts) is nearer than the sheet's depth extrapolated linearly from the
+//!    contour pixel and the sheet pixel two steps inwards, by more than [`OCCLUSION_RATIO`] of
+//!    its depth. A finger lying on the sheet is not a depth jump of the components' rule, but
+//!    it is nearer than that.
 //! 2. **Grazing** (a roll or fold seen edge-on, self-occlusion): the sheet's normal, fitted to
 //!    the sheet pixels in the (2 [`NORMAL_RADIUS`] + 1)^2 window around the pixel, makes more
 //!    than [`GRAZING_DEGREES`] with the pixel's ray, and the pixel is farther than the window's
@@ -23,7 +25,10 @@ use crate::grid::vec3;
 use crate::io::intrinsics::Intrinsics;
 
 /// Pixels walked outwards from a contour pixel to look for a nearer occluder.
-pub const OCCLUSION_REACH: usize = 6;
+pub const OCCLUSION_REACH: usize = 4;
+/// An occluder is nearer than the sheet's extrapolated depth by more than this share of its
+/// depth (8 mm at 1 m: fingers lying on a sheet are nearer by more, sensor noise is less).
+pub const OCCLUSION_RATIO: f64 = 0.008;
 /// Half size of the window in which a contour pixel's normal is fitted, pixels.
 pub const NORMAL_RADIUS: usize = 2;
 /// A contour pixel whose normal makes more than this angle with its ray is grazing, degrees.
@@ -78,13 +83,25 @@ impl ContourContext<'_> {
                 Some((x, y)) if !self.is_surface(x, y) => {}
                 _ => continue,
             }
+            let (bx, by) = (u as isize - 2 * du, v as isize - 2 * dv);
+            let slope = if bx >= 0 && by >= 0 && (bx as usize) < self.w && (by as usize) < self.h {
+                let zi = self.z[by as usize * self.w + bx as usize] as f64;
+                if zi > 0.0 && self.is_surface(bx as usize, by as usize) {
+                    0.5 * (zb - zi)
+                } else {
+                    0.0
+                }
+            } else {
+                0.0
+            };
             for s in 1..=OCCLUSION_REACH {
                 let Some((x, y)) = step(s) else { break };
                 if self.is_surface(x, y) {
                     break;
                 }
                 let d = self.valid[y * self.w + x] as f64;
-                if d > 0.0 && zb - d > self.jump * d {
+                let expected = zb + s as f64 * slope;
+                if d > 0.0 && expected - d > OCCLUSION_RATIO * d {
                     return ContourClass::Occlusion;
                 }
             }

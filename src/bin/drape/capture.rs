@@ -288,9 +288,42 @@ fn print_summary(r: &CaptureReport, args: &Args) {
         t.wall_seconds,
         t.frames as f64 / t.wall_seconds.max(1e-9)
     );
+    print_region(r);
     println!(
         "  output       {} and {}",
         args.output.join("frames").display(),
         args.output.join("report.json").display()
     );
+}
+
+/// The region taken as the sheet (median frame) and the frames where the choice was close.
+fn print_region(r: &CaptureReport) {
+    let regions: Vec<_> = r.frames.iter().filter_map(|f| f.region.as_ref()).collect();
+    if regions.is_empty() {
+        return;
+    }
+    let mut by_size: Vec<_> = regions.clone();
+    by_size.sort_by_key(|g| g.size);
+    let m = by_size[by_size.len() / 2];
+    println!(
+        "  sheet region {} {} at {:.3}, {:.1}% of the frame; contour {} edge, {} occlusion, {} grazing (median frame)",
+        m.size,
+        if r.layout == "clouds" { "points" } else { "pixels" },
+        m.distance,
+        100.0 * m.share,
+        m.contour[0],
+        m.contour[1],
+        m.contour[2]
+    );
+    let warned: Vec<_> = r
+        .frames
+        .iter()
+        .filter_map(|f| Some((f.index, f.region.as_ref()?.warning()?)))
+        .collect();
+    if let Some((k, why)) = warned.first() {
+        println!(
+            "  warning      {} frames with a close second region (first: frame {k}, {why})",
+            warned.len()
+        );
+    }
 }
