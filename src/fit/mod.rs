@@ -9,6 +9,7 @@ pub mod prealign;
 pub mod predict;
 pub mod problem;
 pub mod quality;
+pub mod reinit;
 pub mod summary;
 pub mod tracker;
 

@@ -71,4 +71,8 @@ pub struct FrameSummary {
     /// `--resume` compares; `None` when they could not be read.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub input_fingerprint: Option<String>,
+    /// The region of the frame taken as the sheet: size, distance, share of the frame, contour
+    /// classes, and whether another candidate came close.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub region: Option<crate::boundary::region::Region>,
 }

@@ -14,8 +14,9 @@
 //! files whose names start with a dot are skipped. The boundary points E_D come from
 //! [`crate::boundary::range`] and [`crate::boundary::cloud`].
 
-use crate::boundary::cloud::cloud_segmentation;
+use crate::boundary::cluster::sheet_cluster;
 use crate::boundary::range::range_frame;
+use crate::boundary::surface_edge::surface_edges;
 use crate::error::{DrapeError, Result};
 use crate::frame::Frame;
 use crate::io::depth::read_depth;
@@ -64,8 +65,17 @@ pub struct ReadOptions {
     /// Keep every `stride`-th pixel in x and y for interior points; boundary points are all
     /// kept (default 2).
     pub stride: usize,
-    /// Pixels farther than this, in metres, are ignored (default: none).
+    /// Pixels farther than this, in metres, are ignored (default: none). For clouds: points whose
+    /// z coordinate is larger, in the file's units.
     pub max_depth: Option<f64>,
+    /// Pixels nearer than this, in metres, are ignored (default: none). For clouds: points whose
+    /// z coordinate is smaller, in the file's units.
+    #[serde(default)]
+    pub min_depth: Option<f64>,
+    /// Range images: only pixels with `x0 <= u < x1` and `y0 <= v < y1` are used,
+    /// `[x0, y0, x1, y1]` (default: the whole image).
+    #[serde(default)]
+    pub roi: Option<[usize; 4]>,
     /// Neighbouring pixels are on the same surface when `|z1 - z2| <= jump_ratio * min(z1, z2)`
     /// (default 0.03).
     pub jump_ratio: f64,
@@ -86,6 +96,8 @@ impl Default for ReadOptions {
             use_mask: true,
             stride: 2,
             max_depth: None,
+            min_depth: None,
+            roi: None,
             jump_ratio: 0.03,
             use_color: true,
         }
@@ -112,6 +124,28 @@ impl ReadOptions {
                 return bad(
                     "max-depth",
                     format!("must be a positive number of metres, got {m}"),
+                );
+            }
+        }
+        if let Some(m) = self.min_depth {
+            if !(m.is_finite() && m >= 0.0) {
+                return bad(
+                    "min-depth",
+                    format!("must be a non-negative number of metres, got {m}"),
+                );
+            }
+            if let Some(far) = self.max_depth.filter(|&far| far <= m) {
+                return bad(
+                    "min-depth",
+                    format!("{m} must be smaller than --max-depth {far}"),
+                );
+            }
+        }
+        if let Some([x0, y0, x1, y1]) = self.roi {
+            if x0 >= x1 || y0 >= y1 {
+                return bad(
+                    "roi",
+                    format!("x0,y0,x1,y1 = {x0},{y0},{x1},{y1} needs x0 < x1 and y0 < y1"),
                 );
             }
         }
@@ -171,6 +205,9 @@ pub struct LoadedFrame {
     pub non_finite_points: usize,
     /// The registered colour image with its depth, for range images with `color/`.
     pub color: Option<crate::io::color::ColorFrame>,
+    /// The region taken as the sheet (see [`crate::boundary::region`]); `None` for clouds whose
+    /// file gives the boundary.
+    pub region: Option<crate::boundary::region::Region>,
 }
 
 impl Sequence {
@@ -227,6 +264,20 @@ impl Sequence {
             None
         };
 
+        if let (Some([_, _, x1, y1]), Some(k), LayoutKind::Range) = (options.roi, &intrinsics, kind)
+        {
+            if x1 > k.width || y1 > k.height {
+                return Err(DrapeError::InvalidOption {
+                    field: "roi",
+                    message: format!(
+                        "x1,y1 = {x1},{y1} is beyond the {}x{} images of {}",
+                        k.width,
+                        k.height,
+                        intrinsics_path.display()
+                    ),
+                });
+            }
+        }
         let mask_dir = root.join("mask");
         let masks = if kind == LayoutKind::Range && options.use_mask && mask_dir.is_dir() {
             let mut by_stem = BTreeMap::new();
@@ -320,7 +371,7 @@ impl Sequence {
         let start = Instant::now();
         let (loaded, detail) = match self.kind {
             LayoutKind::Range => self.load_range(src, start)?,
-            LayoutKind::Clouds => load_cloud(src, start)?,
+            LayoutKind::Clouds => load_cloud(src, start, &self.options)?,
         };
         let unusable = |message: String| DrapeError::Unusable {
             path: src.path.clone(),
@@ -389,19 +440,30 @@ impl Sequence {
             boundary_pixels: seg.boundary_pixels,
             non_finite_points: 0,
             color,
+            region: seg.region,
         };
         Ok((loaded, detail))
     }
 }
 
-fn load_cloud(src: &FrameSource, start: Instant) -> Result<(LoadedFrame, String)> {
+fn load_cloud(
+    src: &FrameSource,
+    start: Instant,
+    opts: &ReadOptions,
+) -> Result<(LoadedFrame, String)> {
     let cloud = read_cloud(&src.path).map_err(|e| with_frame(e, src.index))?;
     let read_seconds = start.elapsed().as_secs_f64();
     let t = Instant::now();
     let mut frame = Frame::default();
+    let (near, far) = (
+        opts.min_depth.unwrap_or(f64::NEG_INFINITY),
+        opts.max_depth.unwrap_or(f64::INFINITY),
+    );
+    let in_range = |p: &[f64; 3]| p.iter().all(|c| c.is_finite()) && p[2] >= near && p[2] <= far;
+    let mut region = None;
     let detail = match &cloud.boundary {
         Some(flags) => {
-            for (p, &b) in cloud.points.iter().zip(flags) {
+            for (p, &b) in cloud.points.iter().zip(flags).filter(|(p, _)| in_range(p)) {
                 if b {
                     frame.boundary.push(*p)
                 } else {
@@ -411,16 +473,32 @@ fn load_cloud(src: &FrameSource, start: Instant) -> Result<(LoadedFrame, String)
             format!("{} points, boundary from the file", cloud.points.len())
         }
         None => {
-            let seg = cloud_segmentation(&cloud.points);
-            for ((p, &keep), &b) in cloud.points.iter().zip(&seg.keep).zip(&seg.boundary) {
-                match (keep, b) {
-                    (true, true) => frame.boundary.push(*p),
-                    (true, false) => frame.interior.push(*p),
-                    _ => {}
+            let points: Vec<[f64; 3]> = cloud.points.iter().copied().filter(in_range).collect();
+            let sheet: Vec<[f64; 3]> = match sheet_cluster(&points, opts.jump_ratio) {
+                Some((keep, r)) => {
+                    region = Some(r);
+                    points
+                        .iter()
+                        .zip(&keep)
+                        .filter(|(_, &k)| k)
+                        .map(|(p, _)| *p)
+                        .collect()
+                }
+                None => points,
+            };
+            let (flags, outline) = surface_edges(&sheet);
+            for ((p, &b), q) in sheet.iter().zip(&flags).zip(&outline) {
+                if b {
+                    frame.boundary.push(*q)
+                } else {
+                    frame.interior.push(*p)
                 }
             }
+            if let Some(r) = region.as_mut() {
+                r.contour = [frame.boundary.len(), 0, 0];
+            }
             format!(
-                "{} points read, {} outliers dropped",
+                "{} points read, {} outside the depth range or not on the sheet",
                 cloud.points.len(),
                 cloud.points.len() - frame.len()
             )
@@ -434,6 +512,7 @@ fn load_cloud(src: &FrameSource, start: Instant) -> Result<(LoadedFrame, String)
         boundary_pixels: Vec::new(),
         non_finite_points: cloud.non_finite,
         color: None,
+        region,
     };
     let detail = match cloud.non_finite {
         0 => detail,

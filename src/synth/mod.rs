@@ -19,6 +19,7 @@ pub mod color;
 pub mod developable;
 pub mod mask;
 mod rng;
+pub mod scene;
 pub mod sensor;
 pub mod surface;
 pub mod write;
@@ -62,17 +63,21 @@ pub enum SynthKind {
     /// ([`developable`]), with moderate rigid motion. Exactly isometric.
     #[serde(rename = "isowave")]
     IsoWave,
+    /// The sheet rolled convex towards the camera through 120 to 200 degrees of arc: past half a
+    /// turn its ends turn away from the sensor and are hidden behind the roll. Exactly isometric.
+    Roll,
 }
 
 impl SynthKind {
     /// Every kind, in the order of the documentation.
-    pub const ALL: [SynthKind; 6] = [
+    pub const ALL: [SynthKind; 7] = [
         SynthKind::Flat,
         SynthKind::Bend,
         SynthKind::Wave,
         SynthKind::Curl,
         SynthKind::IsoWave,
         SynthKind::Blanket,
+        SynthKind::Roll,
     ];
 
     /// The kind's name as on the command line and in `truth.json`.
@@ -84,6 +89,7 @@ impl SynthKind {
             SynthKind::Blanket => "blanket",
             SynthKind::Curl => "curl",
             SynthKind::IsoWave => "isowave",
+            SynthKind::Roll => "roll",
         }
     }
 }
@@ -148,6 +154,9 @@ pub struct SynthOptions {
     /// Registered colour images of the printed sheet ([`color`]); `None` (default): none.
     #[serde(default)]
     pub color: Option<color::ColorOptions>,
+    /// Hand, objects, rough mask, whole-scene or sparse clouds (default: none; see [`scene`]).
+    #[serde(default)]
+    pub scene: scene::Scene,
 }
 
 impl Default for SynthOptions {
@@ -169,6 +178,7 @@ impl Default for SynthOptions {
             depth_noise_mm: 1.0,
             background: true,
             color: None,
+            scene: scene::Scene::default(),
         }
     }
 }
@@ -219,6 +229,9 @@ impl SynthOptions {
             if !(2..=1025).contains(&v) {
                 return Err(invalid(field, format!("{v} vertices is not in 2..=1025")));
             }
+        }
+        if let Err((field, message)) = self.scene.validate() {
+            return Err(invalid(field, message));
         }
         if !(self.depth_noise_mm.is_finite() && (0.0..=100.0).contains(&self.depth_noise_mm)) {
             return Err(invalid(
@@ -324,9 +337,10 @@ fn build_frame(kind: SynthKind, opts: &SynthOptions, index: usize) -> SynthFrame
     let surface = surface::SurfaceFrame::new(kind, index, opts.sheet_width, opts.sheet_height);
     let truth = surface.grid(opts.truth_rows, opts.truth_cols);
     let wall = opts.background.then_some(WALL_DEPTH);
-    let render = sensor::render(&truth, &k, wall);
-    let scan = if opts.noise {
-        let stream_seed = opts.seed ^ ((kind as u64) << 56);
+    let mut render = sensor::render(&truth, &k, wall);
+    scene::add_objects(&mut render, &truth, &k, &opts.scene);
+    let stream_seed = opts.seed ^ ((kind as u64) << 56);
+    let mut scan = if opts.noise {
         sensor::noisy_scan(&render, &k, opts.depth_noise_mm, stream_seed, index as u64)
     } else {
         sensor::exact_scan(&render)
@@ -342,8 +356,18 @@ fn build_frame(kind: SynthKind, opts: &SynthOptions, index: usize) -> SynthFrame
             index,
         )
     });
+    scan.mask = scene::scene_mask(scan.mask, &scan.silhouette, k.width, k.height, &opts.scene);
     let contour = mask::outer_contour(&scan.silhouette, k.width, k.height);
     let (points, boundary) = sensor::point_cloud(&scan.depth, &scan.mask, &contour, &k);
+    let (points, boundary) = scene::scene_cloud(
+        points,
+        boundary,
+        &scan.depth,
+        &k,
+        &opts.scene,
+        stream_seed,
+        index as u64,
+    );
     SynthFrame {
         index,
         depth: scan.depth,

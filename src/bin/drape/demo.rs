@@ -36,6 +36,11 @@ pub fn run(args: Args) -> Result<()> {
         color_blur: 0.0,
         no_background: false,
         force: true,
+        hand: false,
+        box_mask: None,
+        near_box: false,
+        scene_clouds: false,
+        sparse_cloud: None,
     })?;
     use clap::Parser;
     #[derive(Parser)]
