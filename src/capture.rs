@@ -224,32 +224,7 @@ pub fn run_with(
         });
         for (k, loaded) in rx {
             let name = &seq.frames[k].name;
-            let mut data = None;
-            let result = match loaded {
-                Ok(l) => {
-                    let times = StageTimes {
-                        read: l.read_seconds,
-                        boundary: l.boundary_seconds,
-                        ..Default::default()
-                    };
-                    let r = match tracker.track(k, name, &l.frame, times) {
-                        Ok(r) => r,
-                        Err(e @ (DrapeError::Unusable { .. } | DrapeError::Solver(_))) => {
-                            let mut r = tracker.carry(k, name, e.to_string(), times);
-                            r.summary.points = [l.frame.interior.len(), l.frame.boundary.len()];
-                            r
-                        }
-                        Err(e) => return Err(e),
-                    };
-                    data = Some(l.frame);
-                    r
-                }
-                Err(DrapeError::Unusable { message, .. }) => {
-                    tracker.carry(k, name, message, StageTimes::default())
-                }
-                Err(e) if run.strict => return Err(e),
-                Err(e) => tracker.carry(k, name, format!("unreadable: {e}"), StageTimes::default()),
-            };
+            let (result, data) = fit_loaded(&mut tracker, k, name, loaded, run.strict)?;
             let t = Instant::now();
             for sink in sinks.iter_mut() {
                 sink.write_frame(&result, data.as_ref())?;
@@ -288,6 +263,46 @@ pub fn run_with(
         }
         Err(e) => Err(fail(report, e)),
     }
+}
+
+/// The step from one read frame to its result, shared by folder captures and
+/// [`crate::Tracker`]: a frame that cannot be fitted (unusable, or the solver gave up) is carried
+/// with the reason, and so is one that could not be read unless `strict`. Returns the result and,
+/// when the frame was read, its data.
+pub(crate) fn fit_loaded(
+    tracker: &mut Tracker,
+    k: usize,
+    name: &str,
+    loaded: Result<LoadedFrame>,
+    strict: bool,
+) -> Result<(FrameResult, Option<Frame>)> {
+    Ok(match loaded {
+        Ok(l) => {
+            let times = StageTimes {
+                read: l.read_seconds,
+                boundary: l.boundary_seconds,
+                ..Default::default()
+            };
+            let r = match tracker.track(k, name, &l.frame, times) {
+                Ok(r) => r,
+                Err(e @ (DrapeError::Unusable { .. } | DrapeError::Solver(_))) => {
+                    let mut r = tracker.carry(k, name, e.to_string(), times);
+                    r.summary.points = [l.frame.interior.len(), l.frame.boundary.len()];
+                    r
+                }
+                Err(e) => return Err(e),
+            };
+            (r, Some(l.frame))
+        }
+        Err(DrapeError::Unusable { message, .. }) => {
+            (tracker.carry(k, name, message, StageTimes::default()), None)
+        }
+        Err(e) if strict => return Err(e),
+        Err(e) => (
+            tracker.carry(k, name, format!("unreadable: {e}"), StageTimes::default()),
+            None,
+        ),
+    })
 }
 
 fn open_checkpoint(

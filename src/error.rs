@@ -49,6 +49,24 @@ pub enum DrapeError {
         /// The broken constraint.
         message: String,
     },
+    /// An option given by name (see [`crate::Settings::set`]) that is unknown or of the wrong
+    /// type.
+    #[error("invalid option {name}: {message}")]
+    OptionValue {
+        /// The option's name, as on the command line.
+        name: String,
+        /// What is wrong.
+        message: String,
+    },
+    /// A frame handed over in memory (see [`crate::Tracker`]) that does not match the camera or
+    /// is malformed (wrong size, wrong shape).
+    #[error("frame {frame}: {message}")]
+    Input {
+        /// The frame index, counted from the tracker's first frame.
+        frame: usize,
+        /// What is wrong.
+        message: String,
+    },
     /// The solver could not proceed (for example a matrix that stays singular).
     #[error("solver: {0}")]
     Solver(String),

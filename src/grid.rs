@@ -1,7 +1,9 @@
 //! The geometry image: an R x C grid of vertices in row-major order, its faces, UVs and neighbourhoods.
 //!
-//! Vertex `(r, c)` has index `r * cols + c`. Row 0 is the first row of the OBJ output. Rows run
-//! along the sheet's long side, so `rows <= cols` for a grid placed by [`crate::init`].
+//! Vertex `(r, c)` has index `r * cols + c`. Row 0 is the first row of the OBJ output. The R rows
+//! are counted along the sheet's short side and the C columns along its long side (each row of C
+//! vertices runs along the long side), as placed by [`crate::fit::init::place_grid`]; the
+//! default 15x20 grid has `rows <= cols`.
 
 /// A deformed grid mesh: `rows * cols` vertices, row-major, in the data's units.
 #[derive(Debug, Clone, PartialEq)]

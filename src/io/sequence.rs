@@ -12,8 +12,6 @@
 //! files whose names start with a dot are skipped. The boundary points E_D come from
 //! [`crate::boundary::range`] and [`crate::boundary::cloud`].
 
-use crate::boundary::cloud::cloud_segmentation;
-use crate::boundary::range::range_frame;
 use crate::error::{DrapeError, Result};
 use crate::frame::Frame;
 use crate::io::depth::read_depth;
@@ -280,21 +278,12 @@ impl Sequence {
             LayoutKind::Range => self.load_range(src, start)?,
             LayoutKind::Clouds => load_cloud(src, start)?,
         };
-        let unusable = |message: String| DrapeError::Unusable {
-            path: src.path.clone(),
-            frame: k,
-            message,
-        };
-        if loaded.frame.len() < MIN_POINTS {
-            return Err(unusable(format!(
-                "only {} surface points, at least {MIN_POINTS} needed ({detail})",
-                loaded.frame.len()
-            )));
-        }
-        if loaded.frame.boundary.is_empty() {
-            return Err(unusable(format!(
-                "no boundary point: the surface's outer contour is not visible ({detail})"
-            )));
+        if let Some(message) = crate::input::unusable_reason(&loaded.frame, &detail) {
+            return Err(DrapeError::Unusable {
+                path: src.path.clone(),
+                frame: k,
+                message,
+            });
         }
         Ok(loaded)
     }
@@ -314,64 +303,23 @@ impl Sequence {
             ),
             None => None,
         };
-        let read_seconds = start.elapsed().as_secs_f64();
-        let t = Instant::now();
-        let seg = range_frame(&depth, mask.as_deref(), k, &self.options);
-        let boundary_seconds = t.elapsed().as_secs_f64();
-        let detail = format!(
-            "{} candidate pixels, {} surface pixels",
-            seg.candidate_pixels, seg.surface_pixels
-        );
-        let loaded = LoadedFrame {
-            frame: seg.frame,
-            read_seconds,
-            boundary_seconds,
-            boundary_pixels: seg.boundary_pixels,
-        };
-        Ok((loaded, detail))
+        Ok(crate::input::range_image_frame(
+            &depth,
+            mask.as_deref(),
+            k,
+            &self.options,
+            start.elapsed().as_secs_f64(),
+        ))
     }
 }
 
 fn load_cloud(src: &FrameSource, start: Instant) -> Result<(LoadedFrame, String)> {
     let cloud = read_cloud(&src.path).map_err(|e| with_frame(e, src.index))?;
-    let read_seconds = start.elapsed().as_secs_f64();
-    let t = Instant::now();
-    let mut frame = Frame::default();
-    let detail = match &cloud.boundary {
-        Some(flags) => {
-            for (p, &b) in cloud.points.iter().zip(flags) {
-                if b {
-                    frame.boundary.push(*p)
-                } else {
-                    frame.interior.push(*p)
-                }
-            }
-            format!("{} points, boundary from the file", cloud.points.len())
-        }
-        None => {
-            let seg = cloud_segmentation(&cloud.points);
-            for ((p, &keep), &b) in cloud.points.iter().zip(&seg.keep).zip(&seg.boundary) {
-                match (keep, b) {
-                    (true, true) => frame.boundary.push(*p),
-                    (true, false) => frame.interior.push(*p),
-                    _ => {}
-                }
-            }
-            format!(
-                "{} points read, {} outliers dropped",
-                cloud.points.len(),
-                cloud.points.len() - frame.len()
-            )
-        }
-    };
-    let boundary_seconds = t.elapsed().as_secs_f64();
-    let loaded = LoadedFrame {
-        frame,
-        read_seconds,
-        boundary_seconds,
-        boundary_pixels: Vec::new(),
-    };
-    Ok((loaded, detail))
+    Ok(crate::input::cloud_frame(
+        &cloud.points,
+        cloud.boundary.as_deref(),
+        start.elapsed().as_secs_f64(),
+    ))
 }
 
 /// Ties a format error to frame `k`.

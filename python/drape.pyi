@@ -1,0 +1,121 @@
+"""drape: capture the time-varying 3D shape of a deforming sheet from range images or point clouds.
+
+Keyword options are the long options of ``drape capture`` with underscores
+(``temporal_weight=0.01``, ``stride=1``, ``no_mask=True``, ``layout="clouds"``). A bad option
+raises ValueError and a file problem OSError, with the command line's messages. The GIL is
+released while drape works.
+"""
+
+from os import PathLike
+from typing import Any, Optional, Sequence, Tuple, Union
+
+import numpy as np
+import numpy.typing as npt
+
+__version__: str
+
+_Path = Union[str, PathLike]
+
+class Intrinsics:
+    """A pinhole camera: image size and focal lengths / principal point, in pixels."""
+
+    def __init__(
+        self, width: int, height: int, fx: float, fy: float, cx: float, cy: float
+    ) -> None: ...
+    @staticmethod
+    def from_json(path: _Path) -> "Intrinsics":
+        """Reads an Open3D PinholeCameraIntrinsic JSON file (a sequence's intrinsics.json)."""
+    @property
+    def width(self) -> int: ...
+    @property
+    def height(self) -> int: ...
+    @property
+    def fx(self) -> float: ...
+    @property
+    def fy(self) -> float: ...
+    @property
+    def cx(self) -> float: ...
+    @property
+    def cy(self) -> float: ...
+
+class Capture:
+    """The result of :func:`capture`."""
+
+    @property
+    def vertices(self) -> npt.NDArray[np.float64]:
+        """Every frame's mesh, shape (frames, rows, cols, 3), metres for range images; NaN for a
+        skipped frame."""
+    @property
+    def status(self) -> list[str]:
+        """Per frame: "fitted", "carried" or "skipped"."""
+    @property
+    def report(self) -> dict[str, Any]:
+        """The report (the content of report.json)."""
+    @property
+    def faces(self) -> npt.NDArray[np.int64]:
+        """Triangles, shape (F, 3), indices into ``vertices[k].reshape(-1, 3)``."""
+    def __len__(self) -> int: ...
+
+def capture(
+    seq: _Path,
+    out: Optional[_Path] = None,
+    *,
+    grid: Tuple[int, int] = (15, 20),
+    **options: Any,
+) -> Capture:
+    """Captures the sequence folder ``seq`` (intrinsics.json + depth/*.png [+ mask/*.png], or
+    clouds/*.ply). With ``out``, writes the folder ``drape capture SEQ -o OUT`` writes
+    (frames/NNNNNN.obj, report.json, the checkpoint). Options also include ``strict`` and
+    ``resume``."""
+
+class Tracker:
+    """A live tracker: frames handed over one at a time, as a camera SDK delivers them. It uses
+    the folder reader's conversion and fitting, so it gives the meshes of :func:`capture`."""
+
+    def __init__(
+        self,
+        intrinsics: Optional[Intrinsics] = None,
+        *,
+        grid: Tuple[int, int] = (15, 20),
+        depth_scale: float = 1000.0,
+        **options: Any,
+    ) -> None: ...
+    def track(
+        self,
+        depth: npt.NDArray[Union[np.uint16, np.float32, np.float64]],
+        mask: Optional[npt.NDArray[Union[np.bool_, np.uint8]]] = None,
+    ) -> npt.NDArray[np.float64]:
+        """Fits the next frame. ``depth``: (height, width) uint16 in depth units
+        (``depth_scale`` per metre, 0 = none) or float32/float64 in metres (NaN or <= 0 = none);
+        ``mask``: (height, width) bool or uint8, non-zero = the sheet. Returns the mesh,
+        (rows, cols, 3) float64; NaN before the first fitted frame. A frame that cannot be
+        fitted carries the previous mesh (see :attr:`summary`)."""
+    def track_points(
+        self,
+        points: npt.NDArray[np.float64],
+        boundary: Optional[Union[npt.NDArray[np.bool_], Sequence[bool]]] = None,
+    ) -> npt.NDArray[np.float64]:
+        """Fits the next frame from an (N, 3) cloud; ``boundary``: N flags of the outer contour
+        (found from the points when not given)."""
+    @property
+    def summary(self) -> Optional[dict[str, Any]]:
+        """The last frame's summary, as an entry of ``report["frames"]``."""
+    @property
+    def frames(self) -> int:
+        """Frames handed over so far."""
+    @property
+    def faces(self) -> npt.NDArray[np.int64]:
+        """Triangles, shape (F, 3), indices into ``mesh.reshape(-1, 3)``."""
+
+def faces(rows: int, cols: int) -> npt.NDArray[np.int64]:
+    """Triangles of a rows x cols grid, (F, 3) indices into the row-major vertices."""
+
+def read_obj(path: _Path) -> npt.NDArray[np.float64]:
+    """Reads a grid mesh OBJ written by drape: (rows, cols, 3) float64."""
+
+def synth(kind: str, seq: _Path, frames: int = 30, **options: Any) -> None:
+    """Writes a generated sequence ("flat", "bend" or "wave") with exact ground truth, as
+    ``drape synth``; options: seed, clean, noise_mm, no_background, width, height, ..."""
+
+def evaluate(seq: _Path, out: _Path) -> dict[str, Any]:
+    """Scores the capture in ``out`` against the ground truth of ``seq``, as ``drape eval``."""

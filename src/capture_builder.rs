@@ -1,0 +1,245 @@
+//! [`Capture`]: a whole capture of a sequence folder in one call, as `drape capture` runs it.
+
+use crate::capture::{self, CaptureReport, Checkpoint, FrameSink, ObjWriter, RunOptions};
+use crate::cost::Weights;
+use crate::error::{DrapeError, Result};
+use crate::fit::{FrameResult, FrameStatus, FrameSummary};
+use crate::frame::Frame;
+use crate::grid::Grid;
+use crate::io::sequence::Sequence;
+use crate::settings::Settings;
+use serde_json::Value;
+use std::path::{Path, PathBuf};
+
+/// A capture of a sequence folder, configured by a builder and run by [`Capture::run`] (into an
+/// output folder, as `drape capture SEQ -o OUT` writes it) or [`Capture::run_in_memory`].
+///
+/// Options set by name ([`Capture::option`]) are checked when the capture runs, so a chain of
+/// calls needs a single `?`.
+pub struct Capture {
+    sequence: PathBuf,
+    settings: Settings,
+    strict: bool,
+    resume: bool,
+    /// The first option that could not be set: its name and the problem.
+    error: Option<(String, String)>,
+    progress: Option<Progress>,
+}
+
+type Progress = Box<dyn FnMut(&FrameSummary) + Send>;
+
+impl std::fmt::Debug for Capture {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Capture")
+            .field("sequence", &self.sequence)
+            .field("settings", &self.settings)
+            .field("strict", &self.strict)
+            .field("resume", &self.resume)
+            .field("error", &self.error)
+            .finish_non_exhaustive()
+    }
+}
+
+/// The outcome of a capture: the report (as `report.json`) and every frame's mesh.
+#[derive(Debug, Clone)]
+pub struct Captured {
+    /// The report: options, totals and one summary per frame.
+    pub report: CaptureReport,
+    /// One entry per frame: the fitted or carried mesh, `None` for a skipped frame.
+    pub meshes: Vec<Option<Grid>>,
+}
+
+impl Captured {
+    /// Each frame's status, in order.
+    pub fn statuses(&self) -> Vec<FrameStatus> {
+        self.report.frames.iter().map(|f| f.status).collect()
+    }
+}
+
+impl Capture {
+    /// A capture of the sequence folder `sequence` with the default settings.
+    pub fn new(sequence: impl AsRef<Path>) -> Capture {
+        Capture {
+            sequence: sequence.as_ref().to_path_buf(),
+            settings: Settings::default(),
+            strict: false,
+            resume: false,
+            error: None,
+            progress: None,
+        }
+    }
+
+    /// Grid size: `rows` along the sheet's short side, `cols` along the long side.
+    pub fn grid(mut self, rows: usize, cols: usize) -> Capture {
+        self.settings.fit.rows = rows;
+        self.settings.fit.cols = cols;
+        self
+    }
+
+    /// The weights of eq. (1).
+    pub fn weights(mut self, weights: Weights) -> Capture {
+        self.settings.fit.weights = weights;
+        self
+    }
+
+    /// Replaces all reading and fitting settings.
+    pub fn settings(mut self, settings: Settings) -> Capture {
+        self.settings = settings;
+        self
+    }
+
+    /// Sets an option by its `drape capture` long name (`"temporal-weight"`, `"stride"`, ...;
+    /// see [`Settings::set`]), or the run options `"strict"` and `"resume"` (booleans). An
+    /// error is kept and returned by `run`.
+    pub fn option(mut self, name: &str, value: impl Into<Value>) -> Capture {
+        if self.error.is_some() {
+            return self;
+        }
+        let value = value.into();
+        let result = match name {
+            "strict" | "resume" => match value.as_bool() {
+                Some(b) if name == "strict" => Ok(self.strict = b),
+                Some(b) => Ok(self.resume = b),
+                None => Err(DrapeError::OptionValue {
+                    name: name.to_string(),
+                    message: format!("expected true or false, got {value}"),
+                }),
+            },
+            _ => self.settings.set(name, value),
+        };
+        self.error = result.err().map(|e| match e {
+            DrapeError::OptionValue { name, message } => (name, message),
+            other => (name.to_string(), other.to_string()),
+        });
+        self
+    }
+
+    /// Stop at the first frame that cannot be read, instead of carrying it (`--strict`).
+    pub fn strict(mut self, strict: bool) -> Capture {
+        self.strict = strict;
+        self
+    }
+
+    /// Continue an interrupted capture in the output folder (`--resume`).
+    pub fn resume(mut self, resume: bool) -> Capture {
+        self.resume = resume;
+        self
+    }
+
+    /// Called with every frame's summary as soon as it is done.
+    pub fn on_frame(mut self, progress: impl FnMut(&FrameSummary) + Send + 'static) -> Capture {
+        self.progress = Some(Box::new(progress));
+        self
+    }
+
+    /// The settings the capture will use.
+    pub fn current_settings(&self) -> &Settings {
+        &self.settings
+    }
+
+    /// Runs the capture and writes `out` as `drape capture` does: `out/frames/NNNNNN.obj`,
+    /// `out/report.json` (also, partial, when the capture stops on an error) and the
+    /// checkpoint (`progress.jsonl`, `state.json`).
+    pub fn run(mut self, out: impl AsRef<Path>) -> Result<Captured> {
+        let out = out.as_ref();
+        let (seq, mut sinks) = self.open()?;
+        let mut objs = ObjWriter::new(&out.join("frames"))?;
+        let checkpoint = Checkpoint {
+            dir: out,
+            resume: self.resume,
+        };
+        let outcome = self.run_with(&seq, &mut objs, &mut sinks, Some(checkpoint));
+        let report_path = out.join("report.json");
+        match outcome {
+            Ok(report) => {
+                capture::write_report(&report_path, &report)?;
+                // Frames done before a resume are read back from their OBJ files.
+                let done = report.frames.len() - sinks.meshes.len();
+                let mut meshes = Vec::with_capacity(report.frames.len());
+                for f in &report.frames[..done] {
+                    meshes.push(match f.status {
+                        FrameStatus::Skipped => None,
+                        _ => Some(crate::io::obj::read_grid(&ObjWriter::path(
+                            &out.join("frames"),
+                            f.index,
+                        ))?),
+                    });
+                }
+                meshes.append(&mut sinks.meshes);
+                Ok(Captured { report, meshes })
+            }
+            Err((report, e)) => {
+                capture::write_report(&report_path, &report)?;
+                Err(e)
+            }
+        }
+    }
+
+    /// Runs the capture without writing anything.
+    pub fn run_in_memory(mut self) -> Result<Captured> {
+        let (seq, mut sinks) = self.open()?;
+        let mut none = NoSink;
+        match self.run_with(&seq, &mut none, &mut sinks, None) {
+            Ok(report) => Ok(Captured {
+                report,
+                meshes: sinks.meshes,
+            }),
+            Err((_, e)) => Err(e),
+        }
+    }
+
+    fn open(&self) -> Result<(Sequence, Meshes)> {
+        if let Some((name, message)) = &self.error {
+            return Err(DrapeError::OptionValue {
+                name: name.clone(),
+                message: message.clone(),
+            });
+        }
+        self.settings.validate()?;
+        let seq = Sequence::open(&self.sequence, self.settings.read)?;
+        Ok((seq, Meshes::default()))
+    }
+
+    fn run_with(
+        &mut self,
+        seq: &Sequence,
+        writer: &mut dyn FrameSink,
+        meshes: &mut Meshes,
+        checkpoint: Option<Checkpoint<'_>>,
+    ) -> std::result::Result<CaptureReport, (CaptureReport, DrapeError)> {
+        let mut sinks: Vec<&mut dyn FrameSink> = vec![writer, meshes];
+        let run = RunOptions {
+            checkpoint,
+            strict: self.strict,
+        };
+        let fit = self.settings.fit;
+        let callback = &mut self.progress;
+        let mut progress = |s: &FrameSummary| {
+            if let Some(p) = callback.as_mut() {
+                p(s)
+            }
+        };
+        capture::run_with(seq, fit, &mut sinks, &mut progress, run)
+    }
+}
+
+/// Keeps every frame's mesh.
+#[derive(Default)]
+struct Meshes {
+    meshes: Vec<Option<Grid>>,
+}
+
+impl FrameSink for Meshes {
+    fn write_frame(&mut self, result: &FrameResult, _: Option<&Frame>) -> Result<()> {
+        self.meshes.push(result.grid.clone());
+        Ok(())
+    }
+}
+
+struct NoSink;
+
+impl FrameSink for NoSink {
+    fn write_frame(&mut self, _: &FrameResult, _: Option<&Frame>) -> Result<()> {
+        Ok(())
+    }
+}

@@ -1,0 +1,307 @@
+//! All options of a capture in one value, settable by the command line's long option names.
+//!
+//! [`Settings`] holds the reading options ([`ReadOptions`]) and the fitting options
+//! ([`CaptureOptions`]). [`Settings::set`] takes a name as on the command line (`temporal-weight`,
+//! or `temporal_weight` as a Python keyword) and a JSON value, so that a program, the Python
+//! package or a configuration file drives drape with the CLI's vocabulary and no per-option code:
+//!
+//! - `grid` takes `[rows, cols]` or `"15x20"`; `no-mask` sets `use_mask` to its negation;
+//!   `layout` takes `"auto"`, `"range"` or `"clouds"`.
+//! - `NAME-weight` sets field `NAME` of [`crate::cost::Weights`] (`boundary-weight`,
+//!   `bending-weight`, `temporal-weight`, `inextensibility-weight`).
+//! - Any other name `a-b` sets the field `a_b` of [`ReadOptions`], else of [`CaptureOptions`],
+//!   else of [`crate::solver::lm::LmOptions`] (`max-iterations`, `x84-floor`, `stride`, ...).
+//!   A field added to one of these structs is settable by its name without code here (fields
+//!   are found through their serde form).
+//!
+//! A value of the wrong type, or an unknown name, is [`DrapeError::OptionValue`]; a value out of
+//! range is caught by [`Settings::validate`], the same validation the CLI runs, with the same
+//! messages ([`DrapeError::InvalidOption`] names the field as on the command line).
+
+use crate::error::{DrapeError, Result};
+use crate::fit::CaptureOptions;
+use crate::io::sequence::ReadOptions;
+use crate::synth::SynthOptions;
+use serde_json::{Map, Value};
+
+/// Reading and fitting options of a capture.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Settings {
+    /// How frames are read and their boundary found.
+    pub read: ReadOptions,
+    /// How frames are fitted (grid size, weights, solver).
+    pub fit: CaptureOptions,
+}
+
+impl Settings {
+    /// Checks every option; the error names the first broken one as on the command line.
+    pub fn validate(&self) -> Result<()> {
+        self.read.validate()?;
+        self.fit.validate()
+    }
+
+    /// Settings from `(name, value)` pairs applied in order over the defaults (not validated).
+    pub fn from_pairs<'a>(pairs: impl IntoIterator<Item = (&'a str, Value)>) -> Result<Settings> {
+        let mut s = Settings::default();
+        for (name, value) in pairs {
+            s.set(name, value)?;
+        }
+        Ok(s)
+    }
+
+    /// Sets the option `name` (a long option of `drape capture`, with `-` or `_`) to `value`.
+    /// The value is not range-checked here: call [`Settings::validate`] once all are set.
+    pub fn set(&mut self, name: &str, value: Value) -> Result<()> {
+        let cli = name.replace('_', "-");
+        let bad = |message: String| DrapeError::OptionValue {
+            name: cli.clone(),
+            message,
+        };
+        match cli.as_str() {
+            "grid" => {
+                let (rows, cols) = parse_grid(&value).map_err(bad)?;
+                self.fit.rows = rows;
+                self.fit.cols = cols;
+                return Ok(());
+            }
+            "no-mask" => {
+                let off = value
+                    .as_bool()
+                    .ok_or_else(|| bad(format!("expected true or false, got {value}")))?;
+                self.read.use_mask = !off;
+                return Ok(());
+            }
+            _ => {}
+        }
+        let field = cli.replace('-', "_");
+        let value = match (field.as_str(), value) {
+            // The CLI spells layouts in lower case; serde spells the variants capitalised.
+            ("layout", Value::String(s)) => Value::String(capitalise(&s)),
+            (_, v) => v,
+        };
+        let mut read = to_object(&self.read);
+        if replace(&mut read, &field, &value) {
+            self.read = from_object(read).map_err(bad)?;
+            return Ok(());
+        }
+        let mut fit = to_object(&self.fit);
+        let weight = field.strip_suffix("_weight");
+        let placed = replace(&mut fit, &field, &value)
+            || weight.is_some_and(|w| replace_in(&mut fit, "weights", w, &value))
+            || replace_in(&mut fit, "lm", &field, &value);
+        if placed {
+            self.fit = from_object(fit).map_err(bad)?;
+            return Ok(());
+        }
+        Err(bad(format!(
+            "unknown option (known: {})",
+            Settings::names().join(", ")
+        )))
+    }
+
+    /// The current value of option `name` in the form [`Settings::set`] takes; `None` for an
+    /// unknown name.
+    pub fn get(&self, name: &str) -> Option<Value> {
+        let field = name.replace('-', "_");
+        match field.as_str() {
+            "grid" => return Some(serde_json::json!([self.fit.rows, self.fit.cols])),
+            "no_mask" => return Some(Value::Bool(!self.read.use_mask)),
+            _ => {}
+        }
+        let (read, fit) = (to_object(&self.read), to_object(&self.fit));
+        let inner = |outer: &str, key: &str| fit.get(outer)?.get(key).cloned();
+        let v = read
+            .get(&field)
+            .cloned()
+            .or_else(|| fit.get(&field).cloned())
+            .or_else(|| inner("weights", field.strip_suffix("_weight")?))
+            .or_else(|| inner("lm", &field))?;
+        match (field.as_str(), v) {
+            ("layout", Value::String(s)) => Some(Value::String(s.to_lowercase())),
+            (_, v) => Some(v),
+        }
+    }
+
+    /// Every name [`Settings::set`] accepts, in command-line form.
+    pub fn names() -> Vec<String> {
+        let mut names = vec!["grid".to_string(), "no-mask".to_string()];
+        let s = Settings::default();
+        let read = to_object(&s.read);
+        let fit = to_object(&s.fit);
+        let cli = |k: &str| k.replace('_', "-");
+        names.extend(read.keys().filter(|k| *k != "use_mask").map(|k| cli(k)));
+        for (k, v) in &fit {
+            match (k.as_str(), v) {
+                ("rows" | "cols", _) => {}
+                ("weights", Value::Object(w)) => {
+                    names.extend(w.keys().map(|k| format!("{}-weight", cli(k))))
+                }
+                ("lm", Value::Object(lm)) => names.extend(lm.keys().map(|k| cli(k))),
+                _ => names.push(cli(k)),
+            }
+        }
+        names
+    }
+}
+
+/// Sets option `name` of a generated sequence (a long option of `drape synth`: `seed`,
+/// `clean`, `noise-mm`, `no-background`; or any other field of [`SynthOptions`] by name, such
+/// as `width` or `sheet-width`). Not validated: see [`SynthOptions::validate`].
+pub fn set_synth(opts: &mut SynthOptions, name: &str, value: Value) -> Result<()> {
+    let cli = name.replace('_', "-");
+    let bad = |message: String| DrapeError::OptionValue {
+        name: cli.clone(),
+        message,
+    };
+    let negated = |field: &str, value: &Value| match value.as_bool() {
+        Some(b) => Ok((field.to_string(), Value::Bool(!b))),
+        None => Err(bad(format!("expected true or false, got {value}"))),
+    };
+    let (field, value) = match cli.as_str() {
+        "clean" => negated("noise", &value)?,
+        "no-background" => negated("background", &value)?,
+        "noise-mm" => ("depth_noise_mm".to_string(), value),
+        _ => (cli.replace('-', "_"), value),
+    };
+    let mut m = to_object(opts);
+    if !replace(&mut m, &field, &value) {
+        return Err(bad("unknown option of a generated sequence".into()));
+    }
+    *opts = from_object(m).map_err(bad)?;
+    Ok(())
+}
+
+fn parse_grid(value: &Value) -> std::result::Result<(usize, usize), String> {
+    let expected = || format!("expected [rows, cols] or \"ROWSxCOLS\", got {value}");
+    match value {
+        Value::Array(a) if a.len() == 2 => {
+            let n = |v: &Value| v.as_u64().map(|n| n as usize).ok_or_else(expected);
+            Ok((n(&a[0])?, n(&a[1])?))
+        }
+        Value::String(s) => {
+            let (r, c) = s.split_once(['x', 'X']).ok_or_else(expected)?;
+            let n = |t: &str| t.trim().parse::<usize>().map_err(|_| expected());
+            Ok((n(r)?, n(c)?))
+        }
+        _ => Err(expected()),
+    }
+}
+
+fn capitalise(s: &str) -> String {
+    let mut c = s.chars();
+    match c.next() {
+        Some(f) => f
+            .to_uppercase()
+            .chain(c.flat_map(|c| c.to_lowercase()))
+            .collect(),
+        None => String::new(),
+    }
+}
+
+fn to_object<T: serde::Serialize>(t: &T) -> Map<String, Value> {
+    match serde_json::to_value(t) {
+        Ok(Value::Object(m)) => m,
+        _ => Map::new(),
+    }
+}
+
+fn from_object<T: serde::de::DeserializeOwned>(
+    m: Map<String, Value>,
+) -> std::result::Result<T, String> {
+    serde_json::from_value(Value::Object(m)).map_err(|e| e.to_string())
+}
+
+/// Replaces `m[key]` by `value` when the key exists.
+fn replace(m: &mut Map<String, Value>, key: &str, value: &Value) -> bool {
+    match m.get_mut(key) {
+        Some(slot) => {
+            *slot = value.clone();
+            true
+        }
+        None => false,
+    }
+}
+
+/// Replaces `m[outer][key]` by `value` when both exist.
+fn replace_in(m: &mut Map<String, Value>, outer: &str, key: &str, value: &Value) -> bool {
+    match m.get_mut(outer) {
+        Some(Value::Object(inner)) => replace(inner, key, value),
+        _ => false,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::io::sequence::Layout;
+    use serde_json::json;
+
+    #[test]
+    fn names_reach_every_field() {
+        let s = Settings::from_pairs([
+            ("grid", json!([12, 17])),
+            ("temporal_weight", json!(0.05)),
+            ("boundary-weight", json!(2)),
+            ("max-iterations", json!(7)),
+            ("x84_floor", json!(0.5)),
+            ("stride", json!(3)),
+            ("max_depth", json!(1.5)),
+            ("no_mask", json!(true)),
+            ("layout", json!("clouds")),
+            ("depth_scale", json!(5000.0)),
+        ])
+        .unwrap();
+        assert_eq!((s.fit.rows, s.fit.cols), (12, 17));
+        assert_eq!(s.fit.weights.temporal, 0.05);
+        assert_eq!(s.fit.weights.boundary, 2.0);
+        assert_eq!(s.fit.lm.max_iterations, 7);
+        assert_eq!(s.fit.x84_floor, 0.5);
+        assert_eq!(s.read.stride, 3);
+        assert_eq!(s.read.max_depth, Some(1.5));
+        assert!(!s.read.use_mask);
+        assert_eq!(s.read.layout, Layout::Clouds);
+        assert_eq!(s.read.depth_scale, 5000.0);
+        let grid = Settings::from_pairs([("grid", json!("9x11"))]).unwrap();
+        assert_eq!((grid.fit.rows, grid.fit.cols), (9, 11));
+        // Every listed name is read back and accepted with its current value.
+        for name in Settings::names() {
+            let mut t = s;
+            let v = s
+                .get(&name)
+                .unwrap_or_else(|| panic!("{name} not readable"));
+            t.set(&name, v).unwrap_or_else(|e| panic!("{name}: {e}"));
+            assert_eq!(t, s, "{name}");
+        }
+    }
+
+    #[test]
+    fn synth_options_by_name() {
+        let mut o = SynthOptions::default();
+        set_synth(&mut o, "clean", json!(true)).unwrap();
+        set_synth(&mut o, "noise_mm", json!(2)).unwrap();
+        set_synth(&mut o, "seed", json!(9)).unwrap();
+        assert!(!o.noise && o.depth_noise_mm == 2.0 && o.seed == 9);
+        assert!(set_synth(&mut o, "colour", json!(1)).is_err());
+    }
+
+    #[test]
+    fn bad_names_and_values_name_the_option() {
+        let mut s = Settings::default();
+        let e = s.set("temporal_wieght", json!(1.0)).unwrap_err();
+        assert!(e.to_string().contains("temporal-wieght") && e.to_string().contains("unknown"));
+        let e = s.set("stride", json!(2.5)).unwrap_err();
+        assert!(e.to_string().starts_with("invalid option stride:"), "{e}");
+        let e = s.set("grid", json!("15-20")).unwrap_err();
+        assert!(e.to_string().contains("ROWSxCOLS"), "{e}");
+        // Out of range is the validation's message, shared with the CLI.
+        s.set("depth-scale", json!(-1.0)).unwrap();
+        let e = s.validate().unwrap_err();
+        assert!(matches!(
+            e,
+            DrapeError::InvalidOption {
+                field: "depth-scale",
+                ..
+            }
+        ));
+    }
+}

@@ -1,0 +1,103 @@
+//! The crate-root API: a folder capture through `drape::Capture` equals the live `drape::Tracker`
+//! fed the same frames from memory, for range images and for clouds.
+
+use drape::synth::{self, SynthKind, SynthOptions};
+use drape::{Capture, DrapeError, FrameStatus, Grid, Settings, Tracker};
+
+fn max_gap(a: &Grid, b: &Grid) -> f64 {
+    a.positions
+        .iter()
+        .zip(&b.positions)
+        .flat_map(|(p, q)| (0..3).map(move |k| (p[k] - q[k]).abs()))
+        .fold(0.0, f64::max)
+}
+
+#[test]
+fn tracker_from_memory_equals_folder_capture() {
+    let dir = tempfile::tempdir().unwrap();
+    let seq_dir = dir.path().join("seq");
+    let generated = synth::generate(SynthKind::Wave, &SynthOptions::quarter_resolution(8)).unwrap();
+    synth::write(&generated, &seq_dir).unwrap();
+
+    let out = dir.path().join("out");
+    let captured = Capture::new(&seq_dir)
+        .grid(9, 12)
+        .option("temporal_weight", 0.02)
+        .run(&out)
+        .unwrap();
+    assert!(out.join("report.json").is_file() && out.join("frames/000007.obj").is_file());
+    assert_eq!(captured.statuses(), vec![FrameStatus::Fitted; 8]);
+    let in_memory = Capture::new(&seq_dir)
+        .grid(9, 12)
+        .option("temporal_weight", 0.02)
+        .run_in_memory()
+        .unwrap();
+
+    let settings =
+        Settings::from_pairs([("grid", "9x12".into()), ("temporal-weight", 0.02.into())]).unwrap();
+    let mut live = Tracker::new(Some(generated.intrinsics), settings).unwrap();
+    let mut clouds = Tracker::new(None, settings).unwrap();
+    let cloud_capture = Capture::new(&seq_dir)
+        .settings(settings)
+        .option("layout", "clouds")
+        .run_in_memory()
+        .unwrap();
+    for (k, f) in generated.frames.iter().enumerate() {
+        let r = live.track_depth(&f.depth, Some(&f.mask)).unwrap();
+        let mesh = r.grid.unwrap();
+        let folder = captured.meshes[k].as_ref().unwrap();
+        assert_eq!(max_gap(&mesh, folder), 0.0, "frame {k}");
+        assert_eq!(in_memory.meshes[k].as_ref(), Some(folder));
+        assert_eq!(r.summary.iterations, captured.report.frames[k].iterations);
+
+        let c = clouds.track_points(&f.points, Some(&f.boundary)).unwrap();
+        let cloud_mesh = c.grid.unwrap();
+        let cloud_folder = cloud_capture.meshes[k].as_ref().unwrap();
+        // The PLY file stores coordinates as written by the generator (f64 or f32).
+        assert!(max_gap(&cloud_mesh, cloud_folder) < 1e-6, "cloud frame {k}");
+    }
+    assert_eq!(live.frames(), 8);
+    assert_eq!(live.summary().unwrap().index, 7);
+}
+
+#[test]
+fn tracker_carries_unusable_frames_and_rejects_bad_input() {
+    let generated = synth::generate(SynthKind::Flat, &SynthOptions::quarter_resolution(2)).unwrap();
+    let k = generated.intrinsics;
+    let mut t = Tracker::new(Some(k), Settings::default()).unwrap();
+    let empty = vec![0u16; k.width * k.height];
+    let r = t.track_depth(&empty, None).unwrap();
+    assert_eq!(r.summary.status, FrameStatus::Skipped);
+    assert!(r.summary.reason.unwrap().contains("surface points"));
+    let f = &generated.frames[0];
+    let r = t.track_depth(&f.depth, Some(&f.mask)).unwrap();
+    assert_eq!(r.summary.status, FrameStatus::Fitted);
+    let r = t.track_depth(&empty, None).unwrap();
+    assert_eq!(r.summary.status, FrameStatus::Carried);
+    // Depths in metres give the same surface within the quantisation (0.05 mm at 3 m).
+    let metres: Vec<f32> = f.depth.iter().map(|&d| d as f32 / 1000.0).collect();
+    let r = t.track_depth_metres(&metres, Some(&f.mask)).unwrap();
+    assert_eq!(r.summary.status, FrameStatus::Fitted);
+    match t.track_depth(&empty[1..], None) {
+        Err(e @ DrapeError::Input { frame: 4, .. }) => {
+            assert!(e.to_string().contains("pixels"), "{e}")
+        }
+        other => panic!("{other:?}"),
+    }
+    let mut no_camera = Tracker::new(None, Settings::default()).unwrap();
+    assert!(no_camera.track_depth(&empty, None).is_err());
+    assert!(no_camera
+        .track_points(&[[0.0, 0.0, f64::NAN]], None)
+        .is_err());
+    let bad = Settings::from_pairs([("bending-weight", (-1.0).into())]).unwrap();
+    let e = Tracker::new(Some(k), bad).unwrap_err();
+    assert_eq!(
+        e.to_string(),
+        "invalid option bending-weight: must be a finite number >= 0, got -1"
+    );
+    let e = Capture::new("/nonexistent/seq")
+        .option("stride", "two")
+        .run_in_memory()
+        .unwrap_err();
+    assert!(e.to_string().starts_with("invalid option stride:"), "{e}");
+}
