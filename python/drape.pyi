@@ -113,6 +113,12 @@ def faces(rows: int, cols: int) -> npt.NDArray[np.int64]:
 def read_obj(path: _Path) -> npt.NDArray[np.float64]:
     """Reads a grid mesh OBJ written by drape: (rows, cols, 3) float64."""
 
+def read_depth(path: _Path) -> npt.NDArray[np.uint16]:
+    """Reads a 16-bit depth PNG (a sequence's depth/*.png): (height, width), raw units."""
+
+def read_mask(path: _Path) -> npt.NDArray[np.bool_]:
+    """Reads a mask PNG (a sequence's mask/*.png): (height, width), True = the sheet."""
+
 def synth(kind: str, seq: _Path, frames: int = 30, **options: Any) -> None:
     """Writes a generated sequence ("flat", "bend" or "wave") with exact ground truth, as
     ``drape synth``; options: seed, clean, noise_mm, no_background, width, height, ..."""

@@ -450,6 +450,27 @@ fn read_obj<'py>(py: Python<'py>, path: PathBuf) -> PyResult<Bound<'py, PyArray3
     Ok(mesh_array(py, g.rows, g.cols, Some(&g)))
 }
 
+/// Reads a 16-bit depth PNG (a sequence's `depth/*.png`): (height, width) uint16, raw units.
+#[pyfunction]
+fn read_depth<'py>(py: Python<'py>, path: PathBuf) -> PyResult<Bound<'py, PyArray2<u16>>> {
+    let d = run(py, || drape::io::depth::DepthImage::read(&path))?;
+    let a = Array2::from_shape_vec((d.height, d.width), d.data)
+        .map_err(|e| PyRuntimeError::new_err(e.to_string()))?;
+    Ok(PyArray2::from_owned_array(py, a))
+}
+
+/// Reads a mask PNG (a sequence's `mask/*.png`): (height, width) bool, true = the sheet.
+#[pyfunction]
+fn read_mask<'py>(py: Python<'py>, path: PathBuf) -> PyResult<Bound<'py, PyArray2<bool>>> {
+    let (w, h, flags) = run(py, || {
+        let bytes = std::fs::read(&path).map_err(|e| DrapeError::io(&path, e))?;
+        drape::io::mask::decode_mask_png(&bytes).map_err(|m| DrapeError::format(&path, None, m))
+    })?;
+    let a = Array2::from_shape_vec((h, w), flags.iter().map(|&f| f != 0).collect())
+        .map_err(|e| PyRuntimeError::new_err(e.to_string()))?;
+    Ok(PyArray2::from_owned_array(py, a))
+}
+
 /// Writes a generated sequence with exact ground truth, as `drape synth KIND SEQ`.
 #[pyfunction]
 #[pyo3(signature = (kind, seq, frames=30, **options))]
@@ -501,5 +522,7 @@ fn drape_module(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(synth, m)?)?;
     m.add_function(wrap_pyfunction!(evaluate, m)?)?;
     m.add_function(wrap_pyfunction!(faces, m)?)?;
+    m.add_function(wrap_pyfunction!(read_depth, m)?)?;
+    m.add_function(wrap_pyfunction!(read_mask, m)?)?;
     Ok(())
 }

@@ -1,0 +1,157 @@
+"""The Python package against the command line: same vertices, same errors.
+
+The CLI binary is DRAPE_BIN, else target/release/drape of this repository (built by
+`cargo build --release` or `cargo test --release`, as .ci/run does first).
+"""
+
+import os
+import pathlib
+import subprocess
+
+import numpy as np
+import pytest
+
+import drape
+
+REPO = pathlib.Path(__file__).resolve().parents[2]
+FRAMES = 60
+TOL = 1e-6  # metres
+
+
+def drape_bin():
+    path = pathlib.Path(os.environ.get("DRAPE_BIN", REPO / "target" / "release" / "drape"))
+    if not path.is_file():
+        pytest.fail(f"{path} not found: run `cargo build --release` first (or set DRAPE_BIN)")
+    return str(path)
+
+
+def cli(*args):
+    return subprocess.run([drape_bin(), *map(str, args)], capture_output=True, text=True)
+
+
+@pytest.fixture(scope="session")
+def sequence(tmp_path_factory):
+    """A generated 60-frame sequence and the CLI's capture of it."""
+    root = tmp_path_factory.mktemp("drape")
+    seq, out = root / "seq", root / "cli"
+    drape.synth("wave", seq, frames=FRAMES)
+    run = cli("capture", seq, "-o", out, "--quiet")
+    assert run.returncode == 0, run.stderr
+    status = drape.capture(seq).status  # only to know which frames have a mesh
+    cli_vertices = np.full((FRAMES, 15, 20, 3), np.nan)
+    for k, s in enumerate(status):
+        if s != "skipped":
+            cli_vertices[k] = drape.read_obj(out / "frames" / f"{k:06}.obj")
+    return seq, out, cli_vertices
+
+
+def test_capture_equals_cli(sequence, tmp_path):
+    seq, _, cli_vertices = sequence
+    c = drape.capture(seq)
+    assert c.vertices.shape == (FRAMES, 15, 20, 3) and c.vertices.dtype == np.float64
+    assert c.status == ["fitted"] * FRAMES
+    assert np.nanmax(np.abs(c.vertices - cli_vertices)) < TOL
+    assert c.report["totals"]["fitted"] == FRAMES
+    assert len(c.report["frames"]) == FRAMES
+    # With `out`, the same folder as `drape capture`.
+    out = tmp_path / "py"
+    c2 = drape.capture(seq, out)
+    names = sorted(p.name for p in (out / "frames").iterdir())
+    assert names == [f"{k:06}.obj" for k in range(FRAMES)]
+    assert (out / "report.json").is_file()
+    assert np.array_equal(c2.vertices, c.vertices)
+    for k in (0, FRAMES - 1):
+        assert np.abs(drape.read_obj(out / "frames" / f"{k:06}.obj") - cli_vertices[k]).max() == 0
+    score = drape.evaluate(seq, out)
+    assert score["summary"]["scored_frames"] == FRAMES
+    assert score["summary"]["rms_mean"] < 0.005  # metres; the README reports the figures
+
+
+def test_tracker_on_numpy_frames_equals_cli(sequence):
+    seq, _, cli_vertices = sequence
+    k = drape.Intrinsics.from_json(seq / "intrinsics.json")
+    assert (k.width, k.height) == (640, 480)
+    tracker = drape.Tracker(k)
+    depth_files = sorted((seq / "depth").iterdir())
+    assert len(depth_files) == FRAMES
+    for i, path in enumerate(depth_files):
+        depth = drape.read_depth(path)
+        mask = drape.read_mask(seq / "mask" / path.name)
+        assert depth.dtype == np.uint16 and mask.dtype == np.bool_
+        mesh = tracker.track(depth, mask)
+        assert mesh.shape == (15, 20, 3)
+        assert np.abs(mesh - cli_vertices[i]).max() < TOL, f"frame {i}"
+        assert tracker.summary["status"] == "fitted"
+    assert tracker.frames == FRAMES
+    assert tracker.faces.shape == (2 * 14 * 19, 3)
+
+
+def test_tracker_dtypes_and_points(sequence):
+    seq, _, cli_vertices = sequence
+    k = drape.Intrinsics.from_json(seq / "intrinsics.json")
+    depth = drape.read_depth(seq / "depth" / "000000.png")
+    mask = drape.read_mask(seq / "mask" / "000000.png")
+    by_u8 = drape.Tracker(k).track(depth, mask.astype(np.uint8) * 255)
+    assert np.abs(by_u8 - cli_vertices[0]).max() < TOL
+    # Metres (quantised to 16 bits at 65535 / max depth per metre): the same surface to 0.1 mm.
+    for dtype in (np.float32, np.float64):
+        metres = drape.Tracker(k).track(depth.astype(dtype) / 1000.0, mask)
+        assert np.abs(metres - cli_vertices[0]).max() < 1e-4
+    # A cloud with boundary flags.
+    t = drape.Tracker(grid=(9, 12))
+    xs, ys = np.meshgrid(np.linspace(-0.2, 0.2, 41), np.linspace(-0.15, 0.15, 31))
+    pts = np.stack([xs.ravel(), ys.ravel(), np.full(xs.size, 1.0)], axis=1)
+    border = (np.abs(np.abs(pts[:, 0]) - 0.2) < 1e-9) | (np.abs(np.abs(pts[:, 1]) - 0.15) < 1e-9)
+    mesh = t.track_points(pts, border)
+    assert mesh.shape == (9, 12, 3)
+    assert np.abs(mesh[..., 2] - 1.0).max() < 1e-3
+    assert np.abs(mesh[..., 0]).max() == pytest.approx(0.2, abs=0.01)
+
+
+def test_errors_match_the_cli(sequence, tmp_path):
+    seq, _, _ = sequence
+    # A bad value: ValueError with the CLI's message.
+    run = cli("capture", seq, "-o", tmp_path / "x", "--stride", "0")
+    assert run.returncode != 0
+    with pytest.raises(ValueError) as e:
+        drape.capture(seq, stride=0)
+    assert str(e.value) == "invalid option stride: must be at least 1"
+    assert str(e.value) in run.stderr
+    with pytest.raises(ValueError, match="temporal-weight"):
+        drape.Tracker(temporal_weight=-1.0)
+    with pytest.raises(ValueError, match="unknown option"):
+        drape.capture(seq, temporal_wieght=0.1)
+    with pytest.raises(ValueError, match="stride"):
+        drape.capture(seq, stride="two")
+    # File problems: OSError with the CLI's message.
+    missing = tmp_path / "missing"
+    run = cli("capture", missing, "-o", tmp_path / "y")
+    with pytest.raises(OSError) as e:
+        drape.capture(missing)
+    assert str(e.value) in run.stderr and "does not exist" in str(e.value)
+    with pytest.raises(OSError, match="intrinsics"):
+        drape.Intrinsics.from_json(tmp_path / "intrinsics.json")
+    with pytest.raises(OSError):
+        drape.read_obj(tmp_path / "none.obj")
+    # Frames that do not match the camera.
+    k = drape.Intrinsics.from_json(seq / "intrinsics.json")
+    t = drape.Tracker(k)
+    with pytest.raises(ValueError, match="shape"):
+        t.track(np.zeros((10, 10), np.uint16))
+    with pytest.raises(ValueError, match="uint16"):
+        t.track(np.zeros((480, 640), np.int32))
+    with pytest.raises(ValueError, match="mask"):
+        t.track(np.zeros((480, 640), np.uint16), np.zeros((480, 640), np.float32))
+    with pytest.raises(ValueError, match="intrinsics"):
+        drape.Tracker().track(np.zeros((480, 640), np.uint16))
+    with pytest.raises(ValueError, match=r"\(N, 3\)"):
+        drape.Tracker().track_points(np.zeros((5, 2)))
+    # An empty frame is an outcome, not an error.
+    mesh = t.track(np.zeros((480, 640), np.uint16))
+    assert np.isnan(mesh).all() and t.summary["status"] == "skipped"
+
+
+def test_faces_index_the_vertices():
+    f = drape.faces(3, 4)
+    assert f.shape == (12, 3) and f.dtype == np.int64
+    assert f.min() == 0 and f.max() == 11
