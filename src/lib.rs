@@ -56,6 +56,7 @@ mod live;
 pub mod render;
 pub mod settings;
 pub mod solver;
+pub mod stats;
 pub mod synth;
 
 pub use capture::CaptureReport;

@@ -2,8 +2,9 @@
 //! missing time steps, and `drape interpolate` on a generated capture.
 
 use drape::export::vertex_stretch;
+use drape::export::Index;
 use drape::grid::{vec3, Grid};
-use drape::interpolate::{linear, Index, Isometric, IsometricOptions, SampleKind, Timeline};
+use drape::interpolate::{linear, Isometric, IsometricOptions, SampleKind, Timeline};
 use std::f64::consts::PI;
 use std::path::Path;
 use std::process::Command;

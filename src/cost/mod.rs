@@ -14,7 +14,8 @@ pub mod bending;
 pub mod correspondences;
 pub mod inextensibility;
 pub mod temporal;
-pub mod x84;
+/// The X84 rule lives in [`crate::stats`], below both the cost and the geometry.
+pub use crate::stats as x84;
 
 pub use correspondences::{Correspondences, DataIndex};
 

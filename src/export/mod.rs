@@ -6,10 +6,11 @@
 //! in [`sinks`], so a capture can write it as it goes.
 
 pub mod gltf;
+pub mod interpolated;
 pub mod ply_mesh;
 pub mod registered;
 pub mod sinks;
-pub mod timeline;
+pub use crate::interpolate::timeline;
 
 use crate::error::Result;
 use crate::fit::init::regular_rest_lengths;
@@ -19,6 +20,7 @@ use std::path::{Path, PathBuf};
 use timeline::Timeline;
 
 pub use gltf::GlbOptions;
+pub use interpolated::{write_interpolated, Index, IndexEntry};
 
 /// Local stretch per vertex (length R*C): the mean over the vertex's 8-neighbour edges of
 /// `current length / rest length - 1`, with the rest lengths of a flat regular grid of developed

@@ -1,7 +1,7 @@
 //! Least-squares and robust plane fits (PCA with X84 rejection of point-to-plane distances).
 
-use crate::cost::x84::x84_threshold;
 use crate::grid::vec3;
+use crate::stats::x84_threshold;
 
 /// A plane with an orthonormal frame: `normal` is the smallest principal axis, `axis_u` the
 /// largest, `axis_v = normal x axis_u`. Lengths in the points' units.
@@ -140,7 +140,7 @@ fn least_median_plane(points: &[[f64; 3]]) -> Option<Plane> {
                 .iter()
                 .map(|p| vec3::dot(vec3::sub(*p, a), normal).abs()),
         );
-        let med = crate::cost::x84::median_in_place(&mut d).unwrap_or(f64::INFINITY);
+        let med = crate::stats::median_in_place(&mut d).unwrap_or(f64::INFINITY);
         if best.as_ref().is_none_or(|(m, _)| med < *m) {
             let axis_u = vec3::normalize(vec3::sub(b, a));
             let axis_v = vec3::normalize(vec3::cross(normal, axis_u));

@@ -1,7 +1,8 @@
 //! `drape interpolate OUT --steps N -o DIR [--method linear|isometric]`.
 
 use anyhow::Result;
-use drape::interpolate::{write_interpolated, IsometricOptions, Method, SampleKind, Timeline};
+use drape::export::write_interpolated;
+use drape::interpolate::{IsometricOptions, Method, SampleKind, Timeline};
 use std::path::PathBuf;
 
 /// Options of `drape interpolate`.

@@ -1,4 +1,5 @@
-//! The X84 rejection rule (Hampel): a residual is an outlier when it lies more than 5.2 median
+//! Robust statistics, below the cost and the geometry that both use them: the median and the
+//! X84 rejection rule (Hampel): a residual is an outlier when it lies more than 5.2 median
 //! absolute deviations (MAD) above the median. 5.2 MAD is about 3.5 standard deviations of a
 //! Gaussian.
 //!
