@@ -5,13 +5,22 @@
 //! outer contour, back-projected to metres); a cloud keeps its boundary flags when it has them,
 //! else [`crate::boundary::cloud::cloud_segmentation`] finds them. A frame with fewer than
 //! [`MIN_POINTS`] points or no boundary point is unusable (see [`unusable_reason`]).
+//!
+//! [`Sequence::load`] is defined here, not in `io`: `io` reads and writes formats only, and this
+//! stage, which turns files into frames, owns the boundary detection.
 
 use crate::boundary::cloud::cloud_segmentation;
 use crate::boundary::range::range_frame;
+use crate::error::{DrapeError, Result};
 use crate::frame::Frame;
+use crate::io::depth::read_depth;
 use crate::io::depth::DepthImage;
 use crate::io::intrinsics::Intrinsics;
-use crate::io::sequence::{LoadedFrame, ReadOptions, MIN_POINTS};
+use crate::io::mask::read_mask;
+use crate::io::ply::read_cloud;
+use crate::io::sequence::{
+    FrameSource, LayoutKind, LoadedFrame, ReadOptions, Sequence, MIN_POINTS,
+};
 use std::time::Instant;
 
 /// Splits range image `depth` (raw units, `opts.depth_scale` per metre) into interior and
@@ -101,4 +110,76 @@ pub fn unusable_reason(frame: &Frame, detail: &str) -> Option<String> {
         ));
     }
     None
+}
+
+impl Sequence {
+    /// Reads frame `k` and finds its surface and boundary points.
+    ///
+    /// A file that cannot be read is a [`DrapeError::Io`] or [`DrapeError::Format`] naming the
+    /// file and frame; a frame with fewer than [`MIN_POINTS`] points or no boundary point is
+    /// [`DrapeError::Unusable`].
+    pub fn load(&self, k: usize) -> Result<LoadedFrame> {
+        let src = self.frames.get(k).ok_or_else(|| DrapeError::Sequence {
+            path: self.root.clone(),
+            message: format!("frame {k} out of range ({} frames)", self.frames.len()),
+        })?;
+        let start = Instant::now();
+        let (loaded, detail) = match self.kind {
+            LayoutKind::Range => self.load_range(src, start)?,
+            LayoutKind::Clouds => load_cloud(src, start)?,
+        };
+        if let Some(message) = unusable_reason(&loaded.frame, &detail) {
+            return Err(DrapeError::Unusable {
+                path: src.path.clone(),
+                frame: k,
+                message,
+            });
+        }
+        Ok(loaded)
+    }
+
+    fn load_range(&self, src: &FrameSource, start: Instant) -> Result<(LoadedFrame, String)> {
+        let k = self
+            .intrinsics
+            .as_ref()
+            .ok_or_else(|| DrapeError::Sequence {
+                path: self.root.join("intrinsics.json"),
+                message: "range images need the camera intrinsics".into(),
+            })?;
+        let depth = read_depth(&src.path, k).map_err(|e| with_frame(e, src.index))?;
+        let mask = match &src.mask {
+            Some(p) => Some(
+                read_mask(p, depth.width, depth.height).map_err(|e| with_frame(e, src.index))?,
+            ),
+            None => None,
+        };
+        Ok(range_image_frame(
+            &depth,
+            mask.as_deref(),
+            k,
+            &self.options,
+            start.elapsed().as_secs_f64(),
+        ))
+    }
+}
+
+fn load_cloud(src: &FrameSource, start: Instant) -> Result<(LoadedFrame, String)> {
+    let cloud = read_cloud(&src.path).map_err(|e| with_frame(e, src.index))?;
+    Ok(cloud_frame(
+        &cloud.points,
+        cloud.boundary.as_deref(),
+        start.elapsed().as_secs_f64(),
+    ))
+}
+
+/// Ties a format error to frame `k`.
+fn with_frame(e: DrapeError, k: usize) -> DrapeError {
+    match e {
+        DrapeError::Format { path, message, .. } => DrapeError::Format {
+            path,
+            frame: Some(k),
+            message,
+        },
+        other => other,
+    }
 }

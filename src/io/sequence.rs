@@ -9,20 +9,16 @@
 //!
 //! When both `depth/` and `clouds/` exist, range images are used unless [`ReadOptions::layout`]
 //! asks for clouds. Frames are in natural order of file names (`frame2` before `frame10`);
-//! files whose names start with a dot are skipped. The boundary points E_D come from
-//! [`crate::boundary::range`] and [`crate::boundary::cloud`].
+//! files whose names start with a dot are skipped. Reading a frame and finding its boundary points
+//! E_D is the next stage's work: `Sequence::load` is defined in [`crate::input`].
 
 use crate::error::{DrapeError, Result};
 use crate::frame::Frame;
-use crate::io::depth::read_depth;
 use crate::io::intrinsics::Intrinsics;
-use crate::io::mask::read_mask;
 use crate::io::natural_sort::sort_paths;
-use crate::io::ply::read_cloud;
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
-use std::time::Instant;
 
 /// Fewest points (interior and boundary) a frame needs to be fitted.
 pub const MIN_POINTS: usize = 50;
@@ -261,76 +257,6 @@ impl Sequence {
     /// True when the sequence has no frame (never the case for an opened sequence).
     pub fn is_empty(&self) -> bool {
         self.frames.is_empty()
-    }
-
-    /// Reads frame `k` and finds its surface and boundary points.
-    ///
-    /// A file that cannot be read is a [`DrapeError::Io`] or [`DrapeError::Format`] naming the
-    /// file and frame; a frame with fewer than [`MIN_POINTS`] points or no boundary point is
-    /// [`DrapeError::Unusable`].
-    pub fn load(&self, k: usize) -> Result<LoadedFrame> {
-        let src = self.frames.get(k).ok_or_else(|| DrapeError::Sequence {
-            path: self.root.clone(),
-            message: format!("frame {k} out of range ({} frames)", self.frames.len()),
-        })?;
-        let start = Instant::now();
-        let (loaded, detail) = match self.kind {
-            LayoutKind::Range => self.load_range(src, start)?,
-            LayoutKind::Clouds => load_cloud(src, start)?,
-        };
-        if let Some(message) = crate::input::unusable_reason(&loaded.frame, &detail) {
-            return Err(DrapeError::Unusable {
-                path: src.path.clone(),
-                frame: k,
-                message,
-            });
-        }
-        Ok(loaded)
-    }
-
-    fn load_range(&self, src: &FrameSource, start: Instant) -> Result<(LoadedFrame, String)> {
-        let k = self
-            .intrinsics
-            .as_ref()
-            .ok_or_else(|| DrapeError::Sequence {
-                path: self.root.join("intrinsics.json"),
-                message: "range images need the camera intrinsics".into(),
-            })?;
-        let depth = read_depth(&src.path, k).map_err(|e| with_frame(e, src.index))?;
-        let mask = match &src.mask {
-            Some(p) => Some(
-                read_mask(p, depth.width, depth.height).map_err(|e| with_frame(e, src.index))?,
-            ),
-            None => None,
-        };
-        Ok(crate::input::range_image_frame(
-            &depth,
-            mask.as_deref(),
-            k,
-            &self.options,
-            start.elapsed().as_secs_f64(),
-        ))
-    }
-}
-
-fn load_cloud(src: &FrameSource, start: Instant) -> Result<(LoadedFrame, String)> {
-    let cloud = read_cloud(&src.path).map_err(|e| with_frame(e, src.index))?;
-    Ok(crate::input::cloud_frame(
-        &cloud.points,
-        cloud.boundary.as_deref(),
-        start.elapsed().as_secs_f64(),
-    ))
-}
-
-/// Ties a format error to frame `k`.
-fn with_frame(e: DrapeError, k: usize) -> DrapeError {
-    match e {
-        DrapeError::Format { path, message, .. } => DrapeError::Format {
-            path,
-            frame: Some(k),
-            message,
-        },
-        other => other,
     }
 }
 
