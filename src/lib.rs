@@ -49,7 +49,7 @@ pub mod fit;
 pub mod frame;
 pub mod geometry;
 pub mod grid;
-pub mod input;
+pub(crate) mod input;
 pub mod interpolate;
 pub mod io;
 mod live;

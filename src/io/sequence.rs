@@ -10,7 +10,7 @@
 //! When both `depth/` and `clouds/` exist, range images are used unless [`ReadOptions::layout`]
 //! asks for clouds. Frames are in natural order of file names (`frame2` before `frame10`);
 //! files whose names start with a dot are skipped. Reading a frame and finding its boundary points
-//! E_D is the next stage's work: `Sequence::load` is defined in [`crate::input`].
+//! E_D is the next stage's work: `Sequence::load` is defined in `crate::input`.
 
 use crate::error::{DrapeError, Result};
 use crate::frame::Frame;
