@@ -6,12 +6,14 @@ use crate::error::{DrapeError, Result};
 use crate::fit::problem::StageTimes;
 use crate::fit::{CaptureOptions, FrameResult, FrameStatus, FrameSummary, Tracker};
 use crate::frame::Frame;
-use crate::io::sequence::{LoadedFrame, ReadOptions, Sequence};
+use crate::input::LoadedFrame;
+use crate::io::sequence::{ReadOptions, Sequence};
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 mod identity;
+pub mod output_folder;
 use identity::{frame_fingerprint, SequenceIdentity};
 
 /// Receives every finished frame, in order (writers as sinks).
@@ -44,7 +46,7 @@ impl ObjWriter {
 
     /// The path of frame `index`'s mesh.
     pub fn path(dir: &Path, index: usize) -> PathBuf {
-        dir.join(crate::output_folder::frame_file(index, "obj"))
+        dir.join(crate::capture::output_folder::frame_file(index, "obj"))
     }
 }
 
@@ -242,48 +244,12 @@ pub fn run_with(
         let identity = SequenceIdentity::of(seq);
         for (k, loaded, fingerprint) in rx {
             let name = &seq.frames[k].name;
-            let mut data = None;
-            let mut non_finite = 0;
-            let result = match loaded {
-                Ok(l) => {
-                    non_finite = l.non_finite_points;
-                    let times = StageTimes {
-                        read: l.read_seconds,
-                        boundary: l.boundary_seconds,
-                        ..Default::default()
-                    };
-                    let r = match tracker.track_with_color(
-                        k,
-                        name,
-                        &l.frame,
-                        l.color.as_ref(),
-                        times,
-                    ) {
-                        Ok(r) => r,
-                        Err(e @ (DrapeError::Unusable { .. } | DrapeError::Solver(_))) => {
-                            let mut r = tracker.carry(k, name, e.to_string(), times);
-                            r.summary.points = [l.frame.interior.len(), l.frame.boundary.len()];
-                            r
-                        }
-                        Err(e) => return Err(e),
-                    };
-                    let mut r = r;
-                    r.summary.region = l.region.clone();
-                    data = Some(l.frame);
-                    r
-                }
-                Err(e @ DrapeError::Unusable { .. }) => {
-                    tracker.carry(k, name, e.to_string(), StageTimes::default())
-                }
-                Err(e) if run.strict => return Err(e),
-                Err(e) => tracker.carry(k, name, format!("unreadable: {e}"), StageTimes::default()),
-            };
+            let (result, data) = fit_loaded(&mut tracker, k, name, loaded, run.strict)?;
             let t = Instant::now();
             for sink in sinks.iter_mut() {
                 sink.write_frame(&result, data.as_ref())?;
             }
             let mut summary = result.summary;
-            summary.non_finite_points = non_finite;
             summary.input_fingerprint = fingerprint;
             summary.times.write = t.elapsed().as_secs_f64();
             summary.times.total +=
@@ -329,6 +295,50 @@ pub fn run_with(
     }
 }
 
+/// The step from one read frame to its result, shared by folder captures and
+/// [`crate::Tracker`]: a frame that cannot be fitted (unusable, or the solver gave up) is carried
+/// with the reason, and so is one that could not be read unless `strict`. Returns the result and,
+/// when the frame was read, its data.
+pub(crate) fn fit_loaded(
+    tracker: &mut Tracker,
+    k: usize,
+    name: &str,
+    loaded: Result<LoadedFrame>,
+    strict: bool,
+) -> Result<(FrameResult, Option<Frame>)> {
+    Ok(match loaded {
+        Ok(l) => {
+            let times = StageTimes {
+                read: l.read_seconds,
+                boundary: l.boundary_seconds,
+                ..Default::default()
+            };
+            let tracked = tracker.track_with_color(k, name, &l.frame, l.color.as_ref(), times);
+            let mut r = match tracked {
+                Ok(r) => r,
+                Err(e @ (DrapeError::Unusable { .. } | DrapeError::Solver(_))) => {
+                    let mut r = tracker.carry(k, name, e.to_string(), times);
+                    r.summary.points = [l.frame.interior.len(), l.frame.boundary.len()];
+                    r
+                }
+                Err(e) => return Err(e),
+            };
+            r.summary.region = l.region.clone();
+            r.summary.non_finite_points = l.non_finite_points;
+            (r, Some(l.frame))
+        }
+        Err(e @ DrapeError::Unusable { .. }) => (
+            tracker.carry(k, name, e.to_string(), StageTimes::default()),
+            None,
+        ),
+        Err(e) if strict => return Err(e),
+        Err(e) => (
+            tracker.carry(k, name, format!("unreadable: {e}"), StageTimes::default()),
+            None,
+        ),
+    })
+}
+
 fn open_checkpoint(
     c: Checkpoint<'_>,
     seq: &Sequence,
@@ -336,7 +346,7 @@ fn open_checkpoint(
     tracker: &mut Tracker,
     report: &mut CaptureReport,
 ) -> Result<usize> {
-    let folder = crate::output_folder::OutputFolder::new(c.dir);
+    let folder = crate::capture::output_folder::OutputFolder::new(c.dir);
     let (journal, state_path) = (folder.progress(), folder.state());
     std::fs::create_dir_all(c.dir).map_err(|e| DrapeError::io(c.dir, e))?;
     if !c.resume || !state_path.exists() {
@@ -399,7 +409,7 @@ fn open_checkpoint(
 
 fn save_checkpoint(dir: &Path, state: &SavedState, summary: &FrameSummary) -> Result<()> {
     use std::io::Write;
-    let folder = crate::output_folder::OutputFolder::new(dir);
+    let folder = crate::capture::output_folder::OutputFolder::new(dir);
     let journal = folder.progress();
     let line = serde_json::to_string(summary)
         .map_err(|e| DrapeError::format(&journal, None, e.to_string()))?;

@@ -128,7 +128,7 @@ pub fn evaluate(seq: &Path, out: &Path, opts: &EvalOptions) -> Result<EvalReport
         });
     }
     let (info, truth) = read_truth(seq)?;
-    let folder = crate::output_folder::OutputFolder::new(out);
+    let folder = crate::capture::output_folder::OutputFolder::new(out);
     let fitted = read_statuses(&folder)?;
     if let Some((listed, complete)) = fitted.as_ref().map(|f| (f.1, f.2)) {
         if listed != info.frames {
@@ -168,7 +168,7 @@ pub fn evaluate(seq: &Path, out: &Path, opts: &EvalOptions) -> Result<EvalReport
 /// its `complete` flag; `None` when there is no report.
 type Statuses = (Vec<usize>, usize, Option<bool>);
 
-fn read_statuses(folder: &crate::output_folder::OutputFolder) -> Result<Option<Statuses>> {
+fn read_statuses(folder: &crate::capture::output_folder::OutputFolder) -> Result<Option<Statuses>> {
     Ok(folder.read_outline()?.map(|r| {
         let fitted = r
             .frames

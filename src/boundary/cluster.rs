@@ -52,7 +52,7 @@ pub fn sheet_cluster(points: &[[f64; 3]], jump_ratio: f64) -> Option<(Vec<bool>,
         .filter(|(_, &k)| k)
         .map(|(p, _)| p[2])
         .collect();
-    let distance = crate::cost::x84::median_in_place(&mut z).unwrap_or(f64::NAN);
+    let distance = crate::stats::median_in_place(&mut z).unwrap_or(f64::NAN);
     let min_size = ((MIN_SHARE * points.len() as f64).ceil() as usize).max(1);
     let region = Region {
         size: sizes[chosen],

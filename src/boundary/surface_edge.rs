@@ -111,7 +111,7 @@ pub fn surface_edges(points: &[[f64; 3]]) -> (Vec<bool>, Vec<[f64; 3]>) {
         outward[i] = vec3::add(vec3::scale(e1, cm), vec3::scale(e2, sm));
     }
     keep_long_chains(points, &mut flags);
-    let mean_spacing = crate::cost::x84::median_in_place(&mut area_spacing);
+    let mean_spacing = crate::stats::median_in_place(&mut area_spacing);
     if let (Some(mean), Some(nearest)) = (mean_spacing, median_spacing_3d(points)) {
         let spacing = (mean - nearest).max(0.0);
         for i in (0..n).filter(|&i| flags[i]) {

@@ -42,11 +42,14 @@ use crate::io::color::ColorFrame;
 use crate::io::intrinsics::Intrinsics;
 use serde::{Deserialize, Serialize};
 
+/// The default weight `lambda_c` (the `paper` and `cloth` presets', `fit::material`).
+pub const DEFAULT_WEIGHT: f64 = 1000.0;
+
 /// Settings of the appearance term.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct AppearanceOptions {
     /// lc, the weight of `e_c` (0 turns the term off; default
-    /// [`crate::fit::material::PAPER_COLOR_WEIGHT`], the `paper` preset's).
+    /// [`DEFAULT_WEIGHT`], the `paper` preset's).
     pub weight: f64,
     /// Standard deviation of the Gaussian smoothing of both images, pixels (default 1).
     pub smoothing: f64,
@@ -59,7 +62,7 @@ pub struct AppearanceOptions {
 impl Default for AppearanceOptions {
     fn default() -> Self {
         AppearanceOptions {
-            weight: crate::fit::material::PAPER_COLOR_WEIGHT,
+            weight: DEFAULT_WEIGHT,
             smoothing: 1.0,
             sample_spacing: 4.0,
             min_gradient: 2.0,

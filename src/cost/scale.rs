@@ -137,7 +137,18 @@ mod tests {
         }
         assert!(g.inner_vertices().iter().all(|&v| b[v] == 0.0));
         let edges = g.edges();
-        let rest = crate::fit::init::regular_rest_lengths(&g, [0.19, 0.14]);
+        let (hc, hr): (f64, f64) = (0.19 / 19.0, 0.14 / 14.0);
+        let rest: Vec<f64> = edges
+            .iter()
+            .map(|&(a, b)| {
+                let (dr, dc) = (b / 20 != a / 20, b % 20 != a % 20);
+                match (dr, dc) {
+                    (false, _) => hc,
+                    (true, false) => hr,
+                    (true, true) => hc.hypot(hr),
+                }
+            })
+            .collect();
         for w in d.edge_weights(&edges, &rest) {
             assert!((w - 1.0).abs() < 1e-9, "{w}");
         }

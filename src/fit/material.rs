@@ -18,7 +18,7 @@ pub enum Material {
 }
 
 /// The colour weight of the `paper` preset.
-pub const PAPER_COLOR_WEIGHT: f64 = 1000.0;
+pub const PAPER_COLOR_WEIGHT: f64 = crate::cost::appearance::DEFAULT_WEIGHT;
 /// The colour weight of the `cloth` preset.
 pub const CLOTH_COLOR_WEIGHT: f64 = 1000.0;
 /// The inextensibility weight of the `cloth` preset.

@@ -11,23 +11,15 @@
 //!
 //! When both `depth/` and `clouds/` exist, range images are used unless [`ReadOptions::layout`]
 //! asks for clouds. Frames are in natural order of file names (`frame2` before `frame10`);
-//! files whose names start with a dot are skipped. The boundary points E_D come from
-//! [`crate::boundary::range`] and [`crate::boundary::cloud`].
+//! files whose names start with a dot are skipped. Reading a frame and finding its boundary points
+//! E_D is the next stage's work: `Sequence::load` is defined in `crate::input`.
 
-use crate::boundary::cluster::sheet_cluster;
-use crate::boundary::range::range_frame;
-use crate::boundary::surface_edge::surface_edges;
 use crate::error::{DrapeError, Result};
-use crate::frame::Frame;
-use crate::io::depth::read_depth;
 use crate::io::intrinsics::Intrinsics;
-use crate::io::mask::read_mask;
 use crate::io::natural_sort::sort_paths;
-use crate::io::ply::read_cloud;
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
-use std::time::Instant;
 
 /// Fewest points (interior and boundary) a frame needs to be fitted.
 pub const MIN_POINTS: usize = 50;
@@ -189,27 +181,6 @@ pub struct Sequence {
     pub options: ReadOptions,
 }
 
-/// One frame, read and split into interior and boundary points.
-#[derive(Debug, Clone)]
-pub struct LoadedFrame {
-    /// The points: metres for range images, the file's units for clouds.
-    pub frame: Frame,
-    /// Time spent reading and decoding the files, seconds.
-    pub read_seconds: f64,
-    /// Time spent finding the surface and its boundary, seconds.
-    pub boundary_seconds: f64,
-    /// For range images, pixel `(u, v)` of each boundary point, same order as `frame.boundary`;
-    /// empty for clouds.
-    pub boundary_pixels: Vec<[u32; 2]>,
-    /// Points of a cloud dropped because a coordinate was NaN or infinite.
-    pub non_finite_points: usize,
-    /// The registered colour image with its depth, for range images with `color/`.
-    pub color: Option<crate::io::color::ColorFrame>,
-    /// The region taken as the sheet (see [`crate::boundary::region`]); `None` for clouds whose
-    /// file gives the boundary.
-    pub region: Option<crate::boundary::region::Region>,
-}
-
 impl Sequence {
     /// Opens the sequence folder `root`: detects the layout, lists the frames, reads the
     /// intrinsics and matches masks. Errors name the path: folder missing, no layout found, an
@@ -356,180 +327,6 @@ impl Sequence {
     /// True when the sequence has no frame (never the case for an opened sequence).
     pub fn is_empty(&self) -> bool {
         self.frames.is_empty()
-    }
-
-    /// Reads frame `k` and finds its surface and boundary points.
-    ///
-    /// A file that cannot be read is a [`DrapeError::Io`] or [`DrapeError::Format`] naming the
-    /// file and frame; a frame with fewer than [`MIN_POINTS`] points or no boundary point is
-    /// [`DrapeError::Unusable`].
-    pub fn load(&self, k: usize) -> Result<LoadedFrame> {
-        let src = self.frames.get(k).ok_or_else(|| DrapeError::Sequence {
-            path: self.root.clone(),
-            message: format!("frame {k} out of range ({} frames)", self.frames.len()),
-        })?;
-        let start = Instant::now();
-        let (loaded, detail) = match self.kind {
-            LayoutKind::Range => self.load_range(src, start)?,
-            LayoutKind::Clouds => load_cloud(src, start, &self.options)?,
-        };
-        let unusable = |message: String| DrapeError::Unusable {
-            path: src.path.clone(),
-            frame: k,
-            message,
-        };
-        if loaded.frame.len() < MIN_POINTS {
-            return Err(unusable(format!(
-                "only {} surface points, at least {MIN_POINTS} needed ({detail})",
-                loaded.frame.len()
-            )));
-        }
-        if loaded.frame.boundary.is_empty() {
-            return Err(unusable(format!(
-                "no boundary point: the surface's outer contour is not visible ({detail})"
-            )));
-        }
-        Ok(loaded)
-    }
-
-    fn load_range(&self, src: &FrameSource, start: Instant) -> Result<(LoadedFrame, String)> {
-        let k = self
-            .intrinsics
-            .as_ref()
-            .ok_or_else(|| DrapeError::Sequence {
-                path: self.root.join("intrinsics.json"),
-                message: "range images need the camera intrinsics".into(),
-            })?;
-        let depth = read_depth(&src.path, k).map_err(|e| with_frame(e, src.index))?;
-        let mask = match &src.mask {
-            Some(p) => Some(
-                read_mask(p, depth.width, depth.height).map_err(|e| with_frame(e, src.index))?,
-            ),
-            None => None,
-        };
-        let color = match &src.color {
-            Some(p) => {
-                let image = crate::io::color::read_color(p, depth.width, depth.height)
-                    .map_err(|e| with_frame(e, src.index))?;
-                let scale = self.options.depth_scale;
-                let depth = depth
-                    .data
-                    .iter()
-                    .map(|&d| (d as f64 / scale) as f32)
-                    .collect();
-                Some(crate::io::color::ColorFrame {
-                    image,
-                    depth,
-                    intrinsics: *k,
-                })
-            }
-            None => None,
-        };
-        let read_seconds = start.elapsed().as_secs_f64();
-        let t = Instant::now();
-        let seg = range_frame(&depth, mask.as_deref(), k, &self.options);
-        let boundary_seconds = t.elapsed().as_secs_f64();
-        let detail = format!(
-            "{} candidate pixels, {} surface pixels",
-            seg.candidate_pixels, seg.surface_pixels
-        );
-        let loaded = LoadedFrame {
-            frame: seg.frame,
-            read_seconds,
-            boundary_seconds,
-            boundary_pixels: seg.boundary_pixels,
-            non_finite_points: 0,
-            color,
-            region: seg.region,
-        };
-        Ok((loaded, detail))
-    }
-}
-
-fn load_cloud(
-    src: &FrameSource,
-    start: Instant,
-    opts: &ReadOptions,
-) -> Result<(LoadedFrame, String)> {
-    let cloud = read_cloud(&src.path).map_err(|e| with_frame(e, src.index))?;
-    let read_seconds = start.elapsed().as_secs_f64();
-    let t = Instant::now();
-    let mut frame = Frame::default();
-    let (near, far) = (
-        opts.min_depth.unwrap_or(f64::NEG_INFINITY),
-        opts.max_depth.unwrap_or(f64::INFINITY),
-    );
-    let in_range = |p: &[f64; 3]| p.iter().all(|c| c.is_finite()) && p[2] >= near && p[2] <= far;
-    let mut region = None;
-    let detail = match &cloud.boundary {
-        Some(flags) => {
-            for (p, &b) in cloud.points.iter().zip(flags).filter(|(p, _)| in_range(p)) {
-                if b {
-                    frame.boundary.push(*p)
-                } else {
-                    frame.interior.push(*p)
-                }
-            }
-            format!("{} points, boundary from the file", cloud.points.len())
-        }
-        None => {
-            let points: Vec<[f64; 3]> = cloud.points.iter().copied().filter(in_range).collect();
-            let sheet: Vec<[f64; 3]> = match sheet_cluster(&points, opts.jump_ratio) {
-                Some((keep, r)) => {
-                    region = Some(r);
-                    points
-                        .iter()
-                        .zip(&keep)
-                        .filter(|(_, &k)| k)
-                        .map(|(p, _)| *p)
-                        .collect()
-                }
-                None => points,
-            };
-            let (flags, outline) = surface_edges(&sheet);
-            for ((p, &b), q) in sheet.iter().zip(&flags).zip(&outline) {
-                if b {
-                    frame.boundary.push(*q)
-                } else {
-                    frame.interior.push(*p)
-                }
-            }
-            if let Some(r) = region.as_mut() {
-                r.contour = [frame.boundary.len(), 0, 0];
-            }
-            format!(
-                "{} points read, {} outside the depth range or not on the sheet",
-                cloud.points.len(),
-                cloud.points.len() - frame.len()
-            )
-        }
-    };
-    let boundary_seconds = t.elapsed().as_secs_f64();
-    let loaded = LoadedFrame {
-        frame,
-        read_seconds,
-        boundary_seconds,
-        boundary_pixels: Vec::new(),
-        non_finite_points: cloud.non_finite,
-        color: None,
-        region,
-    };
-    let detail = match cloud.non_finite {
-        0 => detail,
-        n => format!("{detail}, {n} non-finite points dropped"),
-    };
-    Ok((loaded, detail))
-}
-
-/// Ties a format error to frame `k`.
-fn with_frame(e: DrapeError, k: usize) -> DrapeError {
-    match e {
-        DrapeError::Format { path, message, .. } => DrapeError::Format {
-            path,
-            frame: Some(k),
-            message,
-        },
-        other => other,
     }
 }
 

@@ -56,7 +56,7 @@ impl CaptureFolder {
         if !root.is_dir() {
             return Err(seq_err(root, "capture folder does not exist".into()));
         }
-        let folder = crate::output_folder::OutputFolder::new(root);
+        let folder = crate::capture::output_folder::OutputFolder::new(root);
         let report_path = folder.report();
         let raw = folder.read_outline()?.ok_or_else(|| {
             let hint = "not a capture folder written by `drape capture`?";

@@ -107,9 +107,9 @@ pub fn read_truth(dir: &Path) -> Result<(TruthInfo, Vec<Grid>)> {
 }
 
 /// File name of frame `index` with extension `ext`: `000012.png` for 12 and `"png"` (the
-/// naming of [`crate::output_folder::frame_file`]).
+/// naming of [`crate::capture::output_folder::frame_file`]).
 pub fn frame_file(index: usize, ext: &str) -> String {
-    crate::output_folder::frame_file(index, ext)
+    crate::capture::output_folder::frame_file(index, ext)
 }
 
 /// The names directly under a generated sequence's folder that [`write`] creates.

@@ -122,7 +122,7 @@ impl Timeline {
     /// Reads a capture folder: `DIR/report.json` and the fitted frames' `DIR/frames/NNNNNN.obj`
     /// (carried frames count as missing). Errors name the file.
     pub fn from_capture(dir: &Path) -> Result<(Timeline, CaptureReport)> {
-        let folder = crate::output_folder::OutputFolder::new(dir);
+        let folder = crate::capture::output_folder::OutputFolder::new(dir);
         let path = folder.report();
         let report = folder.read_report()?;
         let (rows, cols) = (report.options.rows, report.options.cols);

@@ -1,0 +1,268 @@
+//! From depth images and point clouds to frames: the one conversion that the folder reader
+//! ([`crate::io::sequence::Sequence::load`]) and the live tracker ([`crate::Tracker`]) share.
+//!
+//! A depth image becomes a [`Frame`] by [`crate::boundary::range::range_frame`] (surface and
+//! outer contour, back-projected to metres); a cloud keeps its boundary flags when it has them,
+//! else the sheet's 3D cluster is chosen ([`crate::boundary::cluster`]) and its outline found on
+//! the surface ([`crate::boundary::surface_edge`]). A frame with fewer than
+//! [`MIN_POINTS`] points or no boundary point is unusable (see [`unusable_reason`]).
+//!
+//! [`Sequence::load`] is defined here, not in `io`: `io` reads and writes formats only, and this
+//! stage, which turns files into frames, owns the boundary detection.
+
+use crate::boundary::cluster::sheet_cluster;
+use crate::boundary::range::range_frame;
+use crate::boundary::surface_edge::surface_edges;
+use crate::error::{DrapeError, Result};
+use crate::frame::Frame;
+use crate::io::depth::read_depth;
+use crate::io::depth::DepthImage;
+use crate::io::intrinsics::Intrinsics;
+use crate::io::mask::read_mask;
+use crate::io::ply::read_cloud;
+use crate::io::sequence::{FrameSource, LayoutKind, ReadOptions, Sequence, MIN_POINTS};
+use std::time::Instant;
+
+/// One frame, read and split into interior and boundary points.
+#[derive(Debug, Clone)]
+pub struct LoadedFrame {
+    /// The points: metres for range images, the file's units for clouds.
+    pub frame: Frame,
+    /// Time spent reading and decoding the files, seconds.
+    pub read_seconds: f64,
+    /// Time spent finding the surface and its boundary, seconds.
+    pub boundary_seconds: f64,
+    /// For range images, pixel `(u, v)` of each boundary point, same order as `frame.boundary`;
+    /// empty for clouds.
+    pub boundary_pixels: Vec<[u32; 2]>,
+    /// Points of a cloud dropped because a coordinate was NaN or infinite.
+    pub non_finite_points: usize,
+    /// The registered colour image with its depth, for range images with `color/`.
+    pub color: Option<crate::io::color::ColorFrame>,
+    /// The region taken as the sheet (see [`crate::boundary::region`]); `None` for clouds whose
+    /// file gives the boundary.
+    pub region: Option<crate::boundary::region::Region>,
+}
+
+/// Splits range image `depth` (raw units, `opts.depth_scale` per metre) into interior and
+/// boundary points in metres. `mask`: row-major `width * height`, non-zero = surface of interest.
+/// `read_seconds` is recorded as the frame's read time; `color` is the frame's registered colour
+/// image, if any. Returns the frame and a short account of the pixels found, for the message of
+/// an unusable frame.
+pub fn range_image_frame(
+    depth: &DepthImage,
+    mask: Option<&[u8]>,
+    k: &Intrinsics,
+    opts: &ReadOptions,
+    read_seconds: f64,
+    color: Option<crate::io::color::ColorFrame>,
+) -> (LoadedFrame, String) {
+    let t = Instant::now();
+    let seg = range_frame(depth, mask, k, opts);
+    let boundary_seconds = t.elapsed().as_secs_f64();
+    let detail = format!(
+        "{} candidate pixels, {} surface pixels",
+        seg.candidate_pixels, seg.surface_pixels
+    );
+    let loaded = LoadedFrame {
+        frame: seg.frame,
+        read_seconds,
+        boundary_seconds,
+        boundary_pixels: seg.boundary_pixels,
+        non_finite_points: 0,
+        color,
+        region: seg.region,
+    };
+    (loaded, detail)
+}
+
+/// Splits a cloud into interior and boundary points: points outside `opts`' depth range (or not
+/// finite) are dropped; then by `boundary` (one flag per point) when given, else the sheet's
+/// cluster is chosen ([`sheet_cluster`]) and its outline found on the surface
+/// ([`surface_edges`]). `non_finite` is the count of points the reader already dropped.
+pub fn cloud_frame(
+    points: &[[f64; 3]],
+    boundary: Option<&[bool]>,
+    opts: &ReadOptions,
+    read_seconds: f64,
+    non_finite: usize,
+) -> (LoadedFrame, String) {
+    let t = Instant::now();
+    let mut frame = Frame::default();
+    let (near, far) = (
+        opts.min_depth.unwrap_or(f64::NEG_INFINITY),
+        opts.max_depth.unwrap_or(f64::INFINITY),
+    );
+    let in_range = |p: &[f64; 3]| p.iter().all(|c| c.is_finite()) && p[2] >= near && p[2] <= far;
+    let mut region = None;
+    let detail = match boundary {
+        Some(flags) => {
+            for (p, &b) in points.iter().zip(flags).filter(|(p, _)| in_range(p)) {
+                if b {
+                    frame.boundary.push(*p)
+                } else {
+                    frame.interior.push(*p)
+                }
+            }
+            format!("{} points, boundary from the file", points.len())
+        }
+        None => {
+            let kept: Vec<[f64; 3]> = points.iter().copied().filter(in_range).collect();
+            let sheet: Vec<[f64; 3]> = match sheet_cluster(&kept, opts.jump_ratio) {
+                Some((keep, r)) => {
+                    region = Some(r);
+                    kept.iter()
+                        .zip(&keep)
+                        .filter(|(_, &k)| k)
+                        .map(|(p, _)| *p)
+                        .collect()
+                }
+                None => kept,
+            };
+            let (flags, outline) = surface_edges(&sheet);
+            for ((p, &b), q) in sheet.iter().zip(&flags).zip(&outline) {
+                if b {
+                    frame.boundary.push(*q)
+                } else {
+                    frame.interior.push(*p)
+                }
+            }
+            if let Some(r) = region.as_mut() {
+                r.contour = [frame.boundary.len(), 0, 0];
+            }
+            format!(
+                "{} points read, {} outside the depth range or not on the sheet",
+                points.len(),
+                points.len() - frame.len()
+            )
+        }
+    };
+    let loaded = LoadedFrame {
+        frame,
+        read_seconds,
+        boundary_seconds: t.elapsed().as_secs_f64(),
+        boundary_pixels: Vec::new(),
+        non_finite_points: non_finite,
+        color: None,
+        region,
+    };
+    let detail = match non_finite {
+        0 => detail,
+        n => format!("{detail}, {n} non-finite points dropped"),
+    };
+    (loaded, detail)
+}
+
+/// Why `frame` cannot be fitted (fewer than [`MIN_POINTS`] points, or no boundary point), with
+/// `detail` from the conversion; `None` when it can.
+pub fn unusable_reason(frame: &Frame, detail: &str) -> Option<String> {
+    if frame.len() < MIN_POINTS {
+        return Some(format!(
+            "only {} surface points, at least {MIN_POINTS} needed ({detail})",
+            frame.len()
+        ));
+    }
+    if frame.boundary.is_empty() {
+        return Some(format!(
+            "no boundary point: the surface's outer contour is not visible ({detail})"
+        ));
+    }
+    None
+}
+
+impl Sequence {
+    /// Reads frame `k` and finds its surface and boundary points.
+    ///
+    /// A file that cannot be read is a [`DrapeError::Io`] or [`DrapeError::Format`] naming the
+    /// file and frame; a frame with fewer than [`MIN_POINTS`] points or no boundary point is
+    /// [`DrapeError::Unusable`].
+    pub fn load(&self, k: usize) -> Result<LoadedFrame> {
+        let src = self.frames.get(k).ok_or_else(|| DrapeError::Sequence {
+            path: self.root.clone(),
+            message: format!("frame {k} out of range ({} frames)", self.frames.len()),
+        })?;
+        let start = Instant::now();
+        let (loaded, detail) = match self.kind {
+            LayoutKind::Range => self.load_range(src, start)?,
+            LayoutKind::Clouds => load_cloud(src, start, &self.options)?,
+        };
+        if let Some(message) = unusable_reason(&loaded.frame, &detail) {
+            return Err(DrapeError::Unusable {
+                path: src.path.clone(),
+                frame: k,
+                message,
+            });
+        }
+        Ok(loaded)
+    }
+
+    fn load_range(&self, src: &FrameSource, start: Instant) -> Result<(LoadedFrame, String)> {
+        let k = self
+            .intrinsics
+            .as_ref()
+            .ok_or_else(|| DrapeError::Sequence {
+                path: self.root.join("intrinsics.json"),
+                message: "range images need the camera intrinsics".into(),
+            })?;
+        let depth = read_depth(&src.path, k).map_err(|e| with_frame(e, src.index))?;
+        let mask = match &src.mask {
+            Some(p) => Some(
+                read_mask(p, depth.width, depth.height).map_err(|e| with_frame(e, src.index))?,
+            ),
+            None => None,
+        };
+        let color = match &src.color {
+            Some(p) => {
+                let image = crate::io::color::read_color(p, depth.width, depth.height)
+                    .map_err(|e| with_frame(e, src.index))?;
+                let scale = self.options.depth_scale;
+                let depth = depth
+                    .data
+                    .iter()
+                    .map(|&d| (d as f64 / scale) as f32)
+                    .collect();
+                Some(crate::io::color::ColorFrame {
+                    image,
+                    depth,
+                    intrinsics: *k,
+                })
+            }
+            None => None,
+        };
+        Ok(range_image_frame(
+            &depth,
+            mask.as_deref(),
+            k,
+            &self.options,
+            start.elapsed().as_secs_f64(),
+            color,
+        ))
+    }
+}
+
+fn load_cloud(
+    src: &FrameSource,
+    start: Instant,
+    opts: &ReadOptions,
+) -> Result<(LoadedFrame, String)> {
+    let cloud = read_cloud(&src.path).map_err(|e| with_frame(e, src.index))?;
+    Ok(cloud_frame(
+        &cloud.points,
+        cloud.boundary.as_deref(),
+        opts,
+        start.elapsed().as_secs_f64(),
+        cloud.non_finite,
+    ))
+}
+
+/// Ties a format error to frame `k`.
+fn with_frame(e: DrapeError, k: usize) -> DrapeError {
+    match e {
+        DrapeError::Format { path, message, .. } => DrapeError::Format {
+            path,
+            frame: Some(k),
+            message,
+        },
+        other => other,
+    }
+}
