@@ -101,38 +101,21 @@ pub fn cloud_segmentation(points: &[[f64; 3]]) -> CloudSegmentation {
 /// Median distance from a sample of the points to their nearest other point; `None` when no
 /// sampled point has a neighbour at a positive distance.
 pub fn median_spacing(uv: &[[f64; 2]]) -> Option<f64> {
-    if uv.len() < 2 {
-        return None;
-    }
-    let tree: ImmutableKdTree<f64, 2> = ImmutableKdTree::new_from_slice(uv).ok()?;
-    let step = uv.len().div_ceil(SPACING_SAMPLES);
-    let four = NonZeroUsize::new(4)?;
-    let mut d: Vec<f64> = uv
-        .iter()
-        .step_by(step)
-        .filter_map(|q| {
-            let near = tree
-                .query(q)
-                .nearest_n::<SquaredEuclidean<f64>>(four)
-                .execute();
-            near.iter().map(|r| r.distance).find(|&d| d > 0.0)
-        })
-        .collect();
-    if d.is_empty() {
-        return None;
-    }
-    let mid = d.len() / 2;
-    let median = *d.select_nth_unstable_by(mid, f64::total_cmp).1;
-    Some(median.sqrt()).filter(|s| s.is_finite() && *s > 0.0)
+    median_spacing_in(uv)
 }
 
 /// Median distance from a sample of up to 2000 of `points` (shape (n, 3)) to their nearest
 /// other point; `None` when no sampled point has a neighbour at a positive distance.
 pub fn median_spacing_3d(points: &[[f64; 3]]) -> Option<f64> {
+    median_spacing_in(points)
+}
+
+/// [`median_spacing`] in `D` dimensions.
+fn median_spacing_in<const D: usize>(points: &[[f64; D]]) -> Option<f64> {
     if points.len() < 2 {
         return None;
     }
-    let tree: ImmutableKdTree<f64, 3> = ImmutableKdTree::new_from_slice(points).ok()?;
+    let tree: ImmutableKdTree<f64, D> = ImmutableKdTree::new_from_slice(points).ok()?;
     let step = points.len().div_ceil(SPACING_SAMPLES);
     let four = NonZeroUsize::new(4)?;
     let mut d: Vec<f64> = points

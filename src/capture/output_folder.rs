@@ -156,14 +156,7 @@ impl OutputFolder {
                 })
             }
             Reuse::Replace => {
-                for p in &found {
-                    let r = if p.is_dir() {
-                        std::fs::remove_dir_all(p)
-                    } else {
-                        std::fs::remove_file(p)
-                    };
-                    r.map_err(|e| DrapeError::io(p, e))?;
-                }
+                crate::io::atomic::remove_paths(&found)?;
                 self.remove_temporaries()?;
             }
             _ => {}

@@ -30,3 +30,17 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
         DrapeError::io(path, e)
     })
 }
+
+/// Removes every file and folder (with its contents) of `paths`; the first failure is an error
+/// naming its path.
+pub fn remove_paths(paths: &[std::path::PathBuf]) -> Result<()> {
+    for p in paths {
+        let r = if p.is_dir() {
+            std::fs::remove_dir_all(p)
+        } else {
+            std::fs::remove_file(p)
+        };
+        r.map_err(|e| DrapeError::io(p, e))?;
+    }
+    Ok(())
+}

@@ -148,15 +148,7 @@ pub fn prepare_folder(dir: &Path, replace: bool) -> Result<()> {
             ),
         });
     }
-    for p in &found {
-        let r = if p.is_dir() {
-            std::fs::remove_dir_all(p)
-        } else {
-            std::fs::remove_file(p)
-        };
-        r.map_err(|e| DrapeError::io(p, e))?;
-    }
-    Ok(())
+    crate::io::atomic::remove_paths(&found)
 }
 
 /// Writes `seq` under `dir` (created if missing) in the layout of the module documentation.
