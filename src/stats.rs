@@ -5,7 +5,7 @@
 //!
 //! drape applies the rule one-sided, to residual *magnitudes* (distances): a distance far below
 //! the median is a good correspondence, never an outlier. A floor on the threshold (a length in
-//! data units set by the caller: the capture uses the reference spacing of [`super::scale`],
+//! data units set by the caller: the capture uses the reference spacing of [`crate::cost::scale`],
 //! which depends on the sheet and not on the grid) keeps exact data from rejecting vertices for
 //! differences at rounding level, where the MAD is zero.
 

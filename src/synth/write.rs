@@ -112,7 +112,7 @@ pub fn frame_file(index: usize, ext: &str) -> String {
     crate::capture::output_folder::frame_file(index, ext)
 }
 
-/// The names directly under a generated sequence's folder that [`write`] creates.
+/// The names directly under a generated sequence's folder that [`write()`] creates.
 pub const SEQUENCE_ENTRIES: [&str; 6] = [
     "intrinsics.json",
     "depth",
@@ -122,7 +122,7 @@ pub const SEQUENCE_ENTRIES: [&str; 6] = [
     "truth.json",
 ];
 
-/// Makes `dir` ready for [`write`] so that two sequences never mix: a folder that holds any
+/// Makes `dir` ready for [`write()`] so that two sequences never mix: a folder that holds any
 /// file or folder of a sequence is refused, naming `--force` (and left untouched), unless
 /// `replace` is set, in which case those entries are deleted first (other files are left alone).
 pub fn prepare_folder(dir: &Path, replace: bool) -> Result<()> {
