@@ -96,7 +96,8 @@ class Tracker:
         boundary: Optional[Union[npt.NDArray[np.bool_], Sequence[bool]]] = None,
     ) -> npt.NDArray[np.float64]:
         """Fits the next frame from an (N, 3) cloud; ``boundary``: N flags of the outer contour
-        (found from the points when not given)."""
+        (found from the points when not given). Points with a NaN or infinite coordinate are
+        dropped and counted in the summary's ``non_finite_points``."""
     @property
     def summary(self) -> Optional[dict[str, Any]]:
         """The last frame's summary, as an entry of ``report["frames"]``."""

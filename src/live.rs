@@ -127,7 +127,8 @@ impl Tracker {
 
     /// Fits the next frame from a point cloud, shape (N, 3), in the units the settings assume
     /// (metres by default). `boundary`, one flag per point, marks the outer contour; without
-    /// it, the contour is found (and outliers dropped) as for a PLY cloud without flags.
+    /// it, the contour is found (and outliers dropped) as for a PLY cloud without flags. Points
+    /// with a NaN or infinite coordinate are dropped and counted (`non_finite_points`).
     pub fn track_points(
         &mut self,
         points: &[[f64; 3]],
@@ -143,12 +144,20 @@ impl Tracker {
                 )));
             }
         }
-        if let Some(i) = points.iter().position(|p| p.iter().any(|c| !c.is_finite())) {
-            return Err(self.input(format!("point {i} is not finite: {:?}", points[i])));
-        }
+        // Points with a NaN or infinite coordinate (a camera's invalid pixels) are dropped and
+        // counted, as the PLY reader does.
+        let non_finite = points
+            .iter()
+            .filter(|p| p.iter().any(|c| !c.is_finite()))
+            .count();
         let read = self.settings.read;
-        let (loaded, detail) =
-            cloud_frame(points, boundary, &read, start.elapsed().as_secs_f64(), 0);
+        let (loaded, detail) = cloud_frame(
+            points,
+            boundary,
+            &read,
+            start.elapsed().as_secs_f64(),
+            non_finite,
+        );
         self.fit_next(loaded, &detail)
     }
 

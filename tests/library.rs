@@ -37,6 +37,7 @@ fn tracker_from_memory_equals_folder_capture() {
         Settings::from_pairs([("grid", "9x12".into()), ("temporal-weight", 0.02.into())]).unwrap();
     let mut live = Tracker::new(Some(generated.intrinsics), settings).unwrap();
     let mut clouds = Tracker::new(None, settings).unwrap();
+    let mut with_nan = Tracker::new(None, settings).unwrap();
     let cloud_capture = Capture::new(&seq_dir)
         .settings(settings)
         .option("layout", "clouds")
@@ -55,6 +56,24 @@ fn tracker_from_memory_equals_folder_capture() {
         let cloud_folder = cloud_capture.meshes[k].as_ref().unwrap();
         // The PLY file stores coordinates as written by the generator (f64 or f32).
         assert!(max_gap(&cloud_mesh, cloud_folder) < 1e-6, "cloud frame {k}");
+        // The same cloud with invalid points, as a camera writes them: dropped and counted.
+        let mut points = f.points.clone();
+        let mut flags = f.boundary.clone();
+        for p in [
+            [f64::NAN; 3],
+            [0.0, f64::INFINITY, 1.0],
+            [f64::NAN, 0.0, 1.0],
+        ] {
+            points.insert(k % points.len(), p);
+            flags.insert(k % flags.len(), false);
+        }
+        let n = with_nan.track_points(&points, Some(&flags)).unwrap();
+        assert_eq!(n.summary.non_finite_points, 3);
+        assert_eq!(
+            max_gap(n.grid.as_ref().unwrap(), &cloud_mesh),
+            0.0,
+            "frame {k}"
+        );
     }
     assert_eq!(live.frames(), 8);
     assert_eq!(live.summary().unwrap().index, 7);
@@ -86,9 +105,11 @@ fn tracker_carries_unusable_frames_and_rejects_bad_input() {
     }
     let mut no_camera = Tracker::new(None, Settings::default()).unwrap();
     assert!(no_camera.track_depth(&empty, None).is_err());
-    assert!(no_camera
+    // Non-finite points are dropped (a frame of only such points has nothing left to fit).
+    let r = no_camera
         .track_points(&[[0.0, 0.0, f64::NAN]], None)
-        .is_err());
+        .unwrap();
+    assert_eq!(r.summary.status, FrameStatus::Skipped);
     let bad = Settings::from_pairs([("bending-weight", (-1.0).into())]).unwrap();
     let e = Tracker::new(Some(k), bad).unwrap_err();
     assert_eq!(

@@ -391,6 +391,7 @@ impl Tracker {
     }
 
     /// Fits the next frame from an (N, 3) point cloud; `boundary`: N flags of the outer contour.
+    /// Points with a NaN or infinite coordinate are dropped and counted.
     #[pyo3(signature = (points, boundary=None))]
     fn track_points<'py>(
         &mut self,
