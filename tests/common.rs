@@ -6,7 +6,7 @@ use drape::capture::{self, CaptureReport, ObjWriter};
 use drape::eval::{self, EvalOptions, EvalReport};
 use drape::fit::CaptureOptions;
 use drape::io::sequence::{ReadOptions, Sequence};
-use drape::synth::{self, SynthKind, SynthOptions};
+use drape::synth::{self, SynthKind, SynthOptions, SynthSequence};
 use std::path::Path;
 
 /// Writes a generated sequence of `frames` frames into `dir`.
@@ -80,4 +80,32 @@ pub fn synth_cli(dir: &Path, frames: usize) {
         &frames.to_string(),
     ]);
     assert!(o.status.success(), "{}", text(&o));
+}
+
+/// Writes to `dir` a 30-frame sequence cut from `full` (at least 45 frames): frames 0-9 as
+/// generated, 10-19 empty (no depth at all), 20-24 as generated, then a jump: 25-29 are
+/// generated frames 40-44.
+pub fn gap_and_jump(full: SynthSequence, dir: &Path) {
+    let source: Vec<usize> = (0..25).chain(40..45).collect();
+    let mut frames = Vec::new();
+    for (k, &s) in source.iter().enumerate() {
+        let mut f = full.frames[s].clone();
+        f.index = k;
+        if (10..20).contains(&k) {
+            f.depth.iter_mut().for_each(|d| *d = 0);
+            f.points.clear();
+            f.boundary.clear();
+        }
+        frames.push(f);
+    }
+    let opts = SynthOptions {
+        frames: 30,
+        ..full.options.clone()
+    };
+    let seq = SynthSequence {
+        frames,
+        options: opts,
+        ..full
+    };
+    synth::write(&seq, dir).unwrap();
 }

@@ -7,8 +7,7 @@ mod common;
 use common::*;
 use drape::fit::{CaptureOptions, FrameStatus};
 use drape::io::sequence::{Layout, ReadOptions};
-use drape::synth::{self, scene::Scene, SynthKind, SynthOptions, SynthSequence};
-use std::path::Path;
+use drape::synth::{self, scene::Scene, SynthKind, SynthOptions};
 
 /// Generates `frames` frames of `kind` with `scene`, captures with `read`, returns the scores.
 fn case(kind: SynthKind, frames: usize, scene: Scene, read: ReadOptions) -> (f64, f64, f64, f64) {
@@ -136,32 +135,6 @@ fn depth_range_and_roi_are_checked() {
         "100,60,540,420",
     ]);
     assert!(r.status.success(), "{}", text(&r));
-}
-
-/// Frames 0-9 as generated, 10-19 empty, 20-24 as generated, then 25-29 = generated 40-44.
-fn gap_and_jump(full: SynthSequence, dir: &Path) {
-    let source: Vec<usize> = (0..25).chain(40..45).collect();
-    let mut frames = Vec::new();
-    for (k, &s) in source.iter().enumerate() {
-        let mut f = full.frames[s].clone();
-        f.index = k;
-        if (10..20).contains(&k) {
-            f.depth.iter_mut().for_each(|d| *d = 0);
-            f.points.clear();
-            f.boundary.clear();
-        }
-        frames.push(f);
-    }
-    let opts = SynthOptions {
-        frames: 30,
-        ..full.options.clone()
-    };
-    let seq = SynthSequence {
-        frames,
-        options: opts,
-        ..full
-    };
-    synth::write(&seq, dir).unwrap();
 }
 
 #[test]

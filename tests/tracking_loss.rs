@@ -8,7 +8,7 @@ mod common;
 use common::*;
 use drape::fit::{CaptureOptions, FrameStatus};
 use drape::io::sequence::ReadOptions;
-use drape::synth::{self, SynthKind, SynthOptions, SynthSequence};
+use drape::synth::{self, SynthKind, SynthOptions};
 
 #[test]
 fn empty_frames_and_a_jump_reinitialise_tracking() {
@@ -17,28 +17,10 @@ fn empty_frames_and_a_jump_reinitialise_tracking() {
         ..SynthOptions::default()
     };
     let full = synth::generate(SynthKind::Flat, &opts).unwrap();
-    // Frames 0-9 as generated, 10-19 empty (no depth at all), 20-24 as generated, then a jump:
-    // 25-29 are generated frames 40-44, about 15 frames (30 cm, 40 degrees) of motion away.
-    let source: Vec<usize> = (0..25).chain(40..45).collect();
-    let mut frames = Vec::new();
-    for (k, &s) in source.iter().enumerate() {
-        let mut f = full.frames[s].clone();
-        f.index = k;
-        if (10..20).contains(&k) {
-            f.depth.iter_mut().for_each(|d| *d = 0);
-            f.points.clear();
-            f.boundary.clear();
-        }
-        frames.push(f);
-    }
-    let seq = SynthSequence {
-        frames,
-        options: SynthOptions { frames: 30, ..opts },
-        ..full
-    };
+    // 10 empty frames, then a jump of about 15 frames (30 cm, 40 degrees) of motion.
     let dir = tempfile::tempdir().unwrap();
     let (seq_dir, out) = (dir.path().join("seq"), dir.path().join("out"));
-    synth::write(&seq, &seq_dir).unwrap();
+    gap_and_jump(full, &seq_dir);
 
     let report = capture_into(
         &seq_dir,
