@@ -1,6 +1,6 @@
 //! One frame of data as the fitter sees it: surface points split into boundary (E_D) and the rest.
 
-use crate::geometry::projective::Camera;
+use crate::io::intrinsics::Intrinsics;
 
 /// The data of one frame, in the input's units (metres for range images).
 ///
@@ -13,7 +13,7 @@ pub struct Frame {
     pub boundary: Vec<[f64; 3]>,
     /// For a range image, the camera every point was back-projected with (pixel windows then
     /// answer closest-point queries, see `geometry::projective`); `None` for point clouds.
-    pub camera: Option<Camera>,
+    pub camera: Option<Intrinsics>,
 }
 
 impl Frame {

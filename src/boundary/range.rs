@@ -63,14 +63,7 @@ pub fn range_frame(
     let (w, h) = (depth.width, depth.height);
     let pw = w + 2;
     let mut out = RangeSegmentation::default();
-    out.frame.camera = Some(crate::geometry::projective::Camera {
-        width: k.width,
-        height: k.height,
-        fx: k.fx,
-        fy: k.fy,
-        cx: k.cx,
-        cy: k.cy,
-    });
+    out.frame.camera = Some(*k);
     if w == 0 || h == 0 {
         return out;
     }

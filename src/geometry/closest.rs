@@ -3,7 +3,8 @@
 //! ([`super::projective`]), which answers most queries exactly in O(1). A brute-force twin is
 //! there for tests.
 
-use super::projective::{Camera, ProjectiveMap, WindowResult};
+use super::projective::{ProjectiveMap, WindowResult};
+use crate::io::intrinsics::Intrinsics;
 use kiddo::{ImmutableKdTree, SquaredEuclidean};
 
 /// A point set with an exact nearest-neighbour index. Built once per frame.
@@ -27,7 +28,7 @@ impl PointIndex {
 
     /// As [`PointIndex::new`]; with the `camera` the points were back-projected from, queries
     /// try a pixel window first (exact either way).
-    pub fn with_camera(points: Vec<[f64; 3]>, camera: Option<Camera>) -> PointIndex {
+    pub fn with_camera(points: Vec<[f64; 3]>, camera: Option<Intrinsics>) -> PointIndex {
         let tree = if points.is_empty() {
             None
         } else {

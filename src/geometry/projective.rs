@@ -15,23 +15,7 @@
 //! no two points share a pixel, which holds for points back-projected from one range image;
 //! otherwise the set is queried with the k-d tree alone.
 
-/// A pinhole camera: image size, focal lengths and principal point in pixels (pixel centres at
-/// integer coordinates; x right, y down, z forward).
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Camera {
-    /// Image width in pixels.
-    pub width: usize,
-    /// Image height in pixels.
-    pub height: usize,
-    /// Focal length along x, pixels.
-    pub fx: f64,
-    /// Focal length along y, pixels.
-    pub fy: f64,
-    /// Principal point x, pixels.
-    pub cx: f64,
-    /// Principal point y, pixels.
-    pub cy: f64,
-}
+use crate::io::intrinsics::Intrinsics;
 
 /// Window half-widths tried in turn, in pixels.
 pub const WINDOWS: [usize; 2] = [3, 8];
@@ -39,7 +23,7 @@ pub const WINDOWS: [usize; 2] = [3, 8];
 /// The pixel of each point of a set, for windowed closest-point queries.
 #[derive(Debug, Clone)]
 pub struct ProjectiveMap {
-    camera: Camera,
+    camera: Intrinsics,
     /// Per pixel, row-major: index of the point seen there plus one, 0 when none.
     pixel: Vec<u32>,
     /// `1 / (max(fx, fy) R)`: the bound per pixel of window margin and unit depth.
@@ -58,7 +42,7 @@ pub enum WindowResult {
 impl ProjectiveMap {
     /// Maps `points` onto `camera`'s pixels, or `None` when they are not one range image's
     /// back-projected pixels (module docs).
-    pub fn new(camera: Camera, points: &[[f64; 3]]) -> Option<ProjectiveMap> {
+    pub fn new(camera: Intrinsics, points: &[[f64; 3]]) -> Option<ProjectiveMap> {
         let (w, h) = (camera.width, camera.height);
         if w == 0
             || h == 0
@@ -167,8 +151,8 @@ mod tests {
     use super::*;
     use crate::geometry::closest::{nearest_brute_force, PointIndex};
 
-    fn camera() -> Camera {
-        Camera {
+    fn camera() -> Intrinsics {
+        Intrinsics {
             width: 160,
             height: 120,
             fx: 131.0,
