@@ -14,7 +14,7 @@ use super::prealign::prealign;
 use crate::cost::{Correspondences, DataIndex};
 use crate::frame::Frame;
 use crate::geometry::closest::PointIndex;
-use crate::geometry::plane::symmetric_eigen3;
+use crate::geometry::plane::principal_axes;
 use crate::grid::vec3;
 
 /// Distances in the score are capped at this many grid spacings.
@@ -27,25 +27,7 @@ const SAMPLE: usize = 4000;
 
 /// Centroid and principal axes (ascending variance: the first is the normal) of `points`.
 fn frame_of(points: &[[f64; 3]]) -> Option<([f64; 3], [[f64; 3]; 3])> {
-    if points.len() < 3 {
-        return None;
-    }
-    let n = points.len() as f64;
-    let c = vec3::scale(
-        points.iter().fold([0.0; 3], |s, p| vec3::add(s, *p)),
-        1.0 / n,
-    );
-    let mut m = [[0.0; 3]; 3];
-    for p in points {
-        let d = vec3::sub(*p, c);
-        for i in 0..3 {
-            for j in 0..3 {
-                m[i][j] += d[i] * d[j];
-            }
-        }
-    }
-    let (_, v) = symmetric_eigen3(m);
-    Some((c, v))
+    principal_axes(points).map(|(c, _, axes)| (c, axes))
 }
 
 /// Places `shape` (the last good mesh, shape (R*C, 3)) on `frame`'s data (module docs).

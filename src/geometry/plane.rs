@@ -41,9 +41,11 @@ impl Plane {
     }
 }
 
-/// Least-squares plane through `points` (PCA). `None` for fewer than 3 points or when the
-/// points are collinear or not finite.
-pub fn fit_plane<'a>(points: impl IntoIterator<Item = &'a [f64; 3]> + Clone) -> Option<Plane> {
+/// Centroid, covariance eigenvalues (ascending) and their unit eigenvectors of `points`: the
+/// principal axes, the first the direction of least variance. `None` for fewer than 3 points.
+pub fn principal_axes<'a>(
+    points: impl IntoIterator<Item = &'a [f64; 3]> + Clone,
+) -> Option<([f64; 3], [f64; 3], [[f64; 3]; 3])> {
     let mut n = 0usize;
     let mut c = [0.0; 3];
     for p in points.clone() {
@@ -64,6 +66,13 @@ pub fn fit_plane<'a>(points: impl IntoIterator<Item = &'a [f64; 3]> + Clone) -> 
         }
     }
     let (vals, vecs) = symmetric_eigen3(m);
+    Some((c, vals, vecs))
+}
+
+/// Least-squares plane through `points` (PCA). `None` for fewer than 3 points or when the
+/// points are collinear or not finite.
+pub fn fit_plane<'a>(points: impl IntoIterator<Item = &'a [f64; 3]> + Clone) -> Option<Plane> {
+    let (c, vals, vecs) = principal_axes(points)?;
     if !vals.iter().all(|v| v.is_finite()) || vals[1] <= 1e-12 * vals[2].max(f64::MIN_POSITIVE) {
         return None;
     }
