@@ -1,6 +1,7 @@
 //! One frame of data as the fitter sees it: surface points split into boundary (E_D) and the rest.
 
 use crate::io::intrinsics::Intrinsics;
+use std::sync::Arc;
 
 /// The data of one frame, in the input's units (metres for range images).
 ///
@@ -14,6 +15,60 @@ pub struct Frame {
     /// For a range image, the camera every point was back-projected with (pixel windows then
     /// answer closest-point queries, see `geometry::projective`); `None` for point clouds.
     pub camera: Option<Intrinsics>,
+    /// For a range image, every valid depth of the image (the sheet, hands, other objects),
+    /// so that the fit can tell which vertices something nearer hides
+    /// (see [`crate::cost::visibility`]); `None` for point clouds.
+    pub observed: Option<Arc<ObservedDepth>>,
+}
+
+/// A range image's depths in metres, mask not applied, and where the sheet's points are.
+#[derive(Debug, Clone, Default)]
+pub struct ObservedDepth {
+    /// Image width in pixels.
+    pub width: usize,
+    /// Image height in pixels.
+    pub height: usize,
+    /// Depth per pixel, metres, row-major; 0 where the sensor measured nothing.
+    pub depth: Vec<f32>,
+    /// Per pixel, the depth of the sheet point (interior or boundary) taken there, metres; 0
+    /// where there is none.
+    pub sheet_depth: Vec<f32>,
+    /// Half-width in pixels of the window in which a pixel looks for the sheet's points (the
+    /// interior is kept every few pixels; the contour's band may hold pixels that are neither).
+    pub reach: usize,
+}
+
+impl ObservedDepth {
+    /// The observed depths of `raw` (`scale` raw units per metre) and the depths of `points`
+    /// (back-projected with `camera`) at their pixels.
+    pub fn new(
+        raw: &[u16],
+        width: usize,
+        height: usize,
+        scale: f64,
+        camera: &Intrinsics,
+        reach: usize,
+        points: impl Iterator<Item = [f64; 3]>,
+    ) -> ObservedDepth {
+        let inv = (1.0 / scale) as f32;
+        let depth = raw.iter().map(|&d| d as f32 * inv).collect();
+        let mut sheet_depth = vec![0f32; width * height];
+        for p in points.filter(|p| p[2] > 0.0) {
+            let u = (camera.fx * p[0] / p[2] + camera.cx).round();
+            let v = (camera.fy * p[1] / p[2] + camera.cy).round();
+            if !(u >= 0.0 && v >= 0.0 && (u as usize) < width && (v as usize) < height) {
+                continue;
+            }
+            sheet_depth[v as usize * width + u as usize] = p[2] as f32;
+        }
+        ObservedDepth {
+            width,
+            height,
+            depth,
+            sheet_depth,
+            reach,
+        }
+    }
 }
 
 impl Frame {
@@ -39,6 +94,15 @@ impl Frame {
             interior: self.interior.iter().map(f).collect(),
             boundary: self.boundary.iter().map(f).collect(),
             camera: self.camera,
+            observed: self.observed.as_ref().map(|o| {
+                Arc::new(ObservedDepth {
+                    width: o.width,
+                    height: o.height,
+                    depth: o.depth.iter().map(|&d| d * s as f32).collect(),
+                    sheet_depth: o.sheet_depth.iter().map(|&d| d * s as f32).collect(),
+                    reach: o.reach,
+                })
+            }),
         }
     }
 }

@@ -14,13 +14,14 @@ use crate::boundary::cluster::sheet_cluster;
 use crate::boundary::range::range_frame;
 use crate::boundary::surface_edge::surface_edges;
 use crate::error::{DrapeError, Result};
-use crate::frame::Frame;
+use crate::frame::{Frame, ObservedDepth};
 use crate::io::depth::read_depth;
 use crate::io::depth::DepthImage;
 use crate::io::intrinsics::Intrinsics;
 use crate::io::mask::read_mask;
 use crate::io::ply::read_cloud;
 use crate::io::sequence::{FrameSource, LayoutKind, ReadOptions, Sequence, MIN_POINTS};
+use std::sync::Arc;
 use std::time::Instant;
 
 /// One frame, read and split into interior and boundary points.
@@ -58,7 +59,17 @@ pub fn range_image_frame(
     color: Option<crate::io::color::ColorFrame>,
 ) -> (LoadedFrame, String) {
     let t = Instant::now();
-    let seg = range_frame(depth, mask, k, opts);
+    let mut seg = range_frame(depth, mask, k, opts);
+    let observed = ObservedDepth::new(
+        &depth.data,
+        depth.width,
+        depth.height,
+        opts.depth_scale,
+        k,
+        opts.stride,
+        seg.frame.all_points().copied(),
+    );
+    seg.frame.observed = Some(Arc::new(observed));
     let boundary_seconds = t.elapsed().as_secs_f64();
     let detail = format!(
         "{} candidate pixels, {} surface pixels",

@@ -73,8 +73,10 @@ fn hand_at_a_corner_is_an_occlusion_not_the_edge() {
         ..Scene::default()
     };
     let f = case(SynthKind::Bend, 12, scene, ReadOptions::default());
-    // Measured 1.5 mm here (2.1 mm over 60 frames): the 1.5 mm is not met (README).
-    check("hand", f, 0.0025, 0.96, 0.005);
+    // The targets (1.5 mm, 98.5 %, 3.5 mm). Measured 0.41 mm, 99.9 %, 1.56 mm here
+    // (0.46 mm, 99.7 %, 1.68 mm over 60 frames); before the hidden vertices were taken out of the
+    // data terms, 1.5 mm and 97 %.
+    check("hand", f, 0.0015, 0.985, 0.0035);
 }
 
 #[test]

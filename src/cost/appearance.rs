@@ -583,6 +583,7 @@ mod tests {
             interior: vec![[0.0, 0.0, 1.0]; 4],
             boundary: vec![[0.0, 0.0, 1.0]; 4],
             camera: None,
+            observed: None,
         });
         let mut corr = Correspondences::new(vec![], vec![], 0.0);
         // Finite differences cross pixel boundaries of the bilinear interpolant, where its

@@ -4,10 +4,13 @@
 //! a k-d tree query; for clouds the k-d tree). Queries run on the rayon pool from
 //! [`PARALLEL_VERTICES`] vertices on.
 
+use super::visibility::hidden_vertices;
 use super::x84::x84_threshold;
-use crate::frame::Frame;
+use crate::frame::{Frame, ObservedDepth};
 use crate::geometry::closest::PointIndex;
+use crate::io::intrinsics::Intrinsics;
 use rayon::prelude::*;
+use std::sync::Arc;
 
 /// Correspondence searches over at least this many vertices run on the rayon pool.
 pub const PARALLEL_VERTICES: usize = 2048;
@@ -19,6 +22,9 @@ pub struct DataIndex {
     pub interior: PointIndex,
     /// Boundary points.
     pub boundary: PointIndex,
+    /// For range images, the camera and every measured depth: which vertices are hidden
+    /// ([`super::visibility`]).
+    pub observed: Option<(Intrinsics, Arc<ObservedDepth>)>,
 }
 
 impl DataIndex {
@@ -27,6 +33,7 @@ impl DataIndex {
         DataIndex {
             interior: PointIndex::with_camera(frame.interior.clone(), frame.camera),
             boundary: PointIndex::with_camera(frame.boundary.clone(), frame.camera),
+            observed: frame.camera.zip(frame.observed.clone()),
         }
     }
 }
@@ -43,6 +50,9 @@ pub struct Matches {
     pub distance: Vec<f64>,
     /// X84 outcome per vertex: `true` when the vertex has a corresponding data point.
     pub inlier: Vec<bool>,
+    /// Per vertex, `true` when something nearer hides it ([`super::visibility`]): no data
+    /// point, and not counted in [`Matches::inlier_share`].
+    pub hidden: Vec<bool>,
     /// The X84 acceptance threshold on distances used for `inlier`.
     pub threshold: f64,
 }
@@ -55,48 +65,75 @@ impl Matches {
             target: vec![[0.0; 3]; n],
             distance: vec![f64::INFINITY; n],
             inlier: vec![false; n],
+            hidden: vec![false; n],
             threshold: f64::INFINITY,
         }
     }
 
-    fn refresh(&mut self, x: &[[f64; 3]], points: &PointIndex, floor: f64, scratch: &mut Vec<f64>) {
-        let query = |(v, (target, distance)): (&usize, (&mut [f64; 3], &mut f64))| match points
-            .nearest(&x[*v])
-        {
-            Some((i, d2)) => {
-                *target = points.points()[i];
-                *distance = d2.sqrt();
-            }
-            None => *distance = f64::INFINITY,
-        };
+    fn refresh(
+        &mut self,
+        x: &[[f64; 3]],
+        points: &PointIndex,
+        hidden: &[bool],
+        floor: f64,
+        scratch: &mut Vec<f64>,
+    ) {
+        for (flag, v) in self.hidden.iter_mut().zip(&self.vertices) {
+            *flag = hidden.get(*v).copied().unwrap_or(false);
+        }
+        let query =
+            |((v, hid), (target, distance)): ((&usize, &bool), (&mut [f64; 3], &mut f64))| {
+                if *hid {
+                    *distance = f64::INFINITY;
+                    return;
+                }
+                match points.nearest(&x[*v]) {
+                    Some((i, d2)) => {
+                        *target = points.points()[i];
+                        *distance = d2.sqrt();
+                    }
+                    None => *distance = f64::INFINITY,
+                }
+            };
         if self.vertices.len() < PARALLEL_VERTICES {
             self.vertices
                 .iter()
+                .zip(&self.hidden)
                 .zip(self.target.iter_mut().zip(self.distance.iter_mut()))
                 .for_each(query);
         } else {
             self.vertices
                 .par_iter()
+                .zip(self.hidden.par_iter())
                 .zip(self.target.par_iter_mut().zip(self.distance.par_iter_mut()))
                 .with_min_len(256)
                 .for_each(query);
         }
+        let seen: Vec<f64> = self
+            .distance
+            .iter()
+            .zip(&self.hidden)
+            .filter(|(_, &h)| !h)
+            .map(|(&d, _)| d)
+            .collect();
         self.threshold = if points.is_empty() {
             0.0
         } else {
-            x84_threshold(&self.distance, floor, scratch)
+            x84_threshold(&seen, floor, scratch)
         };
         for (flag, &d) in self.inlier.iter_mut().zip(&self.distance) {
             *flag = d.is_finite() && d <= self.threshold;
         }
     }
 
-    /// Share of this term's vertices with a corresponding data point, in [0, 1].
+    /// Share of this term's vertices with a corresponding data point, in [0, 1], among those
+    /// not hidden (1 when every vertex is hidden or there is none).
     pub fn inlier_share(&self) -> f64 {
-        if self.vertices.is_empty() {
+        let seen = self.hidden.iter().filter(|&&h| !h).count();
+        if seen == 0 {
             return 1.0;
         }
-        self.inlier.iter().filter(|&&b| b).count() as f64 / self.vertices.len() as f64
+        self.inlier.iter().filter(|&&b| b).count() as f64 / seen as f64
     }
 }
 
@@ -109,6 +146,11 @@ pub struct Correspondences {
     pub boundary: Matches,
     /// Floor of the X84 threshold, in data units (see [`super::x84`]).
     pub floor: f64,
+    /// The grid's `(rows, cols)`, when hidden vertices are to be found (range images).
+    pub layout: Option<(usize, usize)>,
+    /// Per grid vertex, `true` when hidden at the last refresh (empty without `layout` or
+    /// without an observed depth image).
+    pub hidden: Vec<bool>,
     scratch: Vec<f64>,
 }
 
@@ -119,16 +161,41 @@ impl Correspondences {
             global: Matches::for_vertices(inner),
             boundary: Matches::for_vertices(border),
             floor,
+            layout: None,
+            hidden: Vec::new(),
             scratch: Vec::new(),
         }
     }
 
+    /// The same, finding hidden vertices of the `rows x cols` grid at each refresh when the
+    /// frame is a range image ([`super::visibility`]).
+    pub fn with_layout(mut self, rows: usize, cols: usize) -> Correspondences {
+        self.layout = Some((rows, cols));
+        self
+    }
+
     /// Recomputes closest points and X84 outcomes at positions `x` (shape (R*C, 3)).
     pub fn refresh(&mut self, x: &[[f64; 3]], data: &DataIndex) {
-        self.global
-            .refresh(x, &data.interior, self.floor, &mut self.scratch);
-        self.boundary
-            .refresh(x, &data.boundary, self.floor, &mut self.scratch);
+        self.hidden = match (self.layout, &data.observed) {
+            (Some((rows, cols)), Some((camera, observed))) => {
+                hidden_vertices(x, rows, cols, camera, observed)
+            }
+            _ => Vec::new(),
+        };
+        self.global.refresh(
+            x,
+            &data.interior,
+            &self.hidden,
+            self.floor,
+            &mut self.scratch,
+        );
+        self.boundary.refresh(
+            x,
+            &data.boundary,
+            &self.hidden,
+            self.floor,
+            &mut self.scratch,
+        );
     }
 
     /// Per-vertex outcome over the whole grid: `true` when the vertex (inner or border) has a

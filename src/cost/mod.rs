@@ -18,6 +18,7 @@ pub mod correspondences;
 pub mod inextensibility;
 pub mod scale;
 pub mod temporal;
+pub mod visibility;
 /// The X84 rule lives in [`crate::stats`], below both the cost and the geometry.
 pub use crate::stats as x84;
 

@@ -37,6 +37,7 @@ fn setup(grid: &Grid) -> (Correspondences, DataIndex) {
         interior,
         boundary,
         camera: None,
+        observed: None,
     });
     let corr = Correspondences::new(grid.inner_vertices(), grid.border_vertices(), 0.0);
     (corr, data)
@@ -173,6 +174,7 @@ fn data_terms_are_zero_on_the_data() {
         interior: inner.iter().map(|&v| g.positions[v]).collect(),
         boundary: border.iter().map(|&v| g.positions[v]).collect(),
         camera: None,
+        observed: None,
     };
     let data = DataIndex::new(&frame);
     let mut corr = Correspondences::new(inner, border, 1e-9);
@@ -215,6 +217,7 @@ fn x84_rejects_vertices_over_planted_outliers() {
         interior,
         boundary: vec![[0.0, 0.0, 1.0]],
         camera: None,
+        observed: None,
     };
     let data = DataIndex::new(&frame);
     let mut corr = Correspondences::new(g.inner_vertices(), g.border_vertices(), 0.0);

@@ -127,6 +127,7 @@ fn export_registered_points_get_the_uv_below_them() {
         interior: vec![[0.2, 0.1, 1.003], [0.1, 0.05, 0.99]],
         boundary: vec![[0.0, 0.0, 1.0], [0.5, 0.3, 1.0]],
         camera: None,
+        observed: None,
     };
     let c = register(&g, &frame);
     assert_eq!(c.boundary, vec![false, false, true, true]);

@@ -678,6 +678,7 @@ impl Tracker {
             self.border.clone(),
             self.options.x84_floor * spacing,
         )
+        .with_layout(self.options.rows, self.options.cols)
     }
 }
 

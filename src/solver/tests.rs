@@ -61,6 +61,7 @@ fn sparse_and_dense_agree() {
         interior,
         boundary,
         camera: None,
+        observed: None,
     });
     let edges = grid.edges();
     let rest: Vec<f64> = edges.iter().map(|_| 0.019).collect();
