@@ -111,6 +111,14 @@ struct Fit {
     correspondences: Correspondences,
 }
 
+/// How a frame was fitted: the fit, the sheet it used, and why the mesh was placed anew or
+/// the temporal term dropped, if so (the summary's `reinitialised`).
+struct Step {
+    fit: Fit,
+    sheet: Sheet,
+    reinitialised: Option<String>,
+}
+
 /// Work counters of one frame.
 #[derive(Default)]
 struct Work {
@@ -325,102 +333,170 @@ impl Tracker {
             frame: index,
             message,
         };
-        if frame.interior.len() < 10 || frame.boundary.len() < 3 {
-            return Err(unusable(format!(
-                "too few points to fit ({} surface, {} boundary)",
-                frame.interior.len(),
-                frame.boundary.len()
-            )));
-        }
+        enough_points(frame).map_err(unusable)?;
         let t = Instant::now();
         let data = DataIndex::new(frame);
         times.closest_points += t.elapsed().as_secs_f64();
         let mut work = Work::default();
-        let mut reinitialised = None;
-        let (fit, sheet) = match (self.sheet.clone(), self.current.clone()) {
+        let step = match (self.sheet.clone(), self.current.clone()) {
             (Some(sheet), Some(grid)) if self.missed < MAX_MISSED => {
-                // Constant velocity from the last two fits (module docs of `predict`): the start of
-                // the pre-alignment and the temporal term's target.
-                let predicted = match &self.before {
-                    Some(before) => super::predict::constant_velocity(&grid.positions, before),
-                    None => grid.positions.clone(),
-                };
-                let mut x = predicted.clone();
-                let t = Instant::now();
-                let mut corr = self.correspondences(sheet.spacing);
-                let moved = super::prealign::prealign(
-                    &mut x,
-                    &data,
-                    &mut corr,
-                    self.options.weights.boundary,
-                    sheet.spacing,
-                );
-                times.closest_points += t.elapsed().as_secs_f64();
-                // A jump: the temporal term would hold the mesh back towards where the sheet
-                // was, so this frame is fitted without it, from the rigidly moved mesh.
-                let previous = if moved > JUMP_SPACINGS * sheet.spacing {
-                    reinitialised = Some(format!(
-                        "jump of {moved:.3} ({:.1} reference spacings); temporal term dropped for this frame",
-                        moved / sheet.spacing
-                    ));
-                    None
-                } else {
-                    Some(predicted.as_slice())
-                };
-                let fit = self.fit(x, previous, &sheet, &data, color, &mut work, &mut times);
-                match self.lost(&fit) {
-                    None => (fit, sheet),
-                    Some(why) => {
-                        let x = self.place_last_shape(frame, &data, &grid.positions, &sheet);
-                        reinitialised = Some(format!(
-                            "tracking lost ({why}); the last good mesh placed anew"
-                        ));
-                        (
-                            self.fit(x, None, &sheet, &data, None, &mut work, &mut times),
-                            sheet,
-                        )
-                    }
-                }
+                self.follow(frame, &data, sheet, &grid, color, &mut work, &mut times)
             }
-            (Some(sheet), current) => {
-                let x = match current {
-                    Some(g) => self.place_last_shape(frame, &data, &g.positions, &sheet),
-                    None => {
-                        place_grid(frame, self.options.rows, self.options.cols)
-                            .map_err(unusable)?
-                            .grid
-                            .positions
-                    }
-                };
-                reinitialised = Some(format!(
-                    "{} frames without usable data; the last good mesh placed anew",
-                    self.missed
-                ));
-                (
-                    self.fit(x, None, &sheet, &data, None, &mut work, &mut times),
-                    sheet,
-                )
-            }
-            (None, _) => {
-                let (x, sheet) = self
-                    .initialise(frame, &data, &mut work, &mut times)
-                    .map_err(unusable)?;
-                let fit = self.fit(x, None, &sheet, &data, None, &mut work, &mut times);
-                let (rows, cols) = (self.options.rows, self.options.cols);
-                let fitted = Grid {
-                    rows,
-                    cols,
-                    positions: fit.x.clone(),
-                };
-                self.density = Some((Density::measure(&fitted, &frame.interior), index));
-                (fit, sheet)
-            }
+            (Some(sheet), current) => self
+                .place_after_gap(frame, &data, sheet, current, &mut work, &mut times)
+                .map_err(unusable)?,
+            (None, _) => self
+                .start_sequence(index, frame, &data, &mut work, &mut times)
+                .map_err(unusable)?,
         };
-        if fit.x.iter().any(|p| p.iter().any(|v| !v.is_finite())) {
+        if step.fit.x.iter().any(|p| p.iter().any(|v| !v.is_finite())) {
             return Err(DrapeError::Solver(format!(
                 "frame {index}: the fit produced non-finite coordinates"
             )));
         }
+        Ok(self.accept(index, name, frame, color, step, work, times, start))
+    }
+
+    /// A frame of an ongoing track: the last fits extrapolated ([`super::predict`]), moved
+    /// rigidly onto the data ([`super::prealign`]) and fitted; without the temporal term after
+    /// a jump; placed anew and fitted again when the fit is lost ([`Tracker::lost`]).
+    #[allow(clippy::too_many_arguments)]
+    fn follow(
+        &mut self,
+        frame: &Frame,
+        data: &DataIndex,
+        sheet: Sheet,
+        grid: &Grid,
+        color: Option<&ColorFrame>,
+        work: &mut Work,
+        times: &mut StageTimes,
+    ) -> Step {
+        // Constant velocity from the last two fits (module docs of `predict`): the start of
+        // the pre-alignment and the temporal term's target.
+        let predicted = match &self.before {
+            Some(before) => super::predict::constant_velocity(&grid.positions, before),
+            None => grid.positions.clone(),
+        };
+        let mut x = predicted.clone();
+        let t = Instant::now();
+        let mut corr = self.correspondences(sheet.spacing);
+        let moved = super::prealign::prealign(
+            &mut x,
+            data,
+            &mut corr,
+            self.options.weights.boundary,
+            sheet.spacing,
+        );
+        times.closest_points += t.elapsed().as_secs_f64();
+        // A jump: the temporal term would hold the mesh back towards where the sheet
+        // was, so this frame is fitted without it, from the rigidly moved mesh.
+        let mut reinitialised = None;
+        let previous = if moved > JUMP_SPACINGS * sheet.spacing {
+            reinitialised = Some(format!(
+                "jump of {moved:.3} ({:.1} reference spacings); temporal term dropped for this frame",
+                moved / sheet.spacing
+            ));
+            None
+        } else {
+            Some(predicted.as_slice())
+        };
+        let fit = self.fit(x, previous, &sheet, data, color, work, times);
+        match self.lost(&fit) {
+            None => Step {
+                fit,
+                sheet,
+                reinitialised,
+            },
+            Some(why) => {
+                let x = self.place_last_shape(frame, data, &grid.positions, &sheet);
+                Step {
+                    fit: self.fit(x, None, &sheet, data, None, work, times),
+                    sheet,
+                    reinitialised: Some(format!(
+                        "tracking lost ({why}); the last good mesh placed anew"
+                    )),
+                }
+            }
+        }
+    }
+
+    /// The first usable frame after [`MAX_MISSED`] frames without usable data: the last good
+    /// mesh placed anew ([`Tracker::place_last_shape`]), or a fresh placement when there is
+    /// none, fitted with the sheet's rest lengths and without the temporal term.
+    fn place_after_gap(
+        &mut self,
+        frame: &Frame,
+        data: &DataIndex,
+        sheet: Sheet,
+        current: Option<Grid>,
+        work: &mut Work,
+        times: &mut StageTimes,
+    ) -> std::result::Result<Step, String> {
+        let x = match current {
+            Some(g) => self.place_last_shape(frame, data, &g.positions, &sheet),
+            None => {
+                place_grid(frame, self.options.rows, self.options.cols)?
+                    .grid
+                    .positions
+            }
+        };
+        let reinitialised = Some(format!(
+            "{} frames without usable data; the last good mesh placed anew",
+            self.missed
+        ));
+        Ok(Step {
+            fit: self.fit(x, None, &sheet, data, None, work, times),
+            sheet,
+            reinitialised,
+        })
+    }
+
+    /// The first fitted frame of the sequence: placement and rest lengths
+    /// ([`Tracker::initialise`]), the full fit, and the data density on the fitted mesh.
+    fn start_sequence(
+        &mut self,
+        index: usize,
+        frame: &Frame,
+        data: &DataIndex,
+        work: &mut Work,
+        times: &mut StageTimes,
+    ) -> std::result::Result<Step, String> {
+        let (x, sheet) = self.initialise(frame, data, work, times)?;
+        let fit = self.fit(x, None, &sheet, data, None, work, times);
+        let (rows, cols) = (self.options.rows, self.options.cols);
+        let fitted = Grid {
+            rows,
+            cols,
+            positions: fit.x.clone(),
+        };
+        self.density = Some((Density::measure(&fitted, &frame.interior), index));
+        Ok(Step {
+            fit,
+            sheet,
+            reinitialised: None,
+        })
+    }
+
+    /// Takes a finite fit as the frame's result: its summary (with the fit's quality), the
+    /// residual history, the reference appearance when none is taken yet, and the meshes the
+    /// next frame starts from.
+    #[allow(clippy::too_many_arguments)]
+    fn accept(
+        &mut self,
+        index: usize,
+        name: &str,
+        frame: &Frame,
+        color: Option<&ColorFrame>,
+        step: Step,
+        work: Work,
+        mut times: StageTimes,
+        start: Instant,
+    ) -> FrameResult {
+        let Step {
+            fit,
+            sheet,
+            reinitialised,
+        } = step;
         let (rows, cols) = (self.options.rows, self.options.cols);
         let n = rows * cols;
         let corr = &fit.correspondences;
@@ -475,12 +551,12 @@ impl Tracker {
         let last = self.current.replace(grid.clone());
         self.before = last.filter(|_| tracked).map(|g| g.positions);
         self.missed = 0;
-        Ok(FrameResult {
+        FrameResult {
             grid: Some(grid),
             inlier,
             distance,
             summary,
-        })
+        }
     }
 
     /// The result for a frame that could not be fitted: the previous mesh carried over, or
@@ -679,6 +755,18 @@ impl Tracker {
             self.options.x84_floor * spacing,
         )
     }
+}
+
+/// Why `frame` has too few points to fit, if it has.
+fn enough_points(frame: &Frame) -> std::result::Result<(), String> {
+    if frame.interior.len() < 10 || frame.boundary.len() < 3 {
+        return Err(format!(
+            "too few points to fit ({} surface, {} boundary)",
+            frame.interior.len(),
+            frame.boundary.len()
+        ));
+    }
+    Ok(())
 }
 
 /// RMS of `distance` over the vertices flagged in `inlier` (0 when none).
