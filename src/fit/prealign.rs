@@ -1,5 +1,5 @@
 //! Rigid pre-alignment: before the non-rigid fit of a frame, the previous frame's mesh is moved
-//! rigidly onto the new data by a few iterations of robust point-to-point ICP (closest points of
+//! rigidly onto the new data by a few iterations ([`PREALIGN_ITERATIONS`]) of robust point-to-point ICP (closest points of
 //! both data terms, X84 outliers left out, border vertices weighted by lambda_b). Fast motion
 //! (centimetres and degrees between frames) is then taken out before Levenberg-Marquardt starts,
 //! so the mesh neither lags behind the data nor slides along it.
@@ -7,6 +7,14 @@
 use crate::cost::{Correspondences, DataIndex};
 use crate::geometry::rigid::align;
 use crate::grid::vec3;
+
+/// The most ICP iterations of one pre-alignment: the fast motion between two frames is taken out
+/// in a few; the non-rigid fit does the rest.
+pub const PREALIGN_ITERATIONS: usize = 20;
+
+/// The pre-alignment stops when an iteration moves no vertex farther than this share of the
+/// reference spacing: the rigid motion has converged.
+pub const PREALIGN_STOP_STEP: f64 = 1e-3;
 
 /// Moves `x` (shape (R*C, 3)) rigidly onto the data; returns the largest distance a vertex
 /// moved, in data units.
@@ -27,7 +35,7 @@ pub fn prealign(
     let mut src = Vec::with_capacity(x.len());
     let mut dst = Vec::with_capacity(x.len());
     let mut w = Vec::with_capacity(x.len());
-    for _ in 0..20 {
+    for _ in 0..PREALIGN_ITERATIONS {
         corr.refresh(x, data);
         src.clear();
         dst.clear();
@@ -53,7 +61,7 @@ pub fn prealign(
             moved = moved.max(vec3::dist(q, *p));
             *p = q;
         }
-        if moved < 1e-3 * spacing {
+        if moved < PREALIGN_STOP_STEP * spacing {
             break;
         }
     }

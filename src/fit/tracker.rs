@@ -4,8 +4,10 @@
 //! per-sequence precomputation (sparsity pattern, symbolic Cholesky, rest lengths).
 //!
 //! **Tracking health.** Every fitted frame is checked: it is *lost* when fewer than 80% of the
-//! inner vertices or 60% of the border vertices have a corresponding data point, or when its RMS
-//! residual exceeds three times the median of the last 20 good frames (once 3 are known). After
+//! inner vertices ([`MIN_INNER_INLIER_SHARE`]) or 60% of the border vertices
+//! ([`MIN_BORDER_INLIER_SHARE`]) have a corresponding data point, or when its RMS residual
+//! exceeds three times ([`LOST_RESIDUAL_RATIO`]) the median of the last 20 good frames
+//! ([`RESIDUAL_HISTORY`]), once 3 are known ([`MIN_RESIDUAL_HISTORY`]). After
 //! [`MAX_MISSED`] consecutive frames without usable data, the stale mesh is not trusted either.
 //! In both cases the last good mesh is placed anew on the frame, rigidly with a wide basin
 //! ([`super::reinit`]), and fitted from there with the sequence's rest lengths and without the
@@ -33,6 +35,25 @@ use std::time::Instant;
 
 /// Consecutive frames without usable data after which the tracker re-initialises.
 pub const MAX_MISSED: usize = 3;
+
+/// A tracked fit is lost when fewer than this share of the inner vertices (M \ E_M) have a
+/// corresponding data point (X84 inliers): the sheet has slid off most of the mesh.
+pub const MIN_INNER_INLIER_SHARE: f64 = 0.8;
+
+/// A tracked fit is lost when fewer than this share of the border vertices (E_M) have a
+/// corresponding boundary point: the mesh's border no longer follows the sheet's contour. Lower
+/// than [`MIN_INNER_INLIER_SHARE`] because boundary detection misses parts of the contour.
+pub const MIN_BORDER_INLIER_SHARE: f64 = 0.6;
+
+/// A tracked fit is lost when its RMS residual exceeds this many times the median RMS residual
+/// of the recent good frames ([`RESIDUAL_HISTORY`]).
+pub const LOST_RESIDUAL_RATIO: f64 = 3.0;
+
+/// How many of the last good frames' RMS residuals the residual rule takes the median of.
+pub const RESIDUAL_HISTORY: usize = 20;
+
+/// The residual rule ([`LOST_RESIDUAL_RATIO`]) applies once this many good frames are known.
+pub const MIN_RESIDUAL_HISTORY: usize = 3;
 
 /// A rigid pre-alignment moving some vertex farther than this many reference spacings (of a
 /// 15x20 grid on the sheet, whatever the grid) is a jump.
@@ -537,7 +558,7 @@ impl Tracker {
             region: None,
         };
         self.residuals.push_back(rms_residual);
-        if self.residuals.len() > 20 {
+        if self.residuals.len() > RESIDUAL_HISTORY {
             self.residuals.pop_front();
         }
         if let (None, Some(c), None) = (&self.reference, color, &summary.reinitialised) {
@@ -694,24 +715,24 @@ impl Tracker {
     /// Why a tracked fit counts as lost, or `None` when it looks healthy (module docs).
     fn lost(&self, fit: &Fit) -> Option<String> {
         let c = &fit.correspondences;
-        if c.global.inlier_share() < 0.8 {
+        if c.global.inlier_share() < MIN_INNER_INLIER_SHARE {
             return Some(format!(
                 "{:.0}% of inner vertices matched",
                 100.0 * c.global.inlier_share()
             ));
         }
-        if c.boundary.inlier_share() < 0.6 {
+        if c.boundary.inlier_share() < MIN_BORDER_INLIER_SHARE {
             return Some(format!(
                 "{:.0}% of border vertices matched",
                 100.0 * c.boundary.inlier_share()
             ));
         }
-        if self.residuals.len() >= 3 {
+        if self.residuals.len() >= MIN_RESIDUAL_HISTORY {
             let mut recent: Vec<f64> = self.residuals.iter().copied().collect();
             let typical = crate::cost::x84::median_in_place(&mut recent).unwrap_or(0.0);
             let n = self.options.rows * self.options.cols;
             let rms = rms_of_inliers(&c.vertex_distances(n), &c.vertex_inliers(n));
-            if typical > 0.0 && rms > 3.0 * typical {
+            if typical > 0.0 && rms > LOST_RESIDUAL_RATIO * typical {
                 return Some(format!(
                     "residual {rms:.3e} is {:.1} times the recent median",
                     rms / typical
