@@ -141,13 +141,7 @@ impl<'a> Runner<'a> {
                     boundary: loaded.boundary_seconds,
                     ..StageTimes::default()
                 };
-                match self.tracker.track(k, name, &loaded.frame, times) {
-                    Ok(r) => r,
-                    Err(e @ (DrapeError::Unusable { .. } | DrapeError::Solver(_))) => {
-                        self.tracker.carry(k, name, e.to_string(), times)
-                    }
-                    Err(e) => panic!("frame {k} of {}: {e}", self.seq.root.display()),
-                }
+                self.tracker.track(k, name, &loaded.frame, times)
             }
             Err(DrapeError::Unusable { message, .. }) => {
                 self.tracker.carry(k, name, message, StageTimes::default())

@@ -46,7 +46,6 @@ fn child(seq: &str, out: &str, frames: usize) {
         &mut [&mut objs],
         &mut |_| {},
     )
-    .map_err(|(_, e)| e)
     .unwrap();
     capture::write_report(&std::path::Path::new(out).join("report.json"), &report).unwrap();
     assert_eq!(report.totals.fitted, frames, "every frame fitted");

@@ -146,14 +146,45 @@ impl ReadSettings {
 /// `progress` after each frame. A frame that cannot be read, or has too few points, is carried
 /// (the previous mesh, or skipped before the first fit) with the reason, naming the file and the
 /// frame, and the capture goes on (see [`RunOptions::strict`] to stop instead).
-/// The returned report is complete unless an error is returned alongside it in `Err`.
+///
+/// The report is complete when `Ok`. On an error the capture stops, and [`Stopped`] holds the
+/// error and the report of the frames done so far (which `drape capture` writes as the partial
+/// `report.json`); `?` turns it into its [`DrapeError`].
 pub fn run(
     seq: &Sequence,
     options: CaptureOptions,
     sinks: &mut [&mut dyn FrameSink],
     progress: &mut dyn FnMut(&FrameSummary),
-) -> std::result::Result<CaptureReport, (CaptureReport, DrapeError)> {
+) -> std::result::Result<CaptureReport, Stopped> {
     run_with(seq, options, sinks, progress, RunOptions::default())
+}
+
+/// A capture stopped by an error: the error, and the report of the frames done before it
+/// (`complete` false, `error` set).
+#[derive(Debug)]
+pub struct Stopped {
+    /// What stopped the capture.
+    pub error: DrapeError,
+    /// The partial report.
+    pub report: Box<CaptureReport>,
+}
+
+impl std::fmt::Display for Stopped {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        self.error.fmt(f)
+    }
+}
+
+impl std::error::Error for Stopped {
+    fn source(&self) -> Option<&(dyn std::error::Error + 'static)> {
+        std::error::Error::source(&self.error)
+    }
+}
+
+impl From<Stopped> for DrapeError {
+    fn from(stopped: Stopped) -> DrapeError {
+        stopped.error
+    }
 }
 
 /// How a capture runs beyond the fitting options.
@@ -199,62 +230,22 @@ pub fn run_with(
     sinks: &mut [&mut dyn FrameSink],
     progress: &mut dyn FnMut(&FrameSummary),
     run: RunOptions<'_>,
-) -> std::result::Result<CaptureReport, (CaptureReport, DrapeError)> {
-    let checkpoint = run.checkpoint;
+) -> std::result::Result<CaptureReport, Stopped> {
     let start = Instant::now();
-    let mut report = CaptureReport {
-        drape_version: env!("CARGO_PKG_VERSION").to_string(),
-        sequence: seq.root.clone(),
-        layout: format!("{:?}", seq.kind).to_lowercase(),
-        complete: false,
-        error: None,
-        options,
-        read: ReadSettings::from(&seq.options),
-        developed_size: None,
-        data_density: None,
-        warnings: Vec::new(),
-        totals: Totals {
-            frames: seq.len(),
-            ..Default::default()
-        },
-        frames: Vec::with_capacity(seq.len()),
-    };
-    let mut tracker = match Tracker::new(options) {
-        Ok(t) => t,
-        Err(e) => return Err(fail(report, e)),
-    };
-    let first = match checkpoint {
-        Some(c) => match open_checkpoint(c, seq, &options, &mut tracker, &mut report) {
-            Ok(first) => first,
-            Err(e) => return Err(fail(report, e)),
-        },
-        None => 0,
+    let mut report = empty_report(seq, options);
+    let (mut tracker, first) = match start_tracker(seq, options, run.checkpoint, &mut report) {
+        Ok(started) => started,
+        Err(e) => return Err(stop(report, e)),
     };
     let outcome = std::thread::scope(|scope| -> Result<()> {
-        type Loaded = (usize, Result<LoadedFrame>, Option<String>);
-        let (tx, rx) = std::sync::mpsc::sync_channel::<Loaded>(2);
-        scope.spawn(move || {
-            for k in first..seq.len() {
-                let fingerprint = checkpoint.and_then(|_| frame_fingerprint(seq, k));
-                if tx.send((k, seq.load(k), fingerprint)).is_err() {
-                    break;
-                }
-            }
-        });
+        let frames = read_ahead(scope, seq, first, run.checkpoint.is_some());
         let identity = SequenceIdentity::of(seq);
-        for (k, loaded, fingerprint) in rx {
+        for (k, loaded, fingerprint) in frames {
             let name = &seq.frames[k].name;
             let (result, data) = fit_loaded(&mut tracker, k, name, loaded, run.strict)?;
-            let t = Instant::now();
-            for sink in sinks.iter_mut() {
-                sink.write_frame(&result, data.as_ref())?;
-            }
-            let mut summary = result.summary;
+            let mut summary = write_frame(sinks, result, data.as_ref())?;
             summary.input_fingerprint = fingerprint;
-            summary.times.write = t.elapsed().as_secs_f64();
-            summary.times.total +=
-                summary.times.read + summary.times.boundary + summary.times.write;
-            if let Some(c) = checkpoint {
+            if let Some(c) = run.checkpoint {
                 let saved = SavedState {
                     next_frame: k + 1,
                     frames: seq.len(),
@@ -273,26 +264,115 @@ pub fn run_with(
     report.data_density = tracker.density().map(|(d, _)| d);
     report.warnings.extend(tracker.density_warning());
     report.totals = totals(&report.frames, seq.len(), start.elapsed().as_secs_f64());
-    match outcome {
-        Ok(()) if report.frames.len() == seq.len() => {
-            report.complete = true;
-            for sink in sinks.iter_mut() {
-                if let Err(e) = sink.finish(&report) {
-                    report.complete = false;
-                    return Err(fail(report, e));
-                }
-            }
-            Ok(report)
-        }
-        Ok(()) => {
-            let e = DrapeError::Sequence {
-                path: seq.root.clone(),
-                message: "the reader stopped early".into(),
-            };
-            Err(fail(report, e))
-        }
-        Err(e) => Err(fail(report, e)),
+    match outcome.and_then(|()| finish(seq, &mut report, sinks)) {
+        Ok(()) => Ok(report),
+        Err(e) => Err(stop(report, e)),
     }
+}
+
+/// The report before the first frame: the sequence, the options, no frames.
+fn empty_report(seq: &Sequence, options: CaptureOptions) -> CaptureReport {
+    CaptureReport {
+        drape_version: env!("CARGO_PKG_VERSION").to_string(),
+        sequence: seq.root.clone(),
+        layout: format!("{:?}", seq.kind).to_lowercase(),
+        complete: false,
+        error: None,
+        options,
+        read: ReadSettings::from(&seq.options),
+        developed_size: None,
+        data_density: None,
+        warnings: Vec::new(),
+        totals: Totals {
+            frames: seq.len(),
+            ..Default::default()
+        },
+        frames: Vec::with_capacity(seq.len()),
+    }
+}
+
+/// The tracker and the first frame to fit: 0, or the frame after the checkpoint's last one
+/// when resuming (the frames done are then in `report`).
+fn start_tracker(
+    seq: &Sequence,
+    options: CaptureOptions,
+    checkpoint: Option<Checkpoint<'_>>,
+    report: &mut CaptureReport,
+) -> Result<(Tracker, usize)> {
+    let mut tracker = Tracker::new(options)?;
+    let first = match checkpoint {
+        Some(c) => open_checkpoint(c, seq, &options, &mut tracker, report)?,
+        None => 0,
+    };
+    Ok((tracker, first))
+}
+
+/// A frame read ahead: its index, the frame or why it could not be read, and its input
+/// fingerprint (with a checkpoint).
+type Loaded = (usize, Result<LoadedFrame>, Option<String>);
+
+/// Frames `first..` of `seq`, read (and their boundaries found) on a second thread one frame
+/// ahead of the fit; with `fingerprints`, each frame's input fingerprint too.
+fn read_ahead<'scope>(
+    scope: &'scope std::thread::Scope<'scope, '_>,
+    seq: &'scope Sequence,
+    first: usize,
+    fingerprints: bool,
+) -> std::sync::mpsc::Receiver<Loaded> {
+    let (tx, rx) = std::sync::mpsc::sync_channel::<Loaded>(2);
+    scope.spawn(move || {
+        for k in first..seq.len() {
+            let fingerprint = if fingerprints {
+                frame_fingerprint(seq, k)
+            } else {
+                None
+            };
+            if tx.send((k, seq.load(k), fingerprint)).is_err() {
+                break;
+            }
+        }
+    });
+    rx
+}
+
+/// Pushes a frame's result to every sink; returns its summary with the write time and the
+/// frame's total (read, boundary and write included).
+fn write_frame(
+    sinks: &mut [&mut dyn FrameSink],
+    result: FrameResult,
+    data: Option<&Frame>,
+) -> Result<FrameSummary> {
+    let t = Instant::now();
+    for sink in sinks.iter_mut() {
+        sink.write_frame(&result, data)?;
+    }
+    let mut summary = result.summary;
+    summary.times.write = t.elapsed().as_secs_f64();
+    summary.times.total += summary.times.read + summary.times.boundary + summary.times.write;
+    Ok(summary)
+}
+
+/// After the last frame: marks the report complete and lets every sink finish, or says why
+/// the capture stopped early.
+fn finish(
+    seq: &Sequence,
+    report: &mut CaptureReport,
+    sinks: &mut [&mut dyn FrameSink],
+) -> Result<()> {
+    if report.frames.len() != seq.len() {
+        return Err(DrapeError::Sequence {
+            path: seq.root.clone(),
+            message: "the reader stopped early".into(),
+        });
+    }
+    report.complete = true;
+    for sink in sinks.iter_mut() {
+        if let Err(e) = sink.finish(report) {
+            report.complete = false;
+            return Err(e);
+        }
+    }
+    Ok(())
 }
 
 /// The step from one read frame to its result, shared by folder captures and
@@ -313,16 +393,7 @@ pub(crate) fn fit_loaded(
                 boundary: l.boundary_seconds,
                 ..Default::default()
             };
-            let tracked = tracker.track_with_color(k, name, &l.frame, l.color.as_ref(), times);
-            let mut r = match tracked {
-                Ok(r) => r,
-                Err(e @ (DrapeError::Unusable { .. } | DrapeError::Solver(_))) => {
-                    let mut r = tracker.carry(k, name, e.to_string(), times);
-                    r.summary.points = [l.frame.interior.len(), l.frame.boundary.len()];
-                    r
-                }
-                Err(e) => return Err(e),
-            };
+            let mut r = tracker.track_with_color(k, name, &l.frame, l.color.as_ref(), times);
             r.summary.region = l.region.clone();
             r.summary.non_finite_points = l.non_finite_points;
             (r, Some(l.frame))
@@ -425,9 +496,13 @@ fn save_checkpoint(dir: &Path, state: &SavedState, summary: &FrameSummary) -> Re
     crate::io::atomic::write_atomic(&path, text.as_bytes())
 }
 
-fn fail(mut report: CaptureReport, e: DrapeError) -> (CaptureReport, DrapeError) {
-    report.error = Some(e.to_string());
-    (report, e)
+/// The capture stopped by `error`, with the report so far.
+fn stop(mut report: CaptureReport, error: DrapeError) -> Stopped {
+    report.error = Some(error.to_string());
+    Stopped {
+        error,
+        report: Box::new(report),
+    }
 }
 
 fn totals(frames: &[FrameSummary], n: usize, wall: f64) -> Totals {

@@ -168,9 +168,9 @@ impl Capture {
                 meshes.append(&mut sinks.meshes);
                 Ok(Captured { report, meshes })
             }
-            Err((report, e)) => {
-                capture::write_report(&report_path, &report)?;
-                Err(e)
+            Err(stopped) => {
+                capture::write_report(&report_path, &stopped.report)?;
+                Err(stopped.error)
             }
         }
     }
@@ -179,13 +179,11 @@ impl Capture {
     pub fn run_in_memory(mut self) -> Result<Captured> {
         let (seq, mut sinks) = self.open()?;
         let mut none = NoSink;
-        match self.run_with(&seq, &mut none, &mut sinks, None) {
-            Ok(report) => Ok(Captured {
-                report,
-                meshes: sinks.meshes,
-            }),
-            Err((_, e)) => Err(e),
-        }
+        let report = self.run_with(&seq, &mut none, &mut sinks, None)?;
+        Ok(Captured {
+            report,
+            meshes: sinks.meshes,
+        })
     }
 
     fn open(&self) -> Result<(Sequence, Meshes)> {
@@ -206,7 +204,7 @@ impl Capture {
         writer: &mut dyn FrameSink,
         meshes: &mut Meshes,
         checkpoint: Option<Checkpoint<'_>>,
-    ) -> std::result::Result<CaptureReport, (CaptureReport, DrapeError)> {
+    ) -> std::result::Result<CaptureReport, capture::Stopped> {
         let mut sinks: Vec<&mut dyn FrameSink> = vec![writer, meshes];
         let run = RunOptions {
             checkpoint,

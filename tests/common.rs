@@ -28,9 +28,7 @@ pub fn capture_into(
 ) -> CaptureReport {
     let seq = Sequence::open(seq_dir, read).expect("open sequence");
     let mut objs = ObjWriter::new(&out_dir.join("frames")).expect("frames folder");
-    let report = capture::run(&seq, options, &mut [&mut objs], &mut |_| {})
-        .map_err(|(_, e)| e)
-        .expect("capture");
+    let report = capture::run(&seq, options, &mut [&mut objs], &mut |_| {}).expect("capture");
     capture::write_report(&out_dir.join("report.json"), &report).expect("report");
     report
 }

@@ -85,7 +85,6 @@ fn fixture() -> &'static Fixture {
             ],
             &mut |_| {},
         )
-        .map_err(|(_, e)| e)
         .unwrap();
         capture::write_report(&out.join("report.json"), &report).unwrap();
         let g = glb.summary.as_ref().unwrap();

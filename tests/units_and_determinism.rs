@@ -33,12 +33,9 @@ fn track(frames: &[Frame]) -> Vec<Vec<[f64; 3]>> {
         .iter()
         .enumerate()
         .map(|(k, f)| {
-            tracker
-                .track(k, "f", f, StageTimes::default())
-                .unwrap()
-                .grid
-                .unwrap()
-                .positions
+            let r = tracker.track(k, "f", f, StageTimes::default());
+            assert_eq!(r.summary.status, drape::FrameStatus::Fitted, "frame {k}");
+            r.grid.unwrap().positions
         })
         .collect()
 }

@@ -39,9 +39,7 @@ fn bent_first_frame_gives_a_full_size_mesh() {
     let (w, h) = (0.32, 0.24);
     let frame = bent_sheet(w, h, 1.8, [0.0; 3], 0.004);
     let mut tracker = Tracker::new(CaptureOptions::default()).unwrap();
-    let result = tracker
-        .track(0, "bent", &frame, StageTimes::default())
-        .unwrap();
+    let result = tracker.track(0, "bent", &frame, StageTimes::default());
     let grid = result.grid.unwrap();
     let size = developed_size(&grid, &result.inlier);
     // The plane-projected rectangle is 2 r sin(angle/2) = 0.278 m wide: 13% short of 0.32 m.
@@ -73,9 +71,12 @@ fn tracks_a_fast_translation_without_lag() {
     for k in 0..6 {
         let shift = [0.0, 0.0, -0.03 * k as f64];
         let frame = bent_sheet(w, h, 1.0, shift, 0.004);
-        let r = tracker
-            .track(k, "f", &frame, StageTimes::default())
-            .unwrap();
+        let r = tracker.track(k, "f", &frame, StageTimes::default());
+        assert_eq!(
+            r.summary.status,
+            crate::fit::FrameStatus::Fitted,
+            "frame {k}"
+        );
         last = Some((r, shift));
     }
     let (r, shift) = last.unwrap();

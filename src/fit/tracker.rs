@@ -323,15 +323,16 @@ impl Tracker {
     }
 
     /// Fits frame `index` (file stem `name`). `times` carries the read and boundary times.
-    /// Fails only when the frame cannot be fitted at all (too few points, no plane, no area);
-    /// the caller then carries the previous mesh with [`Tracker::carry`].
+    /// A frame that cannot be fitted (too few points, no plane, no area, a fit that is not
+    /// finite) is an outcome, not an error: the previous mesh is carried (see
+    /// [`Tracker::carry`]) with the reason in the summary.
     pub fn track(
         &mut self,
         index: usize,
         name: &str,
         frame: &Frame,
         times: StageTimes,
-    ) -> Result<FrameResult> {
+    ) -> FrameResult {
         self.track_with_color(index, name, frame, None, times)
     }
 
@@ -345,14 +346,37 @@ impl Tracker {
         name: &str,
         frame: &Frame,
         color: Option<&ColorFrame>,
+        times: StageTimes,
+    ) -> FrameResult {
+        match self.fit_frame(index, name, frame, color, times) {
+            Ok(result) => result,
+            Err(reason) => {
+                let mut r = self.carry(index, name, reason, times);
+                r.summary.points = [frame.interior.len(), frame.boundary.len()];
+                r
+            }
+        }
+    }
+
+    /// The fitted frame, or why it cannot be fitted (the carried frame's reason, naming the
+    /// frame).
+    fn fit_frame(
+        &mut self,
+        index: usize,
+        name: &str,
+        frame: &Frame,
+        color: Option<&ColorFrame>,
         mut times: StageTimes,
-    ) -> Result<FrameResult> {
+    ) -> std::result::Result<FrameResult, String> {
         let color = color.filter(|_| self.options.appearance.weight > 0.0);
         let start = Instant::now();
-        let unusable = |message: String| DrapeError::Unusable {
-            path: name.into(),
-            frame: index,
-            message,
+        let unusable = |message: String| {
+            DrapeError::Unusable {
+                path: name.into(),
+                frame: index,
+                message,
+            }
+            .to_string()
         };
         enough_points(frame).map_err(unusable)?;
         let t = Instant::now();
@@ -373,7 +397,8 @@ impl Tracker {
         if step.fit.x.iter().any(|p| p.iter().any(|v| !v.is_finite())) {
             return Err(DrapeError::Solver(format!(
                 "frame {index}: the fit produced non-finite coordinates"
-            )));
+            ))
+            .to_string());
         }
         Ok(self.accept(index, name, frame, color, step, work, times, start))
     }
@@ -580,8 +605,8 @@ impl Tracker {
         }
     }
 
-    /// The result for a frame that could not be fitted: the previous mesh carried over, or
-    /// nothing when there is none yet. Counts towards [`MAX_MISSED`].
+    /// The result for a frame that could not be fitted (or read): the previous mesh carried
+    /// over, or nothing when there is none yet. Counts towards [`MAX_MISSED`].
     pub fn carry(
         &mut self,
         index: usize,

@@ -135,9 +135,12 @@ fn track(kind: LinearSolverKind) -> Vec<Vec<[f64; 3]>> {
     (0..3)
         .map(|k| {
             let frame = bent_sheet(0.32, 0.24, 0.8 + 0.2 * k as f64, [0.0; 3], 0.003);
-            let r = tracker
-                .track(k, "f", &frame, StageTimes::default())
-                .unwrap();
+            let r = tracker.track(k, "f", &frame, StageTimes::default());
+            assert_eq!(
+                r.summary.status,
+                crate::fit::FrameStatus::Fitted,
+                "frame {k}"
+            );
             r.grid.unwrap().positions
         })
         .collect()

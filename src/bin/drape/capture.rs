@@ -303,9 +303,9 @@ pub fn run(args: Args) -> Result<CaptureReport> {
     let report_path = folder.report();
     let report = match outcome {
         Ok(r) => r,
-        Err((report, e)) => {
+        Err(capture::Stopped { error, report }) => {
             capture::write_report(&report_path, &report)?;
-            return Err(e).with_context(|| {
+            return Err(error).with_context(|| {
                 format!(
                     "capture stopped after {} frames (partial report in {})",
                     report.frames.len(),

@@ -26,9 +26,7 @@ fn fitted(frames: usize) -> (Frame, Grid, FitQuality, Vec<(usize, usize)>, Vec<f
                 frame.interior.push(*p);
             }
         }
-        let r = tracker
-            .track(f.index, "flat", &frame, StageTimes::default())
-            .unwrap();
+        let r = tracker.track(f.index, "flat", &frame, StageTimes::default());
         let q = r
             .summary
             .fit_quality
