@@ -11,11 +11,13 @@ pub mod problem;
 pub mod quality;
 pub mod reinit;
 pub mod summary;
+pub mod term_costs;
 pub mod tracker;
 
 pub use options::CaptureOptions;
 pub use quality::FitQuality;
 pub use summary::{FrameStatus, FrameSummary};
+pub use term_costs::TermCosts;
 pub use tracker::{FrameResult, Tracker};
 
 #[cfg(test)]

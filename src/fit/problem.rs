@@ -1,6 +1,7 @@
 //! One frame's least-squares problem: the cost's terms, the frame's indexed data and the
 //! correspondences, with time spent per stage.
 
+use super::term_costs::TermCosts;
 use crate::cost::attraction::{Attraction, AttractionTerm};
 use crate::cost::bending::Bending;
 use crate::cost::inextensibility::Inextensibility;
@@ -176,14 +177,10 @@ impl<'a> FrameProblem<'a> {
         }
     }
 
-    /// Named per-term costs at the last evaluation point.
-    pub fn named_costs(&self) -> Vec<(String, f64)> {
-        self.cost
-            .names()
-            .into_iter()
-            .map(String::from)
-            .zip(self.per_term.iter().copied())
-            .collect()
+    /// The cost per term at the last evaluation point.
+    pub fn term_costs(&self) -> TermCosts {
+        TermCosts::from_named(self.cost.names(), self.per_term.iter().copied())
+            .expect("every term of the cost has a field in TermCosts (test in fit::term_costs)")
     }
 }
 

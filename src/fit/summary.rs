@@ -2,6 +2,7 @@
 
 use super::problem::StageTimes;
 use super::quality::FitQuality;
+use super::term_costs::TermCosts;
 use crate::solver::lm::Termination;
 use serde::{Deserialize, Serialize};
 
@@ -41,10 +42,10 @@ pub struct FrameSummary {
     pub iterations: usize,
     /// Numeric Cholesky factorizations, rejected steps included.
     pub factorizations: usize,
-    /// Cost per term before the fit, `(name, value)`, in data units squared.
-    pub cost_before: Vec<(String, f64)>,
+    /// Cost per term before the fit, in data units squared (in JSON, `[name, value]` pairs).
+    pub cost_before: TermCosts,
     /// Cost per term after the fit.
-    pub cost_after: Vec<(String, f64)>,
+    pub cost_after: TermCosts,
     /// Share of inner vertices with a corresponding data point (X84 outcome), in [0, 1].
     pub inlier_share: f64,
     /// Share of border vertices with a corresponding boundary point, in [0, 1].

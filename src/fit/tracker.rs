@@ -22,6 +22,7 @@ use super::init::{developed_size, place_grid, regular_rest_lengths};
 use super::options::CaptureOptions;
 use super::problem::{build_cost, FrameProblem, StageTimes};
 use super::summary::{FrameStatus, FrameSummary};
+use super::term_costs::TermCosts;
 use crate::cost::appearance::{Appearance, AppearanceReference};
 use crate::cost::scale::Discretisation;
 use crate::cost::{Correspondences, DataIndex};
@@ -127,8 +128,8 @@ impl Sheet {
 struct Fit {
     x: Vec<[f64; 3]>,
     termination: Termination,
-    cost_before: Vec<(String, f64)>,
-    cost_after: Vec<(String, f64)>,
+    cost_before: TermCosts,
+    cost_after: TermCosts,
     correspondences: Correspondences,
 }
 
@@ -636,8 +637,8 @@ impl Tracker {
                 termination: None,
                 iterations: 0,
                 factorizations: 0,
-                cost_before: Vec::new(),
-                cost_after: Vec::new(),
+                cost_before: TermCosts::default(),
+                cost_after: TermCosts::default(),
                 inlier_share: 0.0,
                 boundary_inlier_share: 0.0,
                 outlier_vertices: Vec::new(),
@@ -718,7 +719,7 @@ impl Tracker {
         let corr = self.correspondences(sheet.spacing);
         let mut problem = FrameProblem::new(cost, data, corr, &self.pattern);
         problem.evaluate(&x, None);
-        let cost_before = problem.named_costs();
+        let cost_before = problem.term_costs();
         let s = self
             .workspace
             .minimize(&mut problem, &mut x, &self.options.lm, sheet.spacing);
@@ -732,7 +733,7 @@ impl Tracker {
             x,
             termination: s.termination,
             cost_before,
-            cost_after: problem.named_costs(),
+            cost_after: problem.term_costs(),
             correspondences: problem.correspondences,
         }
     }
