@@ -79,7 +79,7 @@ fn main() {
         let seq_chunk = drape::synth::SynthSequence {
             kind: drape::synth::SynthKind::Flat,
             options: opts.clone(),
-            intrinsics: opts.intrinsics(),
+            intrinsics: opts.camera,
             frames: chunk,
         };
         drape::synth::write(&seq_chunk, &seq).unwrap();

@@ -7,14 +7,14 @@ use drape::synth::{generate_frame, SynthKind, SynthOptions};
 use drape::{Settings, Tracker};
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
-    let camera = SynthOptions::quarter_resolution(40);
+    let sensor = SynthOptions::quarter_resolution(40);
     let mut settings = Settings::default();
     settings.set("grid", serde_json::json!([15, 20]))?;
     settings.set("depth-scale", serde_json::json!(1000.0))?; // the sensor's millimetres
-    let mut tracker = Tracker::new(Some(camera.intrinsics()), settings)?;
-    for k in 0..camera.frames {
+    let mut tracker = Tracker::new(Some(sensor.camera), settings)?;
+    for k in 0..sensor.frames {
         // What a camera SDK hands over: a depth image (u16 millimetres) and a mask.
-        let frame = generate_frame(SynthKind::Bend, &camera, k)?;
+        let frame = generate_frame(SynthKind::Bend, &sensor, k)?;
         let result = tracker.track_depth(&frame.depth, Some(&frame.mask))?;
         let s = &result.summary;
         match &result.grid {

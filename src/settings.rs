@@ -281,6 +281,11 @@ mod tests {
         set_synth(&mut o, "noise_mm", json!(2)).unwrap();
         set_synth(&mut o, "seed", json!(9)).unwrap();
         assert!(!o.noise && o.depth_noise_mm == 2.0 && o.seed == 9);
+        // The camera's fields are options of their own.
+        set_synth(&mut o, "width", json!(320)).unwrap();
+        set_synth(&mut o, "fx", json!(262.5)).unwrap();
+        assert_eq!((o.camera.width, o.camera.fx), (320, 262.5));
+        assert_eq!(o.camera.height, SynthOptions::default().camera.height);
         assert!(set_synth(&mut o, "colour", json!(1)).is_err());
     }
 

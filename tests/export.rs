@@ -47,12 +47,14 @@ fn fixture() -> &'static Fixture {
         let opts = SynthOptions {
             frames: 6,
             noise: false,
-            width: 320,
-            height: 240,
-            fx: 262.5,
-            fy: 262.5,
-            cx: 159.5,
-            cy: 119.5,
+            camera: drape::Intrinsics {
+                width: 320,
+                height: 240,
+                fx: 262.5,
+                fy: 262.5,
+                cx: 159.5,
+                cy: 119.5,
+            },
             ..SynthOptions::default()
         };
         synth::write(&synth::generate(SynthKind::Flat, &opts).unwrap(), &seq).unwrap();

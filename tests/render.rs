@@ -181,7 +181,7 @@ fn crossing(values: &[f64]) -> f64 {
 fn texture_centre_lands_at_the_projected_centre() {
     // A flat sheet slanted in depth (z 0.6 m at its left edge, 1.6 m at its right), centred on
     // the row y = 0, seen by the 640x480 sensor.
-    let k = SynthOptions::default().intrinsics();
+    let k = SynthOptions::default().camera;
     let (left, right) = ([-0.3, 0.6], [0.5, 1.6]);
     let mut grid = Grid::zeros(5, 5);
     for r in 0..5 {

@@ -9,8 +9,9 @@
 //!
 //! ```
 //! use drape::synth::{generate, SynthKind, SynthOptions};
-//! let opts = SynthOptions { frames: 2, width: 160, height: 120, fx: 131.25, fy: 131.25,
-//!                           cx: 79.5, cy: 59.5, ..SynthOptions::default() };
+//! use drape::Intrinsics;
+//! let camera = Intrinsics { width: 160, height: 120, fx: 131.25, fy: 131.25, cx: 79.5, cy: 59.5 };
+//! let opts = SynthOptions { frames: 2, camera, ..SynthOptions::default() };
 //! let seq = generate(SynthKind::Bend, &opts).unwrap();
 //! assert_eq!(seq.frames[1].depth.len(), 160 * 120);
 //! ```
@@ -124,18 +125,10 @@ pub struct SynthOptions {
     pub frames: usize,
     /// Seed of the sensor artefacts (default 1); the same seed gives the same files.
     pub seed: u64,
-    /// Image width, pixels (default 640).
-    pub width: usize,
-    /// Image height, pixels (default 480).
-    pub height: usize,
-    /// Focal length along x, pixels (default 525).
-    pub fx: f64,
-    /// Focal length along y, pixels (default 525).
-    pub fy: f64,
-    /// Principal point x, pixels (default 319.5).
-    pub cx: f64,
-    /// Principal point y, pixels (default 239.5).
-    pub cy: f64,
+    /// The simulated sensor's camera (default 640x480, focal lengths 525, principal point
+    /// (319.5, 239.5)); in JSON and by name its fields are the options' own (`width`, `fx`, ...).
+    #[serde(flatten)]
+    pub camera: Intrinsics,
     /// Sheet size along `s`, the long side, metres (default 0.32).
     pub sheet_width: f64,
     /// Sheet size along `t`, the short side, metres (default 0.24).
@@ -164,12 +157,14 @@ impl Default for SynthOptions {
         SynthOptions {
             frames: 30,
             seed: 1,
-            width: 640,
-            height: 480,
-            fx: 525.0,
-            fy: 525.0,
-            cx: 319.5,
-            cy: 239.5,
+            camera: Intrinsics {
+                width: 640,
+                height: 480,
+                fx: 525.0,
+                fy: 525.0,
+                cx: 319.5,
+                cy: 239.5,
+            },
             sheet_width: 0.32,
             sheet_height: 0.24,
             truth_rows: 49,
@@ -199,17 +194,18 @@ impl SynthOptions {
                 format!("{} is not in 1..=999999", self.frames),
             ));
         }
-        for (field, v) in [("width", self.width), ("height", self.height)] {
+        let k = &self.camera;
+        for (field, v) in [("width", k.width), ("height", k.height)] {
             if !(8..=1 << 15).contains(&v) {
                 return Err(invalid(field, format!("{v} pixels is not in 8..=32768")));
             }
         }
-        for (field, v) in [("fx", self.fx), ("fy", self.fy)] {
+        for (field, v) in [("fx", k.fx), ("fy", k.fy)] {
             if !(v.is_finite() && v > 0.0) {
                 return Err(invalid(field, format!("focal length {v} must be positive")));
             }
         }
-        for (field, v) in [("cx", self.cx), ("cy", self.cy)] {
+        for (field, v) in [("cx", k.cx), ("cy", k.cy)] {
             if !v.is_finite() {
                 return Err(invalid(field, "principal point must be finite"));
             }
@@ -250,25 +246,15 @@ impl SynthOptions {
     pub fn quarter_resolution(frames: usize) -> SynthOptions {
         SynthOptions {
             frames,
-            width: 160,
-            height: 120,
-            fx: 131.25,
-            fy: 131.25,
-            cx: 79.5,
-            cy: 59.5,
+            camera: Intrinsics {
+                width: 160,
+                height: 120,
+                fx: 131.25,
+                fy: 131.25,
+                cx: 79.5,
+                cy: 59.5,
+            },
             ..SynthOptions::default()
-        }
-    }
-
-    /// The camera of these options.
-    pub fn intrinsics(&self) -> Intrinsics {
-        Intrinsics {
-            width: self.width,
-            height: self.height,
-            fx: self.fx,
-            fy: self.fy,
-            cx: self.cx,
-            cy: self.cy,
         }
     }
 }
@@ -320,7 +306,7 @@ pub fn generate(kind: SynthKind, opts: &SynthOptions) -> Result<SynthSequence> {
     Ok(SynthSequence {
         kind,
         options: opts.clone(),
-        intrinsics: opts.intrinsics(),
+        intrinsics: opts.camera,
         frames,
     })
 }
@@ -333,7 +319,7 @@ pub fn generate_frame(kind: SynthKind, opts: &SynthOptions, index: usize) -> Res
 }
 
 fn build_frame(kind: SynthKind, opts: &SynthOptions, index: usize) -> SynthFrame {
-    let k = opts.intrinsics();
+    let k = opts.camera;
     let surface = surface::SurfaceFrame::new(kind, index, opts.sheet_width, opts.sheet_height);
     let truth = surface.grid(opts.truth_rows, opts.truth_cols);
     let wall = opts.background.then_some(WALL_DEPTH);
@@ -406,7 +392,10 @@ mod tests {
                 ..Default::default()
             },
             SynthOptions {
-                fx: -1.0,
+                camera: Intrinsics {
+                    fx: -1.0,
+                    ..SynthOptions::default().camera
+                },
                 ..Default::default()
             },
             SynthOptions {
@@ -422,7 +411,10 @@ mod tests {
                 ..Default::default()
             },
             SynthOptions {
-                width: 0,
+                camera: Intrinsics {
+                    width: 0,
+                    ..SynthOptions::default().camera
+                },
                 ..Default::default()
             },
         ];

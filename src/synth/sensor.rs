@@ -260,7 +260,7 @@ mod tests {
     fn truth(kind: SynthKind, frame: usize) -> (Grid, Intrinsics) {
         let o = SynthOptions::default();
         let s = SurfaceFrame::new(kind, frame, o.sheet_width, o.sheet_height);
-        (s.grid(o.truth_rows, o.truth_cols), o.intrinsics())
+        (s.grid(o.truth_rows, o.truth_cols), o.camera)
     }
 
     #[test]
