@@ -194,7 +194,7 @@ impl Capture {
             });
         }
         self.settings.validate()?;
-        let seq = Sequence::open(&self.sequence, self.settings.read)?;
+        let seq = Sequence::open(&self.sequence, self.settings.read_options())?;
         Ok((seq, Meshes::default()))
     }
 

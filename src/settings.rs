@@ -5,10 +5,16 @@
 //! or `temporal_weight` as a Python keyword) and a JSON value, so that a program, the Python
 //! package or a configuration file drives drape with the CLI's vocabulary and no per-option code:
 //!
-//! - `grid` takes `[rows, cols]` or `"15x20"`; `no-mask` sets `use_mask` to its negation;
-//!   `layout` takes `"auto"`, `"range"` or `"clouds"`.
+//! - `grid` takes `[rows, cols]` or `"15x20"`; `no-mask` and `no-color` set `use_mask` and
+//!   `use_color` to their negation; `layout` takes `"auto"`, `"range"` or `"clouds"`; `solver`
+//!   (the LM's `linear_solver`) takes `"auto"`, `"cholesky"` or `"multigrid"`.
+//! - `material` (`"paper"` or `"cloth"`, [`crate::fit::material`]) replaces the weights and the
+//!   colour weight by the preset's; weights set after it override the preset's, and
+//!   [`Settings::from_pairs`] applies it first whatever its place, as the command line does.
 //! - `NAME-weight` sets field `NAME` of [`crate::cost::Weights`] (`boundary-weight`,
-//!   `bending-weight`, `temporal-weight`, `inextensibility-weight`).
+//!   `bending-weight`, `temporal-weight`, `inextensibility-weight`); `color-NAME` sets field
+//!   `NAME` of [`crate::cost::appearance::AppearanceOptions`] (`color-weight`,
+//!   `color-sample-spacing`, alias `color-spacing`, ...).
 //! - Any other name `a-b` sets the field `a_b` of [`ReadOptions`], else of [`CaptureOptions`],
 //!   else of [`crate::solver::lm::LmOptions`] (`max-iterations`, `x84-floor`, `stride`, ...).
 //!   A field added to one of these structs is settable by its name without code here (fields
@@ -19,6 +25,7 @@
 //! messages ([`DrapeError::InvalidOption`] names the field as on the command line).
 
 use crate::error::{DrapeError, Result};
+use crate::fit::material::Material;
 use crate::fit::CaptureOptions;
 use crate::io::sequence::ReadOptions;
 use crate::synth::SynthOptions;
@@ -40,13 +47,27 @@ impl Settings {
         self.fit.validate()
     }
 
-    /// Settings from `(name, value)` pairs applied in order over the defaults (not validated).
+    /// Settings from `(name, value)` pairs applied over the defaults (not validated): a
+    /// `material` first, so that weights given explicitly override its preset whatever their
+    /// place, then the others in order.
     pub fn from_pairs<'a>(pairs: impl IntoIterator<Item = (&'a str, Value)>) -> Result<Settings> {
+        let (material, others): (Vec<_>, Vec<_>) = pairs
+            .into_iter()
+            .partition(|(name, _)| name.replace('_', "-") == "material");
         let mut s = Settings::default();
-        for (name, value) in pairs {
+        for (name, value) in material.into_iter().chain(others) {
             s.set(name, value)?;
         }
         Ok(s)
+    }
+
+    /// The reading options a capture uses: `read`, except that colour images are not read when
+    /// the colour weight is 0 (they would not be used).
+    pub fn read_options(&self) -> ReadOptions {
+        ReadOptions {
+            use_color: self.read.use_color && self.fit.appearance.weight > 0.0,
+            ..self.read
+        }
     }
 
     /// Sets the option `name` (a long option of `drape capture`, with `-` or `_`) to `value`.
@@ -64,16 +85,25 @@ impl Settings {
                 self.fit.cols = cols;
                 return Ok(());
             }
-            "no-mask" => {
+            "no-mask" | "no-color" => {
                 let off = value
                     .as_bool()
                     .ok_or_else(|| bad(format!("expected true or false, got {value}")))?;
-                self.read.use_mask = !off;
+                match cli.as_str() {
+                    "no-mask" => self.read.use_mask = !off,
+                    _ => self.read.use_color = !off,
+                }
+                return Ok(());
+            }
+            "material" => {
+                let material: Material = serde_json::from_value(value.clone())
+                    .map_err(|_| bad(format!("expected \"paper\" or \"cloth\", got {value}")))?;
+                (self.fit.weights, self.fit.appearance.weight) = material.weights();
                 return Ok(());
             }
             _ => {}
         }
-        let field = cli.replace('-', "_");
+        let field = field_name(&cli);
         let value = match (field.as_str(), value) {
             // The CLI spells layouts in lower case; serde spells the variants capitalised.
             ("layout", Value::String(s)) => Value::String(capitalise(&s)),
@@ -86,8 +116,10 @@ impl Settings {
         }
         let mut fit = to_object(&self.fit);
         let weight = field.strip_suffix("_weight");
+        let color = field.strip_prefix("color_");
         let placed = replace(&mut fit, &field, &value)
             || weight.is_some_and(|w| replace_in(&mut fit, "weights", w, &value))
+            || color.is_some_and(|c| replace_in(&mut fit, "appearance", c, &value))
             || replace_in(&mut fit, "lm", &field, &value);
         if placed {
             self.fit = from_object(fit).map_err(bad)?;
@@ -101,11 +133,13 @@ impl Settings {
 
     /// The current value of option `name` in the form [`Settings::set`] takes; `None` for an
     /// unknown name.
+    /// `material` is a preset, not a value kept: `None`.
     pub fn get(&self, name: &str) -> Option<Value> {
-        let field = name.replace('-', "_");
+        let field = field_name(&name.replace('_', "-"));
         match field.as_str() {
             "grid" => return Some(serde_json::json!([self.fit.rows, self.fit.cols])),
             "no_mask" => return Some(Value::Bool(!self.read.use_mask)),
+            "no_color" => return Some(Value::Bool(!self.read.use_color)),
             _ => {}
         }
         let (read, fit) = (to_object(&self.read), to_object(&self.fit));
@@ -115,6 +149,7 @@ impl Settings {
             .cloned()
             .or_else(|| fit.get(&field).cloned())
             .or_else(|| inner("weights", field.strip_suffix("_weight")?))
+            .or_else(|| inner("appearance", field.strip_prefix("color_")?))
             .or_else(|| inner("lm", &field))?;
         match (field.as_str(), v) {
             ("layout", Value::String(s)) => Some(Value::String(s.to_lowercase())),
@@ -124,19 +159,31 @@ impl Settings {
 
     /// Every name [`Settings::set`] accepts, in command-line form.
     pub fn names() -> Vec<String> {
-        let mut names = vec!["grid".to_string(), "no-mask".to_string()];
+        let mut names = ["grid", "no-mask", "no-color", "material"]
+            .map(String::from)
+            .to_vec();
         let s = Settings::default();
         let read = to_object(&s.read);
         let fit = to_object(&s.fit);
         let cli = |k: &str| k.replace('_', "-");
-        names.extend(read.keys().filter(|k| *k != "use_mask").map(|k| cli(k)));
+        names.extend(
+            read.keys()
+                .filter(|k| !matches!(k.as_str(), "use_mask" | "use_color"))
+                .map(|k| cli(k)),
+        );
         for (k, v) in &fit {
             match (k.as_str(), v) {
                 ("rows" | "cols", _) => {}
                 ("weights", Value::Object(w)) => {
                     names.extend(w.keys().map(|k| format!("{}-weight", cli(k))))
                 }
-                ("lm", Value::Object(lm)) => names.extend(lm.keys().map(|k| cli(k))),
+                ("appearance", Value::Object(a)) => {
+                    names.extend(a.keys().map(|k| format!("color-{}", cli(k))))
+                }
+                ("lm", Value::Object(lm)) => names.extend(lm.keys().map(|k| match k.as_str() {
+                    "linear_solver" => "solver".to_string(),
+                    _ => cli(k),
+                })),
                 _ => names.push(cli(k)),
             }
         }
@@ -169,6 +216,17 @@ pub fn set_synth(opts: &mut SynthOptions, name: &str, value: Value) -> Result<()
     }
     *opts = from_object(m).map_err(bad)?;
     Ok(())
+}
+
+/// The field name (with `_`) of the command-line name `cli` (with `-`), through the command
+/// line's aliases: `solver` is the LM's `linear_solver`, `color-spacing` the appearance term's
+/// `sample_spacing`.
+fn field_name(cli: &str) -> String {
+    match cli {
+        "solver" => "linear_solver".to_string(),
+        "color-spacing" => "color_sample_spacing".to_string(),
+        _ => cli.replace('-', "_"),
+    }
 }
 
 fn parse_grid(value: &Value) -> std::result::Result<(usize, usize), String> {
@@ -263,8 +321,8 @@ mod tests {
         assert_eq!(s.read.depth_scale, 5000.0);
         let grid = Settings::from_pairs([("grid", json!("9x11"))]).unwrap();
         assert_eq!((grid.fit.rows, grid.fit.cols), (9, 11));
-        // Every listed name is read back and accepted with its current value.
-        for name in Settings::names() {
+        // Every listed name but the preset is read back and accepted with its current value.
+        for name in Settings::names().into_iter().filter(|n| n != "material") {
             let mut t = s;
             let v = s
                 .get(&name)
@@ -272,6 +330,40 @@ mod tests {
             t.set(&name, v).unwrap_or_else(|e| panic!("{name}: {e}"));
             assert_eq!(t, s, "{name}");
         }
+    }
+
+    #[test]
+    fn material_colour_and_solver_by_name() {
+        let s = Settings::from_pairs([
+            ("inextensibility-weight", json!(2.0)),
+            ("material", json!("cloth")),
+            ("color_spacing", json!(3.0)),
+            ("no-color", json!(true)),
+            ("solver", json!("multigrid")),
+        ])
+        .unwrap();
+        // The preset first: the explicit weight overrides it, the colour weight is the preset's.
+        let (cloth, color) = Material::Cloth.weights();
+        assert_eq!(s.fit.weights.inextensibility, 2.0);
+        assert_eq!(s.fit.weights.boundary, cloth.boundary);
+        assert_eq!(s.fit.appearance.weight, color);
+        assert_eq!(s.fit.appearance.sample_spacing, 3.0);
+        assert!(!s.read.use_color);
+        assert_eq!(
+            s.fit.lm.linear_solver,
+            crate::solver::linear::LinearSolverKind::Multigrid
+        );
+        assert_eq!(s.get("solver"), Some(json!("multigrid")));
+        assert_eq!(s.get("color-spacing"), Some(json!(3.0)));
+        let e = Settings::default()
+            .set("material", json!("rubber"))
+            .unwrap_err();
+        assert!(e.to_string().contains("cloth"), "{e}");
+        // No colour images are read with a zero colour weight.
+        let mut t = Settings::default();
+        assert!(t.read_options().use_color);
+        t.set("color-weight", json!(0.0)).unwrap();
+        assert!(!t.read_options().use_color);
     }
 
     #[test]

@@ -89,12 +89,12 @@ fn pairs(options: Option<&Bound<'_, PyDict>>) -> PyResult<Vec<(String, Value)>> 
 }
 
 fn settings(grid: (usize, usize), options: &[(String, Value)]) -> PyResult<Settings> {
-    let mut s = Settings::default();
+    let pairs = options
+        .iter()
+        .map(|(name, value)| (name.as_str(), value.clone()));
+    let mut s = Settings::from_pairs(pairs).map_err(py_err)?;
     s.fit.rows = grid.0;
     s.fit.cols = grid.1;
-    for (name, value) in options {
-        s.set(name, value.clone()).map_err(py_err)?;
-    }
     s.validate().map_err(py_err)?;
     Ok(s)
 }

@@ -5,13 +5,13 @@ use drape::capture::{self, CaptureReport, FrameSink, ObjWriter};
 use drape::cost::appearance::AppearanceOptions;
 use drape::export::sinks::{GlbWriter, PlyMeshWriter, RegisteredWriter};
 use drape::export::GlbOptions;
-use drape::fit::material::{Material, WeightOverrides};
-use drape::fit::{CaptureOptions, FrameStatus};
-use drape::io::sequence::{Layout, ReadOptions, Sequence};
+use drape::fit::FrameStatus;
+use drape::io::sequence::{ReadOptions, Sequence};
 use drape::output_folder::{OutputFolder, Reuse};
-use drape::solver::linear::LinearSolverKind;
 use drape::solver::lm::LmOptions;
+use drape::Settings;
 use indicatif::{ProgressBar, ProgressStyle};
+use serde_json::{json, Value};
 use std::io::IsTerminal;
 use std::path::PathBuf;
 
@@ -170,69 +170,73 @@ fn parse_grid(s: &str) -> std::result::Result<(usize, usize), String> {
 }
 
 impl Args {
-    /// The library's options from the flags.
-    pub fn options(&self) -> (ReadOptions, CaptureOptions) {
-        let read = ReadOptions {
-            layout: match self.layout {
-                LayoutArg::Auto => Layout::Auto,
-                LayoutArg::Range => Layout::Range,
-                LayoutArg::Clouds => Layout::Clouds,
-            },
-            depth_scale: self.depth_scale,
-            use_mask: !self.no_mask,
-            stride: self.stride,
-            max_depth: self.max_depth,
-            min_depth: self.min_depth,
-            roi: self.roi,
-            jump_ratio: self.jump_ratio,
-            use_color: !self.no_color,
-        };
-        let material = match self.material {
-            MaterialArg::Paper => Material::Paper,
-            MaterialArg::Cloth => Material::Cloth,
-        };
-        let (weights, color_weight) = material.options(&WeightOverrides {
-            boundary: self.boundary_weight,
-            bending: self.bending_weight,
-            temporal: self.temporal_weight,
-            inextensibility: self.inextensibility_weight,
-            color: self.color_weight,
-        });
-        // With a zero colour weight the colour images are not even read.
-        let read = ReadOptions {
-            use_color: read.use_color && color_weight > 0.0,
-            ..read
-        };
-        let fit = CaptureOptions {
-            rows: self.grid.0,
-            cols: self.grid.1,
-            weights,
-            appearance: AppearanceOptions {
-                weight: color_weight,
-                sample_spacing: self.color_spacing,
-                ..AppearanceOptions::default()
-            },
-            lm: LmOptions {
-                max_iterations: self.max_iterations,
-                linear_solver: match self.solver {
-                    SolverArg::Auto => LinearSolverKind::Auto,
-                    SolverArg::Cholesky => LinearSolverKind::Cholesky,
-                    SolverArg::Multigrid => LinearSolverKind::Multigrid,
-                },
-                ..LmOptions::default()
-            },
-            ..CaptureOptions::default()
-        };
-        (read, fit)
+    /// The library's settings from the flags, each set by its long name through
+    /// [`Settings::from_pairs`] (the preset first, then the weights given explicitly), so that
+    /// the names, the presets and the validation are the library's.
+    pub fn settings(&self) -> drape::Result<Settings> {
+        let (rows, cols) = self.grid;
+        let options = [
+            ("grid", json!([rows, cols])),
+            ("layout", choice(self.layout)),
+            ("depth-scale", number("depth-scale", self.depth_scale)?),
+            ("no-mask", json!(self.no_mask)),
+            ("stride", json!(self.stride)),
+            ("max-depth", optional("max-depth", self.max_depth)?),
+            ("min-depth", optional("min-depth", self.min_depth)?),
+            ("roi", json!(self.roi)),
+            ("jump-ratio", number("jump-ratio", self.jump_ratio)?),
+            ("material", choice(self.material)),
+            (
+                "color-spacing",
+                number("color-spacing", self.color_spacing)?,
+            ),
+            ("no-color", json!(self.no_color)),
+            ("max-iterations", json!(self.max_iterations)),
+            ("solver", choice(self.solver)),
+        ];
+        let mut weights = Vec::new();
+        for (name, weight) in [
+            ("boundary-weight", self.boundary_weight),
+            ("bending-weight", self.bending_weight),
+            ("temporal-weight", self.temporal_weight),
+            ("inextensibility-weight", self.inextensibility_weight),
+            ("color-weight", self.color_weight),
+        ] {
+            if let Some(w) = weight {
+                weights.push((name, number(name, w)?));
+            }
+        }
+        Settings::from_pairs(options.into_iter().chain(weights))
     }
+}
+
+/// A `--flag VALUE` choice as the library names it: the flag's own value name.
+fn choice(value: impl clap::ValueEnum) -> Value {
+    let name = value.to_possible_value().map(|v| v.get_name().to_string());
+    Value::String(name.unwrap_or_default())
+}
+
+/// A number flag as JSON, which has no NaN or infinity: those are refused here, naming the flag.
+fn number(name: &str, x: f64) -> drape::Result<Value> {
+    if x.is_finite() {
+        return Ok(json!(x));
+    }
+    Err(drape::DrapeError::OptionValue {
+        name: name.to_string(),
+        message: format!("must be a finite number, got {x}"),
+    })
+}
+
+fn optional(name: &str, x: Option<f64>) -> drape::Result<Value> {
+    x.map_or(Ok(Value::Null), |x| number(name, x))
 }
 
 /// Runs a capture and prints the summary; returns the report.
 pub fn run(args: Args) -> Result<CaptureReport> {
-    let (read, fit) = args.options();
-    read.validate()?;
-    fit.validate()?;
-    let seq = Sequence::open(&args.sequence, read)?;
+    let settings = args.settings()?;
+    settings.validate()?;
+    let fit = settings.fit;
+    let seq = Sequence::open(&args.sequence, settings.read_options())?;
     let folder = OutputFolder::new(&args.output);
     folder.prepare(match (args.force, args.resume) {
         (true, _) => Reuse::Replace,
