@@ -46,7 +46,6 @@ fn child(seq: &str, out: &str, frames: usize) {
         &mut [&mut objs],
         &mut |_| {},
     )
-    .map_err(|(_, e)| e)
     .unwrap();
     capture::write_report(&std::path::Path::new(out).join("report.json"), &report).unwrap();
     assert_eq!(report.totals.fitted, frames, "every frame fitted");
@@ -80,7 +79,7 @@ fn main() {
         let seq_chunk = drape::synth::SynthSequence {
             kind: drape::synth::SynthKind::Flat,
             options: opts.clone(),
-            intrinsics: opts.intrinsics(),
+            intrinsics: opts.camera,
             frames: chunk,
         };
         drape::synth::write(&seq_chunk, &seq).unwrap();

@@ -4,8 +4,10 @@
 //! per-sequence precomputation (sparsity pattern, symbolic Cholesky, rest lengths).
 //!
 //! **Tracking health.** Every fitted frame is checked: it is *lost* when fewer than 80% of the
-//! inner vertices or 60% of the border vertices have a corresponding data point, or when its RMS
-//! residual exceeds three times the median of the last 20 good frames (once 3 are known). After
+//! inner vertices ([`MIN_INNER_INLIER_SHARE`]) or 60% of the border vertices
+//! ([`MIN_BORDER_INLIER_SHARE`]) have a corresponding data point, or when its RMS residual
+//! exceeds three times ([`LOST_RESIDUAL_RATIO`]) the median of the last 20 good frames
+//! ([`RESIDUAL_HISTORY`]), once 3 are known ([`MIN_RESIDUAL_HISTORY`]). After
 //! [`MAX_MISSED`] consecutive frames without usable data, the stale mesh is not trusted either.
 //! In both cases the last good mesh is placed anew on the frame, rigidly with a wide basin
 //! ([`super::reinit`]), and fitted from there with the sequence's rest lengths and without the
@@ -20,6 +22,7 @@ use super::init::{developed_size, place_grid, regular_rest_lengths};
 use super::options::CaptureOptions;
 use super::problem::{build_cost, FrameProblem, StageTimes};
 use super::summary::{FrameStatus, FrameSummary};
+use super::term_costs::TermCosts;
 use crate::cost::appearance::{Appearance, AppearanceReference};
 use crate::cost::scale::Discretisation;
 use crate::cost::{Correspondences, DataIndex};
@@ -33,6 +36,25 @@ use std::time::Instant;
 
 /// Consecutive frames without usable data after which the tracker re-initialises.
 pub const MAX_MISSED: usize = 3;
+
+/// A tracked fit is lost when fewer than this share of the inner vertices (M \ E_M) have a
+/// corresponding data point (X84 inliers): the sheet has slid off most of the mesh.
+pub const MIN_INNER_INLIER_SHARE: f64 = 0.8;
+
+/// A tracked fit is lost when fewer than this share of the border vertices (E_M) have a
+/// corresponding boundary point: the mesh's border no longer follows the sheet's contour. Lower
+/// than [`MIN_INNER_INLIER_SHARE`] because boundary detection misses parts of the contour.
+pub const MIN_BORDER_INLIER_SHARE: f64 = 0.6;
+
+/// A tracked fit is lost when its RMS residual exceeds this many times the median RMS residual
+/// of the recent good frames ([`RESIDUAL_HISTORY`]).
+pub const LOST_RESIDUAL_RATIO: f64 = 3.0;
+
+/// How many of the last good frames' RMS residuals the residual rule takes the median of.
+pub const RESIDUAL_HISTORY: usize = 20;
+
+/// The residual rule ([`LOST_RESIDUAL_RATIO`]) applies once this many good frames are known.
+pub const MIN_RESIDUAL_HISTORY: usize = 3;
 
 /// A rigid pre-alignment moving some vertex farther than this many reference spacings (of a
 /// 15x20 grid on the sheet, whatever the grid) is a jump.
@@ -106,9 +128,17 @@ impl Sheet {
 struct Fit {
     x: Vec<[f64; 3]>,
     termination: Termination,
-    cost_before: Vec<(String, f64)>,
-    cost_after: Vec<(String, f64)>,
+    cost_before: TermCosts,
+    cost_after: TermCosts,
     correspondences: Correspondences,
+}
+
+/// How a frame was fitted: the fit, the sheet it used, and why the mesh was placed anew or
+/// the temporal term dropped, if so (the summary's `reinitialised`).
+struct Step {
+    fit: Fit,
+    sheet: Sheet,
+    reinitialised: Option<String>,
 }
 
 /// Work counters of one frame.
@@ -294,15 +324,16 @@ impl Tracker {
     }
 
     /// Fits frame `index` (file stem `name`). `times` carries the read and boundary times.
-    /// Fails only when the frame cannot be fitted at all (too few points, no plane, no area);
-    /// the caller then carries the previous mesh with [`Tracker::carry`].
+    /// A frame that cannot be fitted (too few points, no plane, no area, a fit that is not
+    /// finite) is an outcome, not an error: the previous mesh is carried (see
+    /// [`Tracker::carry`]) with the reason in the summary.
     pub fn track(
         &mut self,
         index: usize,
         name: &str,
         frame: &Frame,
         times: StageTimes,
-    ) -> Result<FrameResult> {
+    ) -> FrameResult {
         self.track_with_color(index, name, frame, None, times)
     }
 
@@ -316,111 +347,203 @@ impl Tracker {
         name: &str,
         frame: &Frame,
         color: Option<&ColorFrame>,
+        times: StageTimes,
+    ) -> FrameResult {
+        match self.fit_frame(index, name, frame, color, times) {
+            Ok(result) => result,
+            Err(reason) => {
+                let mut r = self.carry(index, name, reason, times);
+                r.summary.points = [frame.interior.len(), frame.boundary.len()];
+                r
+            }
+        }
+    }
+
+    /// The fitted frame, or why it cannot be fitted (the carried frame's reason, naming the
+    /// frame).
+    fn fit_frame(
+        &mut self,
+        index: usize,
+        name: &str,
+        frame: &Frame,
+        color: Option<&ColorFrame>,
         mut times: StageTimes,
-    ) -> Result<FrameResult> {
+    ) -> std::result::Result<FrameResult, String> {
         let color = color.filter(|_| self.options.appearance.weight > 0.0);
         let start = Instant::now();
-        let unusable = |message: String| DrapeError::Unusable {
-            path: name.into(),
-            frame: index,
-            message,
+        let unusable = |message: String| {
+            DrapeError::Unusable {
+                path: name.into(),
+                frame: index,
+                message,
+            }
+            .to_string()
         };
-        if frame.interior.len() < 10 || frame.boundary.len() < 3 {
-            return Err(unusable(format!(
-                "too few points to fit ({} surface, {} boundary)",
-                frame.interior.len(),
-                frame.boundary.len()
-            )));
-        }
+        enough_points(frame).map_err(unusable)?;
         let t = Instant::now();
         let data = DataIndex::new(frame);
         times.closest_points += t.elapsed().as_secs_f64();
         let mut work = Work::default();
-        let mut reinitialised = None;
-        let (fit, sheet) = match (self.sheet.clone(), self.current.clone()) {
+        let step = match (self.sheet.clone(), self.current.clone()) {
             (Some(sheet), Some(grid)) if self.missed < MAX_MISSED => {
-                // Constant velocity from the last two fits (module docs of `predict`): the start of
-                // the pre-alignment and the temporal term's target.
-                let predicted = match &self.before {
-                    Some(before) => super::predict::constant_velocity(&grid.positions, before),
-                    None => grid.positions.clone(),
-                };
-                let mut x = predicted.clone();
-                let t = Instant::now();
-                let mut corr = self.correspondences(sheet.spacing);
-                let moved = super::prealign::prealign(
-                    &mut x,
-                    &data,
-                    &mut corr,
-                    self.options.weights.boundary,
-                    sheet.spacing,
-                );
-                times.closest_points += t.elapsed().as_secs_f64();
-                // A jump: the temporal term would hold the mesh back towards where the sheet
-                // was, so this frame is fitted without it, from the rigidly moved mesh.
-                let previous = if moved > JUMP_SPACINGS * sheet.spacing {
-                    reinitialised = Some(format!(
-                        "jump of {moved:.3} ({:.1} reference spacings); temporal term dropped for this frame",
-                        moved / sheet.spacing
-                    ));
-                    None
-                } else {
-                    Some(predicted.as_slice())
-                };
-                let fit = self.fit(x, previous, &sheet, &data, color, &mut work, &mut times);
-                match self.lost(&fit) {
-                    None => (fit, sheet),
-                    Some(why) => {
-                        let x = self.place_last_shape(frame, &data, &grid.positions, &sheet);
-                        reinitialised = Some(format!(
-                            "tracking lost ({why}); the last good mesh placed anew"
-                        ));
-                        (
-                            self.fit(x, None, &sheet, &data, None, &mut work, &mut times),
-                            sheet,
-                        )
-                    }
-                }
+                self.follow(frame, &data, sheet, &grid, color, &mut work, &mut times)
             }
-            (Some(sheet), current) => {
-                let x = match current {
-                    Some(g) => self.place_last_shape(frame, &data, &g.positions, &sheet),
-                    None => {
-                        place_grid(frame, self.options.rows, self.options.cols)
-                            .map_err(unusable)?
-                            .grid
-                            .positions
-                    }
-                };
-                reinitialised = Some(format!(
-                    "{} frames without usable data; the last good mesh placed anew",
-                    self.missed
-                ));
-                (
-                    self.fit(x, None, &sheet, &data, None, &mut work, &mut times),
-                    sheet,
-                )
-            }
-            (None, _) => {
-                let (x, sheet) = self
-                    .initialise(frame, &data, &mut work, &mut times)
-                    .map_err(unusable)?;
-                let fit = self.fit(x, None, &sheet, &data, None, &mut work, &mut times);
-                let (rows, cols) = (self.options.rows, self.options.cols);
-                let fitted = Grid {
-                    rows,
-                    cols,
-                    positions: fit.x.clone(),
-                };
-                self.density = Some((Density::measure(&fitted, &frame.interior), index));
-                (fit, sheet)
-            }
+            (Some(sheet), current) => self
+                .place_after_gap(frame, &data, sheet, current, &mut work, &mut times)
+                .map_err(unusable)?,
+            (None, _) => self
+                .start_sequence(index, frame, &data, &mut work, &mut times)
+                .map_err(unusable)?,
         };
-        if fit.x.iter().any(|p| p.iter().any(|v| !v.is_finite())) {
+        if step.fit.x.iter().any(|p| p.iter().any(|v| !v.is_finite())) {
             return Err(DrapeError::Solver(format!(
                 "frame {index}: the fit produced non-finite coordinates"
-            )));
+            ))
+            .to_string());
         }
+        Ok(self.accept(index, name, frame, color, step, work, times, start))
+    }
+
+    /// A frame of an ongoing track: the last fits extrapolated ([`super::predict`]), moved
+    /// rigidly onto the data ([`super::prealign`]) and fitted; without the temporal term after
+    /// a jump; placed anew and fitted again when the fit is lost ([`Tracker::lost`]).
+    #[allow(clippy::too_many_arguments)]
+    fn follow(
+        &mut self,
+        frame: &Frame,
+        data: &DataIndex,
+        sheet: Sheet,
+        grid: &Grid,
+        color: Option<&ColorFrame>,
+        work: &mut Work,
+        times: &mut StageTimes,
+    ) -> Step {
+        // Constant velocity from the last two fits (module docs of `predict`): the start of
+        // the pre-alignment and the temporal term's target.
+        let predicted = match &self.before {
+            Some(before) => super::predict::constant_velocity(&grid.positions, before),
+            None => grid.positions.clone(),
+        };
+        let mut x = predicted.clone();
+        let t = Instant::now();
+        let mut corr = self.correspondences(sheet.spacing);
+        let moved = super::prealign::prealign(
+            &mut x,
+            data,
+            &mut corr,
+            self.options.weights.boundary,
+            sheet.spacing,
+        );
+        times.closest_points += t.elapsed().as_secs_f64();
+        // A jump: the temporal term would hold the mesh back towards where the sheet
+        // was, so this frame is fitted without it, from the rigidly moved mesh.
+        let mut reinitialised = None;
+        let previous = if moved > JUMP_SPACINGS * sheet.spacing {
+            reinitialised = Some(format!(
+                "jump of {moved:.3} ({:.1} reference spacings); temporal term dropped for this frame",
+                moved / sheet.spacing
+            ));
+            None
+        } else {
+            Some(predicted.as_slice())
+        };
+        let fit = self.fit(x, previous, &sheet, data, color, work, times);
+        match self.lost(&fit) {
+            None => Step {
+                fit,
+                sheet,
+                reinitialised,
+            },
+            Some(why) => {
+                let x = self.place_last_shape(frame, data, &grid.positions, &sheet);
+                Step {
+                    fit: self.fit(x, None, &sheet, data, None, work, times),
+                    sheet,
+                    reinitialised: Some(format!(
+                        "tracking lost ({why}); the last good mesh placed anew"
+                    )),
+                }
+            }
+        }
+    }
+
+    /// The first usable frame after [`MAX_MISSED`] frames without usable data: the last good
+    /// mesh placed anew ([`Tracker::place_last_shape`]), or a fresh placement when there is
+    /// none, fitted with the sheet's rest lengths and without the temporal term.
+    fn place_after_gap(
+        &mut self,
+        frame: &Frame,
+        data: &DataIndex,
+        sheet: Sheet,
+        current: Option<Grid>,
+        work: &mut Work,
+        times: &mut StageTimes,
+    ) -> std::result::Result<Step, String> {
+        let x = match current {
+            Some(g) => self.place_last_shape(frame, data, &g.positions, &sheet),
+            None => {
+                place_grid(frame, self.options.rows, self.options.cols)?
+                    .grid
+                    .positions
+            }
+        };
+        let reinitialised = Some(format!(
+            "{} frames without usable data; the last good mesh placed anew",
+            self.missed
+        ));
+        Ok(Step {
+            fit: self.fit(x, None, &sheet, data, None, work, times),
+            sheet,
+            reinitialised,
+        })
+    }
+
+    /// The first fitted frame of the sequence: placement and rest lengths
+    /// ([`Tracker::initialise`]), the full fit, and the data density on the fitted mesh.
+    fn start_sequence(
+        &mut self,
+        index: usize,
+        frame: &Frame,
+        data: &DataIndex,
+        work: &mut Work,
+        times: &mut StageTimes,
+    ) -> std::result::Result<Step, String> {
+        let (x, sheet) = self.initialise(frame, data, work, times)?;
+        let fit = self.fit(x, None, &sheet, data, None, work, times);
+        let (rows, cols) = (self.options.rows, self.options.cols);
+        let fitted = Grid {
+            rows,
+            cols,
+            positions: fit.x.clone(),
+        };
+        self.density = Some((Density::measure(&fitted, &frame.interior), index));
+        Ok(Step {
+            fit,
+            sheet,
+            reinitialised: None,
+        })
+    }
+
+    /// Takes a finite fit as the frame's result: its summary (with the fit's quality), the
+    /// residual history, the reference appearance when none is taken yet, and the meshes the
+    /// next frame starts from.
+    #[allow(clippy::too_many_arguments)]
+    fn accept(
+        &mut self,
+        index: usize,
+        name: &str,
+        frame: &Frame,
+        color: Option<&ColorFrame>,
+        step: Step,
+        work: Work,
+        mut times: StageTimes,
+        start: Instant,
+    ) -> FrameResult {
+        let Step {
+            fit,
+            sheet,
+            reinitialised,
+        } = step;
         let (rows, cols) = (self.options.rows, self.options.cols);
         let n = rows * cols;
         let corr = &fit.correspondences;
@@ -461,7 +584,7 @@ impl Tracker {
             region: None,
         };
         self.residuals.push_back(rms_residual);
-        if self.residuals.len() > 20 {
+        if self.residuals.len() > RESIDUAL_HISTORY {
             self.residuals.pop_front();
         }
         if let (None, Some(c), None) = (&self.reference, color, &summary.reinitialised) {
@@ -475,16 +598,16 @@ impl Tracker {
         let last = self.current.replace(grid.clone());
         self.before = last.filter(|_| tracked).map(|g| g.positions);
         self.missed = 0;
-        Ok(FrameResult {
+        FrameResult {
             grid: Some(grid),
             inlier,
             distance,
             summary,
-        })
+        }
     }
 
-    /// The result for a frame that could not be fitted: the previous mesh carried over, or
-    /// nothing when there is none yet. Counts towards [`MAX_MISSED`].
+    /// The result for a frame that could not be fitted (or read): the previous mesh carried
+    /// over, or nothing when there is none yet. Counts towards [`MAX_MISSED`].
     pub fn carry(
         &mut self,
         index: usize,
@@ -514,8 +637,8 @@ impl Tracker {
                 termination: None,
                 iterations: 0,
                 factorizations: 0,
-                cost_before: Vec::new(),
-                cost_after: Vec::new(),
+                cost_before: TermCosts::default(),
+                cost_after: TermCosts::default(),
                 inlier_share: 0.0,
                 boundary_inlier_share: 0.0,
                 outlier_vertices: Vec::new(),
@@ -596,7 +719,7 @@ impl Tracker {
         let corr = self.correspondences(sheet.spacing);
         let mut problem = FrameProblem::new(cost, data, corr, &self.pattern);
         problem.evaluate(&x, None);
-        let cost_before = problem.named_costs();
+        let cost_before = problem.term_costs();
         let s = self
             .workspace
             .minimize(&mut problem, &mut x, &self.options.lm, sheet.spacing);
@@ -610,7 +733,7 @@ impl Tracker {
             x,
             termination: s.termination,
             cost_before,
-            cost_after: problem.named_costs(),
+            cost_after: problem.term_costs(),
             correspondences: problem.correspondences,
         }
     }
@@ -618,24 +741,24 @@ impl Tracker {
     /// Why a tracked fit counts as lost, or `None` when it looks healthy (module docs).
     fn lost(&self, fit: &Fit) -> Option<String> {
         let c = &fit.correspondences;
-        if c.global.inlier_share() < 0.8 {
+        if c.global.inlier_share() < MIN_INNER_INLIER_SHARE {
             return Some(format!(
                 "{:.0}% of inner vertices matched",
                 100.0 * c.global.inlier_share()
             ));
         }
-        if c.boundary.inlier_share() < 0.6 {
+        if c.boundary.inlier_share() < MIN_BORDER_INLIER_SHARE {
             return Some(format!(
                 "{:.0}% of border vertices matched",
                 100.0 * c.boundary.inlier_share()
             ));
         }
-        if self.residuals.len() >= 3 {
+        if self.residuals.len() >= MIN_RESIDUAL_HISTORY {
             let mut recent: Vec<f64> = self.residuals.iter().copied().collect();
             let typical = crate::cost::x84::median_in_place(&mut recent).unwrap_or(0.0);
             let n = self.options.rows * self.options.cols;
             let rms = rms_of_inliers(&c.vertex_distances(n), &c.vertex_inliers(n));
-            if typical > 0.0 && rms > 3.0 * typical {
+            if typical > 0.0 && rms > LOST_RESIDUAL_RATIO * typical {
                 return Some(format!(
                     "residual {rms:.3e} is {:.1} times the recent median",
                     rms / typical
@@ -680,6 +803,18 @@ impl Tracker {
         )
         .with_layout(self.options.rows, self.options.cols)
     }
+}
+
+/// Why `frame` has too few points to fit, if it has.
+fn enough_points(frame: &Frame) -> std::result::Result<(), String> {
+    if frame.interior.len() < 10 || frame.boundary.len() < 3 {
+        return Err(format!(
+            "too few points to fit ({} surface, {} boundary)",
+            frame.interior.len(),
+            frame.boundary.len()
+        ));
+    }
+    Ok(())
 }
 
 /// RMS of `distance` over the vertices flagged in `inlier` (0 when none).
