@@ -61,15 +61,54 @@ pub fn range_frame(
     opts: &ReadOptions,
 ) -> RangeSegmentation {
     let (w, h) = (depth.width, depth.height);
-    let pw = w + 2;
     let mut out = RangeSegmentation::default();
     out.frame.camera = Some(*k);
     if w == 0 || h == 0 {
         return out;
     }
+    // 1. Valid pixels and candidates.
+    let (valid, z) = candidate_depths(depth, mask, opts);
+    // 2. Depth-continuous components of the candidates.
+    let candidates = depth_components(&z, w, h, opts.jump_ratio as f32);
+    let sizes = candidates.root_sizes();
+    out.candidate_pixels = sizes.iter().sum();
+    if out.candidate_pixels == 0 {
+        return out;
+    }
+    // 3. The surface component: the largest foreground component.
+    let (chosen, region) = choose_component(&z, &valid, w, h, &candidates, &sizes, opts);
+    // 4. and 5. The surface without speckle, and the region outside it.
+    let surface = surface_without_speckle(&candidates, chosen, w, h);
+    let outside = outside_region(&surface, w, h);
+    out.surface_pixels = surface.iter().map(|&s| s as usize).sum();
+    // 6. Boundary and interior points.
+    let classes = ContourContext {
+        valid: &valid,
+        surface: &surface,
+        z: &z,
+        w,
+        h,
+        k,
+        scale: opts.depth_scale,
+        jump: opts.jump_ratio,
+    };
+    let contour = collect_points(&mut out, &classes, &outside, opts.stride.max(1));
+    out.region = region.map(|mut r| {
+        r.contour = contour;
+        r
+    });
+    out
+}
 
-    // 1. Valid pixels (depth range, region of interest) and candidates (inside the mask), as
-    // raw depth (0 = not valid / not a candidate), shape (h, w).
+/// Step 1: the valid raw depths (in the depth range and the region of interest; 0 = not valid)
+/// and the candidates' (valid and inside the mask, when one is given; 0 = not a candidate),
+/// both `h` x `w`. Mask pixels beyond the mask's length count as outside it.
+fn candidate_depths(
+    depth: &DepthImage,
+    mask: Option<&[u8]>,
+    opts: &ReadOptions,
+) -> (Vec<u16>, Vec<u16>) {
+    let (w, h) = (depth.width, depth.height);
     let (min_raw, max_raw) = (min_raw_depth(opts), max_raw_depth(opts));
     let [x0, y0, x1, y1] = opts.roi.unwrap_or([0, 0, w, h]);
     let mut valid = vec![0u16; w * h];
@@ -88,24 +127,25 @@ pub fn range_frame(
             };
         }
     }
-    let z = match mask {
-        None => valid.clone(),
-        Some(m) => (0..w * h)
-            .map(|i| {
-                if m.get(i).is_some_and(|&mv| mv != 0) {
-                    valid[i]
-                } else {
-                    0
-                }
-            })
-            .collect(),
-    };
+    let mut z = valid.clone();
+    if let Some(m) = mask {
+        // Branch-free (the loop vectorises): a zero mask byte clears all 16 bits.
+        for (d, &mv) in z.iter_mut().zip(m) {
+            *d &= ((mv != 0) as u16).wrapping_neg();
+        }
+        let covered = m.len().min(z.len());
+        z[covered..].fill(0);
+    }
+    (valid, z)
+}
 
-    // 2. Depth-continuous 4-connected components, as horizontal runs joined across rows.
-    let jump = opts.jump_ratio as f32;
+/// Step 2: the 4-connected components of the candidates `z` (`h` x `w` raw depths, 0 = none) in
+/// which neighbours are joined when their depths are continuous (`jump` is the depth-jump ratio),
+/// as horizontal runs joined across rows.
+fn depth_components(z: &[u16], w: usize, h: usize, jump: f32) -> Runs {
     let cont = |a: u16, b: u16| (a.abs_diff(b) as f32) <= jump * a.min(b) as f32;
     let mut code = vec![0u8; w];
-    let candidates = Runs::build(
+    Runs::build(
         h,
         |v, spans| {
             run_codes(&z[v * w..(v + 1) * w], &mut code, jump);
@@ -124,17 +164,14 @@ pub fn range_frame(
                 .zip(&row[x0..x1])
                 .any(|(&a, &b)| cont(a, b))
         },
-    );
-    let sizes = candidates.root_sizes();
-    out.candidate_pixels = sizes.iter().sum();
-    if out.candidate_pixels == 0 {
-        return out;
-    }
+    )
+}
 
-    // 3. Choose the surface component (a root run): the largest foreground component.
-    let (chosen, region) = choose_component(&z, &valid, w, h, &candidates, &sizes, opts);
-
-    // 4. Surface, padded by one pixel, with speckle removal (3x3 counts from column sums).
+/// Step 4: the pixels of component `chosen` (a root run of `candidates`), padded by one pixel
+/// (`(h + 2) x (w + 2)`, 1 = surface), with speckle removal: a pixel whose 3x3 neighbourhood
+/// holds fewer than 3 of them is dropped (3x3 counts from column sums).
+fn surface_without_speckle(candidates: &Runs, chosen: usize, w: usize, h: usize) -> Vec<u8> {
+    let pw = w + 2;
     let mut raw = vec![0u8; pw * (h + 2)];
     for (v, r, (s, e)) in candidates.iter() {
         if r == chosen {
@@ -162,10 +199,14 @@ pub fn range_frame(
             *d = centre & (l.wrapping_add(c).wrapping_add(r) >= 3) as u8;
         }
     }
-    drop(raw);
+    surface
+}
 
-    // 5. Outside region: runs of non-surface pixels of the padded image, 4-connected to the
-    // padding ring (one run per padding row, joined to every row through the padding columns).
+/// Step 5: the outside region of the padded `surface` (`(h + 2) x (w + 2)`, 1 = outside): the
+/// runs of non-surface pixels 4-connected to the padding ring (one run per padding row, joined to
+/// every row through the padding columns).
+fn outside_region(surface: &[u8], w: usize, h: usize) -> Vec<u8> {
+    let pw = w + 2;
     let non_surface = Runs::build(
         h + 2,
         |v, spans| {
@@ -187,27 +228,25 @@ pub fn range_frame(
             outside[v * pw + s..v * pw + e].fill(1);
         }
     }
+    outside
+}
 
-    // 6. Points. Boundary flags are computed a row at a time (branch-free), then the rare
-    // contour pixels are classified (physical edge, occlusion, grazing) and collected with the
-    // strided interior pixels; only physical-edge pixels are boundary points.
-    let stride = opts.stride.max(1);
-    out.surface_pixels = surface.iter().map(|&s| s as usize).sum();
+/// Step 6: the points into `out.frame`. Boundary flags are computed a row at a time
+/// (branch-free), then the rare contour pixels are classified (physical edge, occlusion,
+/// grazing) and collected with the interior pixels on the `stride`; only physical-edge pixels
+/// are boundary points. Returns the contour counts per [`ContourClass`].
+fn collect_points(
+    out: &mut RangeSegmentation,
+    classes: &ContourContext<'_>,
+    outside: &[u8],
+    stride: usize,
+) -> [usize; 3] {
+    let (w, h, k, z) = (classes.w, classes.h, classes.k, classes.z);
+    let (pw, scale, surface) = (w + 2, classes.scale, classes.surface);
     out.frame
         .interior
         .reserve(out.surface_pixels / (stride * stride) + w + h);
     let mut flags = vec![0u8; w];
-    let scale = opts.depth_scale;
-    let classes = ContourContext {
-        valid: &valid,
-        surface: &surface,
-        z: &z,
-        w,
-        h,
-        k,
-        scale,
-        jump: opts.jump_ratio,
-    };
     let mut contour = [0usize; 3];
     for v in 0..h {
         let row = (v + 1) * pw;
@@ -247,11 +286,7 @@ pub fn range_frame(
             }
         }
     }
-    out.region = region.map(|mut r| {
-        r.contour = contour;
-        r
-    });
-    out
+    contour
 }
 
 /// The smallest raw depth value within `min_depth` (1: 0 is no measurement).
@@ -267,7 +302,7 @@ fn min_raw_depth(opts: &ReadOptions) -> u16 {
     }
 }
 
-/// The component taken as the sheet (a root run of `runs`) by the rules of
+/// Step 3: the component taken as the sheet (a root run of `runs`) by the rules of
 /// [`crate::boundary::region`], and its description (without contour counts). `z` holds the
 /// candidates' raw depths, `valid` every valid pixel's (mask not applied), both `h` x `w`.
 fn choose_component(
@@ -279,49 +314,9 @@ fn choose_component(
     sizes: &[usize],
     opts: &ReadOptions,
 ) -> (usize, Option<Region>) {
-    const NONE: u32 = u32::MAX;
-    let mut label = vec![NONE; w * h];
-    for (v, r, (s, e)) in runs.iter() {
-        label[v * w + s..v * w + e].fill(r as u32);
-    }
-    let (mut front, mut back, mut border) = (
-        vec![0usize; sizes.len()],
-        vec![0usize; sizes.len()],
-        vec![0usize; sizes.len()],
-    );
-    let jump = opts.jump_ratio as f32;
-    let mut pair = |i: usize, j: usize| {
-        let (a, b) = (valid[i], valid[j]);
-        if a == 0 || b == 0 || (a.abs_diff(b) as f32) <= jump * a.min(b) as f32 {
-            return;
-        }
-        let (near, far) = if a < b { (i, j) } else { (j, i) };
-        if label[near] != NONE {
-            front[label[near] as usize] += 1;
-        }
-        if label[far] != NONE {
-            back[label[far] as usize] += 1;
-        }
-    };
-    for v in 0..h {
-        for u in 0..w {
-            let i = v * w + u;
-            if u + 1 < w {
-                pair(i, i + 1);
-            }
-            if v + 1 < h {
-                pair(i, i + w);
-            }
-        }
-    }
-    for v in 0..h {
-        for u in 0..w {
-            let on_border = v == 0 || v + 1 == h || u == 0 || u + 1 == w;
-            if on_border && label[v * w + u] != NONE {
-                border[label[v * w + u] as usize] += 1;
-            }
-        }
-    }
+    let label = component_labels(runs, w, h);
+    let (front, back) = jump_sides(valid, &label, w, h, opts.jump_ratio as f32, sizes.len());
+    let border = border_counts(&label, w, h, sizes.len());
     let roots: Vec<usize> = (0..sizes.len()).filter(|&r| sizes[r] > 0).collect();
     let rim = (2 * (w + h)) as f64;
     let cands: Vec<Candidate> = roots
@@ -351,6 +346,104 @@ fn choose_component(
         contour: [0; 3],
     };
     (root, Some(region))
+}
+
+/// Label of a pixel outside every component in [`component_labels`].
+const NO_COMPONENT: u32 = u32::MAX;
+
+/// Per pixel (`h` x `w`), the root run of its component, or [`NO_COMPONENT`].
+fn component_labels(runs: &Runs, w: usize, h: usize) -> Vec<u32> {
+    let mut label = vec![NO_COMPONENT; w * h];
+    for (v, r, (s, e)) in runs.iter() {
+        label[v * w + s..v * w + e].fill(r as u32);
+    }
+    label
+}
+
+/// Per root run (`roots` entries), the contour steps where its component is the nearer side of
+/// a depth jump and those where it is the farther side. A step is a pair of 4-neighbours, both
+/// valid, whose depths are not continuous (`jump` ratio). The jumps of a row are flagged first
+/// by a branch-free loop over plain slices (it vectorises); only the rare flagged pairs are
+/// then looked up.
+fn jump_sides(
+    valid: &[u16],
+    label: &[u32],
+    w: usize,
+    h: usize,
+    jump: f32,
+    roots: usize,
+) -> (Vec<usize>, Vec<usize>) {
+    let (mut front, mut back) = (vec![0usize; roots], vec![0usize; roots]);
+    let mut count = |i: usize, j: usize| {
+        let (near, far) = if valid[i] < valid[j] { (i, j) } else { (j, i) };
+        if label[near] != NO_COMPONENT {
+            front[label[near] as usize] += 1;
+        }
+        if label[far] != NO_COMPONENT {
+            back[label[far] as usize] += 1;
+        }
+    };
+    let mut flags = vec![0u8; w];
+    for v in 0..h {
+        let row = &valid[v * w..(v + 1) * w];
+        if w > 1 {
+            jump_flags(&row[..w - 1], &row[1..], &mut flags[..w - 1], jump);
+            for u in flagged(&flags[..w - 1]) {
+                count(v * w + u, v * w + u + 1);
+            }
+        }
+        if v + 1 < h {
+            let below = &valid[(v + 1) * w..(v + 2) * w];
+            jump_flags(row, below, &mut flags, jump);
+            for u in flagged(&flags) {
+                count(v * w + u, (v + 1) * w + u);
+            }
+        }
+    }
+    (front, back)
+}
+
+/// `flags[u]` = 1 when `a[u]` and `b[u]` are both valid (non-zero) and their depths jump:
+/// `|a - b| > jump * min(a, b)`.
+fn jump_flags(a: &[u16], b: &[u16], flags: &mut [u8], jump: f32) {
+    for ((f, &x), &y) in flags.iter_mut().zip(a).zip(b) {
+        let continuous = (x.abs_diff(y) as f32) <= jump * x.min(y) as f32;
+        *f = ((x != 0) & (y != 0) & !continuous) as u8;
+    }
+}
+
+/// Indices of the non-zero bytes of `flags`, skipping zeros 8 at a time.
+fn flagged(flags: &[u8]) -> impl Iterator<Item = usize> + '_ {
+    let mut u = 0;
+    std::iter::from_fn(move || {
+        u = skip(flags, u, 0);
+        (u < flags.len()).then(|| {
+            u += 1;
+            u - 1
+        })
+    })
+}
+
+/// Per root run (`roots` entries), the number of its pixels on the image's border (each border
+/// pixel counted once).
+fn border_counts(label: &[u32], w: usize, h: usize, roots: usize) -> Vec<usize> {
+    let mut border = vec![0usize; roots];
+    let mut add = |i: usize| {
+        if label[i] != NO_COMPONENT {
+            border[label[i] as usize] += 1;
+        }
+    };
+    for v in 0..h {
+        if v == 0 || v + 1 == h {
+            (v * w..(v + 1) * w).for_each(&mut add);
+        } else {
+            add(v * w);
+            if w > 1 {
+                add(v * w + w - 1);
+            }
+        }
+    }
+    border
 }
 
 /// The largest raw depth value within `max_depth`.

@@ -1,0 +1,72 @@
+//! Time of the boundary stage alone: `boundary::range::range_frame` on one decoded 640x480
+//! frame (segmentation, region choice, speckle removal, outer contour, contour classes, points).
+//!
+//! Run with `cargo bench --bench boundary` (well under a minute). Setup generates three frames
+//! of the `bend` sequence in a temporary folder and decodes their depth and mask PNGs once, so
+//! only `range_frame` is measured, with the CLI's defaults (stride 2):
+//! - `mask`: the generated mask (the sequence as `drape capture` reads it by default);
+//! - `no_mask`: the same frame with `--no-mask` (the region is chosen among all components);
+//! - `near_box_no_mask`: a box nearer than the sheet, no mask (`drape synth --near-box`).
+
+use criterion::{Criterion, Throughput};
+use drape::boundary::range::range_frame;
+use drape::io::depth::DepthImage;
+use drape::io::intrinsics::Intrinsics;
+use drape::io::mask::decode_mask_png;
+use drape::io::sequence::ReadOptions;
+use drape::synth::{generate, write, SynthKind, SynthOptions};
+use std::path::Path;
+use std::time::Duration;
+
+/// The frame of the generated sequences that is measured (the sheet well bent).
+const FRAME: usize = 2;
+
+/// Depth and mask of frame [`FRAME`] of a generated `bend` sequence written to `dir`.
+fn frame(dir: &Path, options: &SynthOptions) -> (DepthImage, Vec<u8>, Intrinsics) {
+    let seq = generate(SynthKind::Bend, options).expect("generate");
+    write(&seq, dir).expect("write the sequence");
+    let name = format!("{FRAME:06}.png");
+    let bytes = std::fs::read(dir.join("depth").join(&name)).expect("depth PNG");
+    let depth = DepthImage::decode_png(&bytes).expect("decode depth");
+    let bytes = std::fs::read(dir.join("mask").join(&name)).expect("mask PNG");
+    let (_, _, mask) = decode_mask_png(&bytes).expect("decode mask");
+    let k = Intrinsics {
+        width: options.width,
+        height: options.height,
+        fx: options.fx,
+        fy: options.fy,
+        cx: options.cx,
+        cy: options.cy,
+    };
+    (depth, mask, k)
+}
+
+fn main() {
+    let dir = tempfile::tempdir().expect("temporary folder");
+    let plain = SynthOptions {
+        frames: FRAME + 1,
+        ..SynthOptions::default()
+    };
+    let mut near = plain.clone();
+    near.scene.near_box = true;
+    let (depth, mask, k) = frame(&dir.path().join("bend"), &plain);
+    let (near_depth, _, _) = frame(&dir.path().join("near"), &near);
+    let opts = ReadOptions::default();
+    let mut c = Criterion::default()
+        .measurement_time(Duration::from_secs(4))
+        .warm_up_time(Duration::from_secs(1))
+        .configure_from_args();
+    let mut group = c.benchmark_group("range_frame_640x480");
+    group.throughput(Throughput::Elements(1));
+    group.bench_function("mask", |b| {
+        b.iter(|| range_frame(&depth, Some(&mask), &k, &opts))
+    });
+    group.bench_function("no_mask", |b| {
+        b.iter(|| range_frame(&depth, None, &k, &opts))
+    });
+    group.bench_function("near_box_no_mask", |b| {
+        b.iter(|| range_frame(&near_depth, None, &k, &opts))
+    });
+    group.finish();
+    c.final_summary();
+}
