@@ -118,13 +118,10 @@ fn candidate_depths(
         }
         let src = depth.data.get(v * w..).unwrap_or(&[]);
         let src = &src[..src.len().min(w)];
-        for (u, (d, &s)) in dst.iter_mut().zip(src).enumerate() {
-            let inside = u >= x0 && u < x1;
-            *d = if inside && s >= min_raw && s <= max_raw {
-                s
-            } else {
-                0
-            };
+        // Only the columns of the region of interest (a branch-free loop that vectorises).
+        let (a, b) = (x0.min(src.len()), x1.min(src.len()));
+        for (d, &s) in dst[a..b.max(a)].iter_mut().zip(&src[a..b.max(a)]) {
+            *d = s & (((s >= min_raw) & (s <= max_raw)) as u16).wrapping_neg();
         }
     }
     let mut z = valid.clone();

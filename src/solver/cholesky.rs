@@ -6,7 +6,8 @@ use crate::error::{DrapeError, Result};
 use faer::dyn_stack::{MemBuffer, MemStack, StackReq};
 use faer::linalg::cholesky::llt::factor::{LltParams, LltRegularization};
 use faer::sparse::linalg::cholesky::{
-    factorize_symbolic_cholesky, CholeskySymbolicParams, SymbolicCholesky, SymmetricOrdering,
+    factorize_symbolic_cholesky, CholeskySymbolicParams, LltRef, SymbolicCholesky,
+    SymmetricOrdering,
 };
 use faer::sparse::{SparseColMatRef, SymbolicSparseColMatRef};
 use faer::{Conj, MatMut, Par, Side, Spec};
@@ -81,12 +82,24 @@ impl SparseCholesky {
         values: &[f64],
         rhs: &mut [f64],
     ) -> std::result::Result<(), NotPositiveDefinite> {
+        self.factorize(col_ptr, row_idx, values)?;
+        self.solve_factored(rhs);
+        Ok(())
+    }
+
+    /// Numeric factorization of the lower-triangular matrix with `values` on the pattern given
+    /// to [`SparseCholesky::analyse_lower`], kept for [`SparseCholesky::solve_factored`].
+    pub fn factorize(
+        &mut self,
+        col_ptr: &[usize],
+        row_idx: &[usize],
+        values: &[f64],
+    ) -> std::result::Result<(), NotPositiveDefinite> {
         let n = col_ptr.len() - 1;
         let sym = SymbolicSparseColMatRef::new_checked(n, n, col_ptr, None, row_idx);
         let a = SparseColMatRef::new(sym, values);
         let stack = MemStack::new(&mut self.buffer);
-        let llt = self
-            .symbolic
+        self.symbolic
             .factorize_numeric_llt::<f64>(
                 &mut self.l_values,
                 a,
@@ -97,9 +110,16 @@ impl SparseCholesky {
                 Spec::default(),
             )
             .map_err(|_| NotPositiveDefinite)?;
+        Ok(())
+    }
+
+    /// Solves `A x = rhs` in place with the last factorization of
+    /// [`SparseCholesky::factorize`] (which must have succeeded).
+    pub fn solve_factored(&mut self, rhs: &mut [f64]) {
+        let n = self.symbolic.nrows();
+        let llt = LltRef::new(&self.symbolic, &self.l_values);
         let stack = MemStack::new(&mut self.buffer);
         let rhs_mat = MatMut::from_column_major_slice_mut(rhs, n, 1);
         llt.solve_in_place_with_conj(Conj::No, rhs_mat, Par::Seq, stack);
-        Ok(())
     }
 }

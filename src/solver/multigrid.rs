@@ -300,16 +300,18 @@ impl Coarsest {
         })
     }
 
-    fn solve(
-        &mut self,
-        a: &BlockMatrix,
-        x: &mut [f64],
-    ) -> std::result::Result<(), NotPositiveDefinite> {
+    /// Factorizes the coarsest matrix `a` (once per solve: it is the same in every V-cycle).
+    fn factorize(&mut self, a: &BlockMatrix) -> std::result::Result<(), NotPositiveDefinite> {
         for (v, &(k, e)) in self.values.iter_mut().zip(&self.source) {
             *v = a.blocks[k as usize][e as usize];
         }
         self.cholesky
-            .solve_lower(&self.col_ptr, &self.row_idx, &self.values, x)
+            .factorize(&self.col_ptr, &self.row_idx, &self.values)
+    }
+
+    /// Solves with the last factorization, in place.
+    fn solve(&mut self, x: &mut [f64]) {
+        self.cholesky.solve_factored(x);
     }
 }
 
@@ -368,7 +370,7 @@ impl Multigrid {
             return Ok(0.0);
         }
         let goal = self.options.tolerance * b_norm;
-        self.precondition()?;
+        self.precondition();
         self.p.copy_from_slice(&self.z);
         let mut rz = dot(&self.r, &self.z);
         let mut r_norm = b_norm;
@@ -388,7 +390,7 @@ impl Multigrid {
             if r_norm <= goal {
                 break;
             }
-            self.precondition()?;
+            self.precondition();
             let rz_new = dot(&self.r, &self.z);
             let beta = rz_new / rz;
             rz = rz_new;
@@ -400,7 +402,8 @@ impl Multigrid {
         Ok(dot(rhs, &self.r))
     }
 
-    /// Gathers the fine matrix, forms the coarse ones and inverts every diagonal block.
+    /// Gathers the fine matrix, forms the coarse ones, inverts every diagonal block and
+    /// factorizes the coarsest matrix.
     fn prepare(&mut self, values: &[f64]) -> std::result::Result<(), NotPositiveDefinite> {
         let fine = &mut self.levels[0].a;
         for (blk, idx) in fine.blocks.iter_mut().zip(&self.map) {
@@ -420,11 +423,11 @@ impl Multigrid {
                 return Err(NotPositiveDefinite);
             }
         }
-        Ok(())
+        self.coarsest.factorize(&self.levels[last].a)
     }
 
     /// `z = M^-1 r`, one V-cycle.
-    fn precondition(&mut self) -> std::result::Result<(), NotPositiveDefinite> {
+    fn precondition(&mut self) {
         self.levels[0].b.copy_from_slice(&self.r);
         let last = self.levels.len() - 1;
         for l in 0..last {
@@ -439,7 +442,7 @@ impl Multigrid {
         {
             let level = &mut self.levels[last];
             level.x.copy_from_slice(&level.b);
-            self.coarsest.solve(&level.a, &mut level.x)?;
+            self.coarsest.solve(&mut level.x);
         }
         for l in (0..last).rev() {
             let (head, tail) = self.levels.split_at_mut(l + 1);
@@ -454,7 +457,6 @@ impl Multigrid {
                 .gauss_seidel(&level.inv, &level.b, &mut level.x, false);
         }
         self.z.copy_from_slice(&self.levels[0].x);
-        Ok(())
     }
 }
 
