@@ -1,15 +1,16 @@
 //! Levenberg-Marquardt with Marquardt's diagonal scaling and Nielsen's damping update.
 //!
 //! Each iteration solves `(H + mu D) delta = -g` with `H = J^T W J`, `g = J^T W r` and
-//! `D = diag(H)` (clamped away from zero), by sparse Cholesky on the fixed pattern. A step is
-//! accepted when the gain ratio `rho = (F - F(x + delta)) / (predicted reduction)` exceeds 1e-4;
-//! then `mu *= max(1/3, 1 - (2 rho - 1)^3)`, otherwise `mu` grows by a doubling factor.
+//! `D = diag(H)` (floored at [`MIN_SCALING`] of its largest entry), with the linear solver of
+//! [`super::linear`] on the fixed pattern. A step is accepted when the gain ratio
+//! `rho = (F - F(x + delta)) / (predicted reduction)` exceeds [`MIN_GAIN_RATIO`]; then
+//! `mu *= max(1/3, 1 - (2 rho - 1)^3)`, otherwise `mu` grows by a doubling factor.
 //!
 //! Stopping rules (first met wins): the largest gradient component falls under
 //! `gradient_tolerance * length_scale`; the largest step component under
 //! `step_tolerance * length_scale`; an accepted step lowers the cost by less than
 //! `cost_tolerance` relative; the cost reaches zero; `max_iterations` accepted steps; the damping
-//! exceeds 1e12 without an acceptable step. `length_scale` is a length of the problem (the
+//! exceeds [`MAX_DAMPING`] without an acceptable step. `length_scale` is a length of the problem (the
 //! capture passes the reference spacing of `cost::scale`, fixed by the sheet's size and not by
 //! the grid), so every rule is independent of the data's units and of the grid size.
 
@@ -173,9 +174,8 @@ impl Workspace {
         opts: &LmOptions,
         length_scale: f64,
     ) -> LmSummary {
-        let n = self.pattern.dim();
         self.normal.clear();
-        let mut cost = problem.evaluate(x, Some(&mut self.normal));
+        let cost = problem.evaluate(x, Some(&mut self.normal));
         let mut summary = LmSummary {
             termination: Termination::MaxIterations,
             iterations: 0,
@@ -185,97 +185,179 @@ impl Workspace {
             cost_after: cost,
             factorization_seconds: 0.0,
         };
-        let mut mu = opts.initial_damping;
-        let mut nu = 2.0;
-        'outer: while summary.iterations < opts.max_iterations {
-            if cost == 0.0 {
-                summary.termination = Termination::ZeroCost;
-                break;
+        let mut damping = Damping::new(opts.initial_damping);
+        summary.termination = loop {
+            if summary.iterations >= opts.max_iterations {
+                break Termination::MaxIterations;
             }
-            let g_max = self.normal.g.iter().fold(0.0f64, |m, v| m.max(v.abs()));
-            if g_max <= opts.gradient_tolerance * length_scale {
-                summary.termination = Termination::GradientTolerance;
-                break;
+            if summary.cost_after == 0.0 {
+                break Termination::ZeroCost;
             }
-            let d_max = (0..n).fold(0.0f64, |m, k| m.max(self.normal.h[self.pattern.col_ptr[k]]));
-            let d_min = 1e-9 * d_max.max(f64::MIN_POSITIVE);
-            loop {
-                self.damped.copy_from_slice(&self.normal.h);
-                for k in 0..n {
-                    let at = self.pattern.col_ptr[k];
-                    self.damped[at] += mu * self.normal.h[at].max(d_min);
+            if self.gradient_max() <= opts.gradient_tolerance * length_scale {
+                break Termination::GradientTolerance;
+            }
+            let step =
+                self.accepted_step(problem, x, opts, length_scale, &mut damping, &mut summary);
+            if let Some(termination) = step {
+                break termination;
+            }
+        };
+        summary
+    }
+
+    /// One accepted step from `x` (at cost `summary.cost_after`, normal equations in
+    /// `self.normal`): damped solves with rising damping until a trial point passes the gain
+    /// ratio test, then `x`, the normal equations and the summary move there. Returns the
+    /// termination when a stopping rule is met on the way or by the accepted step.
+    fn accepted_step(
+        &mut self,
+        problem: &mut dyn Problem,
+        x: &mut [[f64; 3]],
+        opts: &LmOptions,
+        length_scale: f64,
+        damping: &mut Damping,
+        summary: &mut LmSummary,
+    ) -> Option<Termination> {
+        let floor = self.scaling_floor();
+        loop {
+            let Some(leftover) = self.damped_step(damping.mu, floor, summary) else {
+                if !damping.raise() {
+                    return Some(Termination::DampingLimit);
                 }
-                for (s, g) in self.step.iter_mut().zip(&self.normal.g) {
-                    *s = -g;
-                }
-                let t = Instant::now();
-                let solved = self
-                    .linear
-                    .solve(&self.pattern, &self.damped, &mut self.step);
-                summary.factorization_seconds += t.elapsed().as_secs_f64();
-                summary.factorizations += 1;
-                let leftover = match solved {
-                    Ok(v) if self.step.iter().all(|v| v.is_finite()) => v,
-                    _ => f64::NAN,
-                };
-                if leftover.is_nan() {
-                    mu *= nu;
-                    nu *= 2.0;
-                    if mu > 1e12 {
-                        summary.termination = Termination::DampingLimit;
-                        break 'outer;
-                    }
-                    continue;
-                }
-                let step_max = self.step.iter().fold(0.0f64, |m, v| m.max(v.abs()));
-                if step_max <= opts.step_tolerance * length_scale {
-                    summary.termination = Termination::StepTolerance;
-                    break 'outer;
-                }
-                // Model reduction -2 g.s - s.H s; with (H + mu D) s = -g - r this is
-                // -g.s + mu s.D s + s.r, where s.r is what an inexact solve leaves.
-                let mut predicted = leftover;
-                for k in 0..n {
-                    let dk = self.normal.h[self.pattern.col_ptr[k]].max(d_min);
-                    predicted +=
-                        -self.normal.g[k] * self.step[k] + mu * dk * self.step[k] * self.step[k];
-                }
-                for (v, (xt, xv)) in self.x_trial.iter_mut().zip(x.iter()).enumerate() {
-                    for d in 0..3 {
-                        xt[d] = xv[d] + self.step[3 * v + d];
-                    }
-                }
-                self.trial.clear();
-                let new_cost = problem.evaluate(&self.x_trial, Some(&mut self.trial));
-                summary.evaluations += 1;
-                let rho = if predicted > 0.0 {
-                    (cost - new_cost) / predicted
-                } else {
-                    -1.0
-                };
-                if new_cost.is_finite() && rho > 1e-4 {
-                    x.copy_from_slice(&self.x_trial);
-                    std::mem::swap(&mut self.normal, &mut self.trial);
-                    let relative = (cost - new_cost) / cost;
-                    cost = new_cost;
-                    summary.iterations += 1;
-                    mu *= (1.0f64 / 3.0).max(1.0 - (2.0 * rho - 1.0).powi(3));
-                    nu = 2.0;
-                    if relative < opts.cost_tolerance {
-                        summary.termination = Termination::CostTolerance;
-                        break 'outer;
-                    }
-                    break;
-                }
-                mu *= nu;
-                nu *= 2.0;
-                if mu > 1e12 {
-                    summary.termination = Termination::DampingLimit;
-                    break 'outer;
-                }
+                continue;
+            };
+            let step_max = self.step.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+            if step_max <= opts.step_tolerance * length_scale {
+                return Some(Termination::StepTolerance);
+            }
+            let predicted = self.predicted_reduction(damping.mu, floor, leftover);
+            let cost = summary.cost_after;
+            let new_cost = self.evaluate_trial(problem, x);
+            summary.evaluations += 1;
+            let rho = if predicted > 0.0 {
+                (cost - new_cost) / predicted
+            } else {
+                -1.0
+            };
+            if new_cost.is_finite() && rho > MIN_GAIN_RATIO {
+                x.copy_from_slice(&self.x_trial);
+                std::mem::swap(&mut self.normal, &mut self.trial);
+                let relative = (cost - new_cost) / cost;
+                summary.cost_after = new_cost;
+                summary.iterations += 1;
+                damping.accepted(rho);
+                return (relative < opts.cost_tolerance).then_some(Termination::CostTolerance);
+            }
+            if !damping.raise() {
+                return Some(Termination::DampingLimit);
             }
         }
-        summary.cost_after = cost;
-        summary
+    }
+
+    /// The largest gradient component at the current point.
+    fn gradient_max(&self) -> f64 {
+        self.normal.g.iter().fold(0.0f64, |m, v| m.max(v.abs()))
+    }
+
+    /// The floor of the Marquardt scaling `D = diag(H)` at the current point:
+    /// [`MIN_SCALING`] times the largest diagonal entry.
+    fn scaling_floor(&self) -> f64 {
+        let n = self.pattern.dim();
+        let d_max = (0..n).fold(0.0f64, |m, k| m.max(self.normal.h[self.pattern.col_ptr[k]]));
+        MIN_SCALING * d_max.max(f64::MIN_POSITIVE)
+    }
+
+    /// The Marquardt scaling of unknown `k`: `diag(H)_k`, at least `floor`.
+    fn scaling(&self, k: usize, floor: f64) -> f64 {
+        self.normal.h[self.pattern.col_ptr[k]].max(floor)
+    }
+
+    /// Solves `(H + mu D) step = -g` into `self.step`. Returns what the solve left over
+    /// (`step . r`, 0 for an exact solve; see [`LinearSolver::solve`]), or `None` when the
+    /// damped matrix is not positive definite or the step is not finite.
+    fn damped_step(&mut self, mu: f64, floor: f64, summary: &mut LmSummary) -> Option<f64> {
+        self.damped.copy_from_slice(&self.normal.h);
+        for k in 0..self.pattern.dim() {
+            let at = self.pattern.col_ptr[k];
+            self.damped[at] += mu * self.normal.h[at].max(floor);
+        }
+        for (s, g) in self.step.iter_mut().zip(&self.normal.g) {
+            *s = -g;
+        }
+        let t = Instant::now();
+        let solved = self
+            .linear
+            .solve(&self.pattern, &self.damped, &mut self.step);
+        summary.factorization_seconds += t.elapsed().as_secs_f64();
+        summary.factorizations += 1;
+        match solved {
+            Ok(leftover) if self.step.iter().all(|v| v.is_finite()) => Some(leftover),
+            _ => None,
+        }
+    }
+
+    /// The cost reduction the linear model predicts for `self.step`: `-2 g.s - s.H s`, which
+    /// with `(H + mu D) s = -g - r` is `-g.s + mu s.D s + s.r`, `s.r` being the solve's
+    /// `leftover`.
+    fn predicted_reduction(&self, mu: f64, floor: f64, leftover: f64) -> f64 {
+        let mut predicted = leftover;
+        for k in 0..self.pattern.dim() {
+            let dk = self.scaling(k, floor);
+            predicted += -self.normal.g[k] * self.step[k] + mu * dk * self.step[k] * self.step[k];
+        }
+        predicted
+    }
+
+    /// Evaluates the problem at `x + step` (into `self.x_trial` and `self.trial`); returns its
+    /// cost.
+    fn evaluate_trial(&mut self, problem: &mut dyn Problem, x: &[[f64; 3]]) -> f64 {
+        for (v, (xt, xv)) in self.x_trial.iter_mut().zip(x.iter()).enumerate() {
+            for d in 0..3 {
+                xt[d] = xv[d] + self.step[3 * v + d];
+            }
+        }
+        self.trial.clear();
+        problem.evaluate(&self.x_trial, Some(&mut self.trial))
+    }
+}
+
+/// A step is accepted when its gain ratio (actual over predicted cost reduction) exceeds this:
+/// any decrease of the cost that the model also predicts, however small the ratio (the usual
+/// choice of a small positive threshold; Madsen, Nielsen and Tingleff, *Methods for non-linear
+/// least squares problems*, 2004, Algorithm 3.16).
+pub const MIN_GAIN_RATIO: f64 = 1e-4;
+
+/// Damping beyond which no acceptable step is looked for ([`Termination::DampingLimit`]): at
+/// `mu = 1e12` the step is about `-g / (mu diag(H))`, 1e-12 of a diagonally scaled Newton step,
+/// so no decrease is left to find (a local minimum of a non-smooth cost).
+pub const MAX_DAMPING: f64 = 1e12;
+
+/// Floor of the Marquardt scaling `D = diag(H)`, relative to its largest entry: an unknown
+/// with no curvature of its own (a vertex no term touches) is still damped.
+pub const MIN_SCALING: f64 = 1e-9;
+
+/// Nielsen's damping schedule: `mu` and the factor `nu` it grows by after a rejection.
+struct Damping {
+    mu: f64,
+    nu: f64,
+}
+
+impl Damping {
+    fn new(mu: f64) -> Damping {
+        Damping { mu, nu: 2.0 }
+    }
+
+    /// After an accepted step of gain ratio `rho`: `mu *= max(1/3, 1 - (2 rho - 1)^3)`.
+    fn accepted(&mut self, rho: f64) {
+        self.mu *= (1.0f64 / 3.0).max(1.0 - (2.0 * rho - 1.0).powi(3));
+        self.nu = 2.0;
+    }
+
+    /// After a rejected step or a failed solve: `mu *= nu`, `nu *= 2`. False once `mu` is
+    /// beyond [`MAX_DAMPING`].
+    fn raise(&mut self) -> bool {
+        self.mu *= self.nu;
+        self.nu *= 2.0;
+        self.mu <= MAX_DAMPING
     }
 }
