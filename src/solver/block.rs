@@ -70,14 +70,12 @@ impl BlockMatrix {
     /// `y = A x` (vectors of length `3 n`, vertex-major). Rows are split over the rayon pool
     /// from [`PARALLEL_ROWS`] block rows on.
     pub fn multiply(&self, x: &[f64], y: &mut [f64]) {
+        let xv = vertices(x);
         let rows = |first: usize, y: &mut [f64]| {
             for (d, out) in y.chunks_exact_mut(3).enumerate() {
                 let i = first + d;
                 let mut s = [0.0; 3];
-                for k in self.row_ptr[i]..self.row_ptr[i + 1] {
-                    let j = self.col[k] as usize;
-                    add_mul(&mut s, &self.blocks[k], &x[3 * j..3 * j + 3]);
-                }
+                self.row_sum(i, self.row_ptr[i]..self.row_ptr[i + 1], xv, &mut s, add_mul);
                 out.copy_from_slice(&s);
             }
         };
@@ -90,27 +88,47 @@ impl BlockMatrix {
         }
     }
 
+    /// Applies `op(s, block, x_j)` for the stored blocks `range` of block row `i` (a sub-range
+    /// of its `row_ptr` range), in order.
+    #[inline]
+    fn row_sum(
+        &self,
+        i: usize,
+        range: std::ops::Range<usize>,
+        x: &[[f64; 3]],
+        s: &mut [f64; 3],
+        op: fn(&mut [f64; 3], &Block, &[f64; 3]),
+    ) {
+        debug_assert!(range.start >= self.row_ptr[i] && range.end <= self.row_ptr[i + 1]);
+        let (cols, blocks) = (&self.col[range.clone()], &self.blocks[range]);
+        for (&j, m) in cols.iter().zip(blocks) {
+            op(s, m, &x[j as usize]);
+        }
+    }
+
     /// A forward block Gauss-Seidel sweep on `A x = b` from `x = 0`, then the residual
     /// `t = b - A x` of its result: together the cost of one product, as the sweep only needs
     /// the lower triangle and the residual only the upper one.
     pub fn gauss_seidel_from_zero(&self, inv: &[Block], b: &[f64], x: &mut [f64], t: &mut [f64]) {
+        let (xv, bv) = (vertices_mut(x), vertices(b));
         for i in 0..self.n {
-            let mut s = [b[3 * i], b[3 * i + 1], b[3 * i + 2]];
-            for k in self.row_ptr[i]..self.diag[i] {
-                let j = self.col[k] as usize;
-                sub_mul(&mut s, &self.blocks[k], &x[3 * j..3 * j + 3]);
-            }
+            let mut s = bv[i];
+            self.row_sum(i, self.row_ptr[i]..self.diag[i], xv, &mut s, sub_mul);
             let mut xi = [0.0; 3];
             add_mul(&mut xi, &inv[i], &s);
-            x[3 * i..3 * i + 3].copy_from_slice(&xi);
+            xv[i] = xi;
         }
-        for i in 0..self.n {
+        let tv = vertices_mut(t);
+        for (i, ti) in tv.iter_mut().enumerate().take(self.n) {
             let mut s = [0.0; 3];
-            for k in self.diag[i] + 1..self.row_ptr[i + 1] {
-                let j = self.col[k] as usize;
-                sub_mul(&mut s, &self.blocks[k], &x[3 * j..3 * j + 3]);
-            }
-            t[3 * i..3 * i + 3].copy_from_slice(&s);
+            self.row_sum(
+                i,
+                self.diag[i] + 1..self.row_ptr[i + 1],
+                xv,
+                &mut s,
+                sub_mul,
+            );
+            *ti = s;
         }
     }
 
@@ -129,17 +147,20 @@ impl BlockMatrix {
     /// One block Gauss-Seidel sweep on `A x = b`, rows in increasing order when `forward`,
     /// else decreasing. `inv` holds the inverted diagonal blocks.
     pub fn gauss_seidel(&self, inv: &[Block], b: &[f64], x: &mut [f64], forward: bool) {
+        let (xv, bv) = (vertices_mut(x), vertices(b));
         let mut row = |i: usize| {
-            let mut s = [b[3 * i], b[3 * i + 1], b[3 * i + 2]];
-            for k in self.row_ptr[i]..self.row_ptr[i + 1] {
-                let j = self.col[k] as usize;
-                if j != i {
-                    sub_mul(&mut s, &self.blocks[k], &x[3 * j..3 * j + 3]);
-                }
-            }
+            let mut s = bv[i];
+            self.row_sum(i, self.row_ptr[i]..self.diag[i], xv, &mut s, sub_mul);
+            self.row_sum(
+                i,
+                self.diag[i] + 1..self.row_ptr[i + 1],
+                xv,
+                &mut s,
+                sub_mul,
+            );
             let mut xi = [0.0; 3];
             add_mul(&mut xi, &inv[i], &s);
-            x[3 * i..3 * i + 3].copy_from_slice(&xi);
+            xv[i] = xi;
         };
         if forward {
             (0..self.n).for_each(&mut row);
@@ -147,6 +168,18 @@ impl BlockMatrix {
             (0..self.n).rev().for_each(&mut row);
         }
     }
+}
+
+/// A vector of `3 n` values as `n` vertices.
+#[inline]
+fn vertices(x: &[f64]) -> &[[f64; 3]] {
+    x.as_chunks::<3>().0
+}
+
+/// A vector of `3 n` values as `n` vertices, mutable.
+#[inline]
+fn vertices_mut(x: &mut [f64]) -> &mut [[f64; 3]] {
+    x.as_chunks_mut::<3>().0
 }
 
 /// For every block of the full 13-point block matrix of `pattern`, the 9 indices (row-major)
@@ -200,14 +233,14 @@ pub fn gather_map(pattern: &Pattern) -> (BlockMatrix, Vec<[u32; 9]>) {
 }
 
 #[inline]
-fn add_mul(s: &mut [f64; 3], m: &Block, x: &[f64]) {
+fn add_mul(s: &mut [f64; 3], m: &Block, x: &[f64; 3]) {
     s[0] += m[0] * x[0] + m[1] * x[1] + m[2] * x[2];
     s[1] += m[3] * x[0] + m[4] * x[1] + m[5] * x[2];
     s[2] += m[6] * x[0] + m[7] * x[1] + m[8] * x[2];
 }
 
 #[inline]
-fn sub_mul(s: &mut [f64; 3], m: &Block, x: &[f64]) {
+fn sub_mul(s: &mut [f64; 3], m: &Block, x: &[f64; 3]) {
     s[0] -= m[0] * x[0] + m[1] * x[1] + m[2] * x[2];
     s[1] -= m[3] * x[0] + m[4] * x[1] + m[5] * x[2];
     s[2] -= m[6] * x[0] + m[7] * x[1] + m[8] * x[2];
