@@ -14,6 +14,49 @@ const PARALLEL_CHUNK: usize = 1024;
 /// A 3x3 block, row-major.
 pub type Block = [f64; 9];
 
+/// A 3x3 block in single precision: the multigrid smoother's copy of a level's matrix and its
+/// inverted diagonal blocks (half the memory traffic of the sweeps; the preconditioner only
+/// shapes CG's steps, whose products and residuals stay in double precision).
+pub type Block32 = [f32; 9];
+
+/// A 3x3 block whose entries are read as `f64`, whatever their storage.
+pub trait BlockEntries: Copy + Send + Sync {
+    /// Entry `e` (row-major, 0..9).
+    fn at(&self, e: usize) -> f64;
+}
+
+impl BlockEntries for Block {
+    #[inline]
+    fn at(&self, e: usize) -> f64 {
+        self[e]
+    }
+}
+
+/// `v` rounded to single precision, with values below the smallest normal `f32` flushed to
+/// zero: subnormal operands make every product that reads them many times slower, and next to
+/// the blocks' other entries they are nothing.
+#[inline]
+pub fn single(v: f64) -> f32 {
+    if v.abs() < f32::MIN_POSITIVE as f64 {
+        0.0
+    } else {
+        v as f32
+    }
+}
+
+/// A block rounded to single precision ([`single`]).
+#[inline]
+pub fn single_block(b: &Block) -> Block32 {
+    b.map(single)
+}
+
+impl BlockEntries for Block32 {
+    #[inline]
+    fn at(&self, e: usize) -> f64 {
+        self[e] as f64
+    }
+}
+
 /// Symmetric block matrix, both triangles stored. Block row `i` holds the blocks
 /// `blocks[row_ptr[i]..row_ptr[i + 1]]` at block columns `col[..]`, sorted; `diag[i]` is the
 /// position of the diagonal block.
@@ -75,7 +118,8 @@ impl BlockMatrix {
             for (d, out) in y.chunks_exact_mut(3).enumerate() {
                 let i = first + d;
                 let mut s = [0.0; 3];
-                self.row_sum(i, self.row_ptr[i]..self.row_ptr[i + 1], xv, &mut s, add_mul);
+                let range = self.row_ptr[i]..self.row_ptr[i + 1];
+                self.row_sum(&self.blocks, i, range, xv, &mut s, add_mul);
                 out.copy_from_slice(&s);
             }
         };
@@ -90,17 +134,20 @@ impl BlockMatrix {
 
     /// Applies `op(s, block, x_j)` for the stored blocks `range` of block row `i` (a sub-range
     /// of its `row_ptr` range), in order.
+    /// `blocks` are the matrix's values in `self.blocks` order (`self.blocks` itself or a copy).
     #[inline]
-    fn row_sum(
+    #[allow(clippy::too_many_arguments)]
+    fn row_sum<B: BlockEntries>(
         &self,
+        blocks: &[B],
         i: usize,
         range: std::ops::Range<usize>,
         x: &[[f64; 3]],
         s: &mut [f64; 3],
-        op: fn(&mut [f64; 3], &Block, &[f64; 3]),
+        op: fn(&mut [f64; 3], &B, &[f64; 3]),
     ) {
         debug_assert!(range.start >= self.row_ptr[i] && range.end <= self.row_ptr[i + 1]);
-        let (cols, blocks) = (&self.col[range.clone()], &self.blocks[range]);
+        let (cols, blocks) = (&self.col[range.clone()], &blocks[range]);
         for (&j, m) in cols.iter().zip(blocks) {
             op(s, m, &x[j as usize]);
         }
@@ -108,12 +155,27 @@ impl BlockMatrix {
 
     /// A forward block Gauss-Seidel sweep on `A x = b` from `x = 0`, then the residual
     /// `t = b - A x` of its result: together the cost of one product, as the sweep only needs
-    /// the lower triangle and the residual only the upper one.
-    pub fn gauss_seidel_from_zero(&self, inv: &[Block], b: &[f64], x: &mut [f64], t: &mut [f64]) {
+    /// the lower triangle and the residual only the upper one. `blocks` are the matrix's values
+    /// in `self.blocks` order (in any precision), `inv` its inverted diagonal blocks.
+    pub fn gauss_seidel_from_zero<B: BlockEntries>(
+        &self,
+        blocks: &[B],
+        inv: &[B],
+        b: &[f64],
+        x: &mut [f64],
+        t: &mut [f64],
+    ) {
         let (xv, bv) = (vertices_mut(x), vertices(b));
         for i in 0..self.n {
             let mut s = bv[i];
-            self.row_sum(i, self.row_ptr[i]..self.diag[i], xv, &mut s, sub_mul);
+            self.row_sum(
+                blocks,
+                i,
+                self.row_ptr[i]..self.diag[i],
+                xv,
+                &mut s,
+                sub_mul,
+            );
             let mut xi = [0.0; 3];
             add_mul(&mut xi, &inv[i], &s);
             xv[i] = xi;
@@ -121,23 +183,19 @@ impl BlockMatrix {
         let tv = vertices_mut(t);
         for (i, ti) in tv.iter_mut().enumerate().take(self.n) {
             let mut s = [0.0; 3];
-            self.row_sum(
-                i,
-                self.diag[i] + 1..self.row_ptr[i + 1],
-                xv,
-                &mut s,
-                sub_mul,
-            );
+            let upper = self.diag[i] + 1..self.row_ptr[i + 1];
+            self.row_sum(blocks, i, upper, xv, &mut s, sub_mul);
             *ti = s;
         }
     }
 
-    /// Inverses of the diagonal blocks into `inv`; `false` when one is not positive definite.
-    pub fn invert_diagonal(&self, inv: &mut Vec<Block>) -> bool {
+    /// Inverses of the diagonal blocks, rounded to single precision, into `inv`; `false` when
+    /// one is not positive definite.
+    pub fn invert_diagonal(&self, inv: &mut Vec<Block32>) -> bool {
         inv.resize(self.n, [0.0; 9]);
         for (i, out) in inv.iter_mut().enumerate() {
             match invert_spd(&self.blocks[self.diag[i]]) {
-                Some(b) => *out = b,
+                Some(b) => *out = single_block(&b),
                 None => return false,
             }
         }
@@ -145,19 +203,28 @@ impl BlockMatrix {
     }
 
     /// One block Gauss-Seidel sweep on `A x = b`, rows in increasing order when `forward`,
-    /// else decreasing. `inv` holds the inverted diagonal blocks.
-    pub fn gauss_seidel(&self, inv: &[Block], b: &[f64], x: &mut [f64], forward: bool) {
+    /// else decreasing. `blocks` and `inv` as in [`BlockMatrix::gauss_seidel_from_zero`].
+    pub fn gauss_seidel<B: BlockEntries>(
+        &self,
+        blocks: &[B],
+        inv: &[B],
+        b: &[f64],
+        x: &mut [f64],
+        forward: bool,
+    ) {
         let (xv, bv) = (vertices_mut(x), vertices(b));
         let mut row = |i: usize| {
             let mut s = bv[i];
-            self.row_sum(i, self.row_ptr[i]..self.diag[i], xv, &mut s, sub_mul);
             self.row_sum(
+                blocks,
                 i,
-                self.diag[i] + 1..self.row_ptr[i + 1],
+                self.row_ptr[i]..self.diag[i],
                 xv,
                 &mut s,
                 sub_mul,
             );
+            let upper = self.diag[i] + 1..self.row_ptr[i + 1];
+            self.row_sum(blocks, i, upper, xv, &mut s, sub_mul);
             let mut xi = [0.0; 3];
             add_mul(&mut xi, &inv[i], &s);
             xv[i] = xi;
@@ -233,17 +300,17 @@ pub fn gather_map(pattern: &Pattern) -> (BlockMatrix, Vec<[u32; 9]>) {
 }
 
 #[inline]
-fn add_mul(s: &mut [f64; 3], m: &Block, x: &[f64; 3]) {
-    s[0] += m[0] * x[0] + m[1] * x[1] + m[2] * x[2];
-    s[1] += m[3] * x[0] + m[4] * x[1] + m[5] * x[2];
-    s[2] += m[6] * x[0] + m[7] * x[1] + m[8] * x[2];
+fn add_mul<B: BlockEntries>(s: &mut [f64; 3], m: &B, x: &[f64; 3]) {
+    s[0] += m.at(0) * x[0] + m.at(1) * x[1] + m.at(2) * x[2];
+    s[1] += m.at(3) * x[0] + m.at(4) * x[1] + m.at(5) * x[2];
+    s[2] += m.at(6) * x[0] + m.at(7) * x[1] + m.at(8) * x[2];
 }
 
 #[inline]
-fn sub_mul(s: &mut [f64; 3], m: &Block, x: &[f64; 3]) {
-    s[0] -= m[0] * x[0] + m[1] * x[1] + m[2] * x[2];
-    s[1] -= m[3] * x[0] + m[4] * x[1] + m[5] * x[2];
-    s[2] -= m[6] * x[0] + m[7] * x[1] + m[8] * x[2];
+fn sub_mul<B: BlockEntries>(s: &mut [f64; 3], m: &B, x: &[f64; 3]) {
+    s[0] -= m.at(0) * x[0] + m.at(1) * x[1] + m.at(2) * x[2];
+    s[1] -= m.at(3) * x[0] + m.at(4) * x[1] + m.at(5) * x[2];
+    s[2] -= m.at(6) * x[0] + m.at(7) * x[1] + m.at(8) * x[2];
 }
 
 /// Inverse of a symmetric 3x3 block, `None` unless positive definite (leading minors > 0).

@@ -20,7 +20,7 @@
 //! reduction accounts for the remaining residual (see [`Multigrid::solve`]), so the gain ratio
 //! stays exact for the step actually taken.
 
-use super::block::{gather_map, Block, BlockMatrix};
+use super::block::{gather_map, single_block, Block, Block32, BlockMatrix};
 use super::cholesky::{NotPositiveDefinite, SparseCholesky};
 use super::pattern::Pattern;
 use crate::error::Result;
@@ -60,11 +60,13 @@ struct Transfer {
     second: Vec<(u32, u32, f64)>,
 }
 
-/// One level: its matrix, inverted diagonal blocks and vectors.
+/// One level: its matrix, the smoother's single-precision copy of it and of its inverted
+/// diagonal blocks, and vectors.
 #[derive(Debug)]
 struct Level {
     a: BlockMatrix,
-    inv: Vec<Block>,
+    single: Vec<Block32>,
+    inv: Vec<Block32>,
     x: Vec<f64>,
     b: Vec<f64>,
     t: Vec<f64>,
@@ -399,6 +401,12 @@ impl Multigrid {
             }
         }
         self.last.relative_residual = r_norm / b_norm;
+        if std::env::var_os("DRAPE_DEBUG_CG").is_some() {
+            eprintln!(
+                "CG {} {:.2e}",
+                self.last.iterations, self.last.relative_residual
+            );
+        }
         Ok(dot(rhs, &self.r))
     }
 
@@ -422,6 +430,8 @@ impl Multigrid {
             if !level.a.invert_diagonal(&mut level.inv) {
                 return Err(NotPositiveDefinite);
             }
+            level.single.clear();
+            level.single.extend(level.a.blocks.iter().map(single_block));
         }
         self.coarsest.factorize(&self.levels[last].a)
     }
@@ -432,9 +442,13 @@ impl Multigrid {
         let last = self.levels.len() - 1;
         for l in 0..last {
             let level = &mut self.levels[l];
-            level
-                .a
-                .gauss_seidel_from_zero(&level.inv, &level.b, &mut level.x, &mut level.t);
+            level.a.gauss_seidel_from_zero(
+                &level.single,
+                &level.inv,
+                &level.b,
+                &mut level.x,
+                &mut level.t,
+            );
             let (head, tail) = self.levels.split_at_mut(l + 1);
             let down = head[l].down.as_ref().unwrap();
             down.restrict(&head[l].t, &mut tail[0].b);
@@ -454,7 +468,7 @@ impl Multigrid {
                 .prolong_add(&tail[0].x, &mut level.x);
             level
                 .a
-                .gauss_seidel(&level.inv, &level.b, &mut level.x, false);
+                .gauss_seidel(&level.single, &level.inv, &level.b, &mut level.x, false);
         }
         self.z.copy_from_slice(&self.levels[0].x);
     }
@@ -465,6 +479,7 @@ impl Level {
         let n = 3 * a.n;
         Level {
             a,
+            single: Vec::new(),
             inv: Vec::new(),
             x: vec![0.0; n],
             b: vec![0.0; n],
