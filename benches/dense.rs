@@ -28,13 +28,14 @@ const FRAMES: usize = 60;
 const GRIDS: [(usize, usize); 5] = [(15, 20), (32, 32), (64, 64), (96, 96), (128, 128)];
 
 /// Stages of the report, in table order, with their plot colours.
-const STAGES: [(&str, &str, [u8; 3]); 7] = [
+const STAGES: [(&str, &str, [u8; 3]); 8] = [
     ("read", "READ", [120, 120, 120]),
     ("boundary", "BOUNDARY", [160, 100, 40]),
     ("closest_points", "CLOSEST POINTS", [30, 120, 220]),
     ("assembly", "ASSEMBLY", [40, 170, 60]),
     ("factorization", "LINEAR SOLVE", [220, 50, 40]),
     ("write", "WRITE", [170, 60, 190]),
+    ("quality", "QUALITY", [0, 160, 160]),
     ("total", "TOTAL", [0, 0, 0]),
 ];
 
