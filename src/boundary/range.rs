@@ -26,7 +26,7 @@
 //!
 //! Components are built from horizontal runs of pixels joined across rows by a union-find over
 //! runs, which gives the same regions as flood fills; with a few passes over flat arrays and no
-//! per-pixel allocation, a 640x480 frame takes 1 to 2 ms.
+//! per-pixel allocation, a 640x480 frame takes about 2 ms (`cargo bench --bench boundary`).
 
 use super::contour::{ContourClass, ContourContext};
 use super::region::{choose, Candidate, Region};
