@@ -20,7 +20,7 @@
 //! reduction accounts for the remaining residual (see [`Multigrid::solve`]), so the gain ratio
 //! stays exact for the step actually taken.
 
-use super::block::{gather_map, Block, BlockMatrix};
+use super::block::{gather_map, single_block, Block, Block32, BlockMatrix};
 use super::cholesky::{NotPositiveDefinite, SparseCholesky};
 use super::pattern::Pattern;
 use crate::error::Result;
@@ -60,11 +60,13 @@ struct Transfer {
     second: Vec<(u32, u32, f64)>,
 }
 
-/// One level: its matrix, inverted diagonal blocks and vectors.
+/// One level: its matrix, the smoother's single-precision copy of it and of its inverted
+/// diagonal blocks, and vectors.
 #[derive(Debug)]
 struct Level {
     a: BlockMatrix,
-    inv: Vec<Block>,
+    single: Vec<Block32>,
+    inv: Vec<Block32>,
     x: Vec<f64>,
     b: Vec<f64>,
     t: Vec<f64>,
@@ -300,16 +302,18 @@ impl Coarsest {
         })
     }
 
-    fn solve(
-        &mut self,
-        a: &BlockMatrix,
-        x: &mut [f64],
-    ) -> std::result::Result<(), NotPositiveDefinite> {
+    /// Factorizes the coarsest matrix `a` (once per solve: it is the same in every V-cycle).
+    fn factorize(&mut self, a: &BlockMatrix) -> std::result::Result<(), NotPositiveDefinite> {
         for (v, &(k, e)) in self.values.iter_mut().zip(&self.source) {
             *v = a.blocks[k as usize][e as usize];
         }
         self.cholesky
-            .solve_lower(&self.col_ptr, &self.row_idx, &self.values, x)
+            .factorize(&self.col_ptr, &self.row_idx, &self.values)
+    }
+
+    /// Solves with the last factorization, in place.
+    fn solve(&mut self, x: &mut [f64]) {
+        self.cholesky.solve_factored(x);
     }
 }
 
@@ -368,7 +372,7 @@ impl Multigrid {
             return Ok(0.0);
         }
         let goal = self.options.tolerance * b_norm;
-        self.precondition()?;
+        self.precondition();
         self.p.copy_from_slice(&self.z);
         let mut rz = dot(&self.r, &self.z);
         let mut r_norm = b_norm;
@@ -388,7 +392,7 @@ impl Multigrid {
             if r_norm <= goal {
                 break;
             }
-            self.precondition()?;
+            self.precondition();
             let rz_new = dot(&self.r, &self.z);
             let beta = rz_new / rz;
             rz = rz_new;
@@ -397,10 +401,17 @@ impl Multigrid {
             }
         }
         self.last.relative_residual = r_norm / b_norm;
+        if std::env::var_os("DRAPE_DEBUG_CG").is_some() {
+            eprintln!(
+                "CG {} {:.2e}",
+                self.last.iterations, self.last.relative_residual
+            );
+        }
         Ok(dot(rhs, &self.r))
     }
 
-    /// Gathers the fine matrix, forms the coarse ones and inverts every diagonal block.
+    /// Gathers the fine matrix, forms the coarse ones, inverts every diagonal block and
+    /// factorizes the coarsest matrix.
     fn prepare(&mut self, values: &[f64]) -> std::result::Result<(), NotPositiveDefinite> {
         let fine = &mut self.levels[0].a;
         for (blk, idx) in fine.blocks.iter_mut().zip(&self.map) {
@@ -419,19 +430,25 @@ impl Multigrid {
             if !level.a.invert_diagonal(&mut level.inv) {
                 return Err(NotPositiveDefinite);
             }
+            level.single.clear();
+            level.single.extend(level.a.blocks.iter().map(single_block));
         }
-        Ok(())
+        self.coarsest.factorize(&self.levels[last].a)
     }
 
     /// `z = M^-1 r`, one V-cycle.
-    fn precondition(&mut self) -> std::result::Result<(), NotPositiveDefinite> {
+    fn precondition(&mut self) {
         self.levels[0].b.copy_from_slice(&self.r);
         let last = self.levels.len() - 1;
         for l in 0..last {
             let level = &mut self.levels[l];
-            level
-                .a
-                .gauss_seidel_from_zero(&level.inv, &level.b, &mut level.x, &mut level.t);
+            level.a.gauss_seidel_from_zero(
+                &level.single,
+                &level.inv,
+                &level.b,
+                &mut level.x,
+                &mut level.t,
+            );
             let (head, tail) = self.levels.split_at_mut(l + 1);
             let down = head[l].down.as_ref().unwrap();
             down.restrict(&head[l].t, &mut tail[0].b);
@@ -439,7 +456,7 @@ impl Multigrid {
         {
             let level = &mut self.levels[last];
             level.x.copy_from_slice(&level.b);
-            self.coarsest.solve(&level.a, &mut level.x)?;
+            self.coarsest.solve(&mut level.x);
         }
         for l in (0..last).rev() {
             let (head, tail) = self.levels.split_at_mut(l + 1);
@@ -451,10 +468,9 @@ impl Multigrid {
                 .prolong_add(&tail[0].x, &mut level.x);
             level
                 .a
-                .gauss_seidel(&level.inv, &level.b, &mut level.x, false);
+                .gauss_seidel(&level.single, &level.inv, &level.b, &mut level.x, false);
         }
         self.z.copy_from_slice(&self.levels[0].x);
-        Ok(())
     }
 }
 
@@ -463,6 +479,7 @@ impl Level {
         let n = 3 * a.n;
         Level {
             a,
+            single: Vec::new(),
             inv: Vec::new(),
             x: vec![0.0; n],
             b: vec![0.0; n],
