@@ -30,15 +30,7 @@ fn frame(dir: &Path, options: &SynthOptions) -> (DepthImage, Vec<u8>, Intrinsics
     let depth = DepthImage::decode_png(&bytes).expect("decode depth");
     let bytes = std::fs::read(dir.join("mask").join(&name)).expect("mask PNG");
     let (_, _, mask) = decode_mask_png(&bytes).expect("decode mask");
-    let k = Intrinsics {
-        width: options.width,
-        height: options.height,
-        fx: options.fx,
-        fy: options.fy,
-        cx: options.cx,
-        cy: options.cy,
-    };
-    (depth, mask, k)
+    (depth, mask, options.camera)
 }
 
 fn main() {
