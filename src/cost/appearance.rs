@@ -96,6 +96,8 @@ const OCCLUSION_RATIO: f64 = 0.02;
 const BORDER: f64 = 2.0;
 /// The X84 rule's multiple of the MAD.
 const X84_MADS: f64 = 5.2;
+/// Most samples written to the sink in one batch (8 x 8, the densest lattice of a cell).
+const MAX_RUN: usize = 64;
 
 /// A luminance image (8-bit levels) smoothed over a rectangle of interest; outside it, nothing.
 #[derive(Debug, Clone)]
@@ -139,61 +141,96 @@ impl SmoothImage {
         }
     }
 
-    /// Value and gradient (levels, levels per pixel) of the bilinear interpolant at pixel
-    /// `(x, y)` of the full image, or `None` outside the window (less one pixel).
+    /// Value and gradient (levels, levels per pixel) of the cubic B-spline through the window's
+    /// pixels at pixel `(x, y)` of the full image, or `None` where its 4x4 support leaves the
+    /// window. The B-spline is twice continuously differentiable (a bilinear interpolant's
+    /// gradient jumps at every pixel edge, which spoils the Gauss-Newton model of the steps near
+    /// convergence and made LM reject steps); it smooths a little more, like a Gaussian of 0.58 px.
     #[inline]
     pub fn sample(&self, x: f64, y: f64) -> Option<(f64, [f64; 2])> {
         let (lx, ly) = (x - self.origin[0] as f64, y - self.origin[1] as f64);
-        if !(lx >= 0.0 && ly >= 0.0) {
+        if !(lx >= 1.0 && ly >= 1.0) {
             return None;
         }
         let (ix, iy) = (lx.floor() as usize, ly.floor() as usize);
-        if ix + 1 >= self.window[0] || iy + 1 >= self.window[1] {
+        if ix + 2 >= self.window[0] || iy + 2 >= self.window[1] {
             return None;
         }
-        let (fx, fy) = (lx - ix as f64, ly - iy as f64);
+        let (wx, dx) = bspline(lx - ix as f64);
+        let (wy, dy) = bspline(ly - iy as f64);
         let ww = self.window[0];
-        let at = |x: usize, y: usize| self.data[y * ww + x] as f64;
-        let (a, b) = (at(ix, iy), at(ix + 1, iy));
-        let (c, d) = (at(ix, iy + 1), at(ix + 1, iy + 1));
-        let top = a + (b - a) * fx;
-        let bottom = c + (d - c) * fx;
-        let value = top + (bottom - top) * fy;
-        let gx = (b - a) * (1.0 - fy) + (d - c) * fy;
-        let gy = bottom - top;
+        let (mut value, mut gx, mut gy) = (0.0, 0.0, 0.0);
+        for j in 0..4 {
+            let row = &self.data[(iy + j - 1) * ww + ix - 1..][..4];
+            let (mut v, mut d) = (0.0, 0.0);
+            for i in 0..4 {
+                v += wx[i] * row[i] as f64;
+                d += dx[i] * row[i] as f64;
+            }
+            value += wy[j] * v;
+            gx += wy[j] * d;
+            gy += dy[j] * v;
+        }
         Some((value, [gx, gy]))
     }
 }
 
-/// Separable Gaussian blur of a single-channel image in place (borders clamped).
+/// Weights of the uniform cubic B-spline at fraction `f` in [0, 1) of the way from tap 1 to tap
+/// 2 of four taps, and their derivatives.
+#[inline]
+fn bspline(f: f64) -> ([f64; 4], [f64; 4]) {
+    let (f2, g) = (f * f, 1.0 - f);
+    let f3 = f2 * f;
+    (
+        [
+            g * g * g / 6.0,
+            (3.0 * f3 - 6.0 * f2 + 4.0) / 6.0,
+            (-3.0 * f3 + 3.0 * f2 + 3.0 * f + 1.0) / 6.0,
+            f3 / 6.0,
+        ],
+        [
+            -0.5 * g * g,
+            1.5 * f2 - 2.0 * f,
+            -1.5 * f2 + f + 0.5,
+            0.5 * f2,
+        ],
+    )
+}
+
+/// Separable Gaussian blur of a single-channel image in place (borders clamped). Each pass
+/// runs over whole rows (the vertical one adds scaled rows), so that it vectorises.
 fn blur(data: &mut [f32], w: usize, h: usize, sigma: f64) {
-    let radius = (3.0 * sigma).ceil() as isize;
-    let mut kernel: Vec<f32> = (-radius..=radius)
-        .map(|x| (-((x * x) as f64) / (2.0 * sigma * sigma)).exp() as f32)
+    let radius = (3.0 * sigma).ceil() as usize;
+    let mut kernel: Vec<f32> = (0..=2 * radius)
+        .map(|k| {
+            let x = k as f64 - radius as f64;
+            (-(x * x) / (2.0 * sigma * sigma)).exp() as f32
+        })
         .collect();
     let total: f32 = kernel.iter().sum();
     kernel.iter_mut().for_each(|k| *k /= total);
-    let mut tmp = vec![0f32; data.len()];
-    let (wi, hi) = (w as isize, h as isize);
-    for y in 0..h {
-        let row = &data[y * w..(y + 1) * w];
-        for x in 0..w {
-            let mut acc = 0.0;
-            for (k, &kw) in kernel.iter().enumerate() {
-                let xx = (x as isize + k as isize - radius).clamp(0, wi - 1) as usize;
-                acc += kw * row[xx];
+    // Horizontal: each row padded by its end values.
+    let mut padded = vec![0f32; w + 2 * radius];
+    for row in data.chunks_exact_mut(w) {
+        padded[..radius].fill(row[0]);
+        padded[radius..radius + w].copy_from_slice(row);
+        padded[radius + w..].fill(row[w - 1]);
+        row.fill(0.0);
+        for (k, &kw) in kernel.iter().enumerate() {
+            for (o, &p) in row.iter_mut().zip(&padded[k..k + w]) {
+                *o += kw * p;
             }
-            tmp[y * w + x] = acc;
         }
     }
-    for y in 0..h {
-        for x in 0..w {
-            let mut acc = 0.0;
-            for (k, &kw) in kernel.iter().enumerate() {
-                let yy = (y as isize + k as isize - radius).clamp(0, hi - 1) as usize;
-                acc += kw * tmp[yy * w + x];
+    // Vertical: output row y sums the rows y - radius ..= y + radius (clamped).
+    let source = data.to_vec();
+    for (y, out) in data.chunks_exact_mut(w).enumerate() {
+        out.fill(0.0);
+        for (k, &kw) in kernel.iter().enumerate() {
+            let yy = (y + k).saturating_sub(radius).min(h - 1);
+            for (o, &p) in out.iter_mut().zip(&source[yy * w..(yy + 1) * w]) {
+                *o += kw * p;
             }
-            data[y * w + x] = acc;
         }
     }
 }
@@ -389,6 +426,9 @@ fn seen_around(frame: &ColorFrame, q: [f64; 2], z: f64) -> bool {
 #[derive(Debug, Clone)]
 pub struct Appearance {
     samples: Vec<Sample>,
+    /// Runs of `samples` in the same cell (at most [`MAX_RUN`] each), written to the sink
+    /// together.
+    cells: Vec<std::ops::Range<usize>>,
     image: SmoothImage,
     intrinsics: Intrinsics,
     gain: f64,
@@ -445,8 +485,18 @@ impl Appearance {
             .filter(|(_, ri)| keep.contains(*ri))
             .map(|(s, _)| s.0)
             .collect();
+        let mut cells: Vec<std::ops::Range<usize>> = Vec::new();
+        for (i, s) in samples.iter().enumerate() {
+            match cells.last_mut() {
+                Some(c) if samples[c.start].vertices == s.vertices && c.len() < MAX_RUN => {
+                    c.end = i + 1
+                }
+                _ => cells.push(i..i + 1),
+            }
+        }
         Some(Appearance {
             samples,
+            cells,
             image,
             intrinsics: k,
             gain,
@@ -485,26 +535,42 @@ impl Term for Appearance {
 
     fn evaluate(&self, x: &[[f64; 3]], _: &Correspondences, sink: &mut dyn ResidualSink) {
         let k = &self.intrinsics;
-        for s in &self.samples {
-            let p = point(s, x);
-            if p[2] <= 0.0 {
-                continue;
+        let mut coeffs = [[0.0; 4]; MAX_RUN];
+        let mut grads = [[0.0; 3]; MAX_RUN];
+        let mut residuals = [0.0; MAX_RUN];
+        for cell in &self.cells {
+            let mut n = 0;
+            for s in &self.samples[cell.clone()] {
+                let p = point(s, x);
+                if p[2] <= 0.0 {
+                    continue;
+                }
+                let q = [k.fx * p[0] / p[2] + k.cx, k.fy * p[1] / p[2] + k.cy];
+                let (value, g) = match self.image.sample(q[0], q[1]) {
+                    Some(v) => v,
+                    // Left the window: a constant residual at the reference value, no pull.
+                    None => ((s.value - self.offset) / self.gain, [0.0, 0.0]),
+                };
+                let c = s.scale * self.gain;
+                let (iz, gx, gy) = (1.0 / p[2], g[0] * k.fx, g[1] * k.fy);
+                coeffs[n] = s.coeffs;
+                grads[n] = [
+                    c * gx * iz,
+                    c * gy * iz,
+                    -c * (gx * p[0] + gy * p[1]) * iz * iz,
+                ];
+                residuals[n] = s.scale * (self.gain * value + self.offset - s.value);
+                n += 1;
             }
-            let q = [k.fx * p[0] / p[2] + k.cx, k.fy * p[1] / p[2] + k.cy];
-            let (value, g) = match self.image.sample(q[0], q[1]) {
-                Some(v) => v,
-                // Left the window: a constant residual at the reference value, no pull.
-                None => ((s.value - self.offset) / self.gain, [0.0, 0.0]),
-            };
-            let r = s.scale * (self.gain * value + self.offset - s.value);
-            let c = s.scale * self.gain;
-            let (iz, gx, gy) = (1.0 / p[2], g[0] * k.fx, g[1] * k.fy);
-            let grad = [
-                c * gx * iz,
-                c * gy * iz,
-                -c * (gx * p[0] + gy * p[1]) * iz * iz,
-            ];
-            sink.scalar_at_point(self.weight, &s.vertices, &s.coeffs, grad, r);
+            if n > 0 {
+                sink.scalars_at_points(
+                    self.weight,
+                    &self.samples[cell.start].vertices,
+                    &coeffs[..n],
+                    &grads[..n],
+                    &residuals[..n],
+                );
+            }
         }
     }
 }
@@ -515,6 +581,8 @@ mod tests {
     use crate::cost::testing::DenseSink;
     use crate::cost::{Correspondences, DataIndex};
     use crate::io::color::ColorImage;
+    use crate::solver::normal::{NormalEquations, NormalSink};
+    use crate::solver::pattern::Pattern;
 
     /// A textured plane at depth 1 m seen by a 160x120 camera: luminance a smooth pattern of
     /// pixel coordinates, depth 1 m everywhere.
@@ -615,6 +683,94 @@ mod tests {
             wrong * 1000 < total,
             "{wrong} of {total} entries off; worst {worst}"
         );
+    }
+
+    /// A sink that hands every residual of a batch to [`NormalSink::scalar_at_point`] one by
+    /// one (the trait's default), to compare with the normal sink's own batched sum.
+    struct OneByOne<'a>(NormalSink<'a>);
+
+    impl ResidualSink for OneByOne<'_> {
+        fn linear(&mut self, w: f64, v: &[usize], c: &[f64], r: [f64; 3]) {
+            self.0.linear(w, v, c, r)
+        }
+        fn scalar(&mut self, w: f64, v: [usize; 2], g: [[f64; 3]; 2], r: f64) {
+            self.0.scalar(w, v, g, r)
+        }
+        fn scalar_at_point(&mut self, w: f64, v: &[usize], c: &[f64], g: [f64; 3], r: f64) {
+            self.0.scalar_at_point(w, v, c, g, r)
+        }
+    }
+
+    #[test]
+    fn batched_normal_equations_match_one_residual_at_a_time() {
+        let f = frame();
+        let x0 = plane(5, 6, [0.0, 0.0]);
+        let reference = AppearanceReference::new(&x0, 5, 6, &f, &options()).unwrap();
+        let x = plane(5, 6, [0.003, 0.002]);
+        let term = Appearance::new(&reference, &x, &f, &options()).unwrap();
+        let pattern = Pattern::new(5, 6);
+        let corr = Correspondences::new(vec![], vec![], 0.0);
+        let mut batched = NormalEquations::new(&pattern);
+        term.evaluate(
+            &x,
+            &corr,
+            &mut NormalSink {
+                pattern: &pattern,
+                normal: &mut batched,
+            },
+        );
+        let mut single = NormalEquations::new(&pattern);
+        term.evaluate(
+            &x,
+            &corr,
+            &mut OneByOne(NormalSink {
+                pattern: &pattern,
+                normal: &mut single,
+            }),
+        );
+        let largest = single.h.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+        assert!(largest > 0.0);
+        for (a, b) in batched.h.iter().zip(&single.h) {
+            assert!((a - b).abs() <= 1e-12 * largest, "{a} against {b}");
+        }
+        for (a, b) in batched.g.iter().zip(&single.g) {
+            assert!(
+                (a - b).abs() <= 1e-12 * largest.sqrt().max(1.0),
+                "{a} against {b}"
+            );
+        }
+        assert!((batched.cost - single.cost).abs() <= 1e-12 * single.cost);
+    }
+
+    #[test]
+    fn row_wise_blur_matches_a_direct_convolution() {
+        let (w, h, sigma) = (23, 17, 1.3);
+        let image: Vec<f32> = (0..w * h)
+            .map(|i| ((i * 7919) % 251) as f32 + 0.5 * (i % w) as f32)
+            .collect();
+        let mut fast = image.clone();
+        blur(&mut fast, w, h, sigma);
+        let radius = (3.0 * sigma).ceil() as isize;
+        let weight = |d: isize| (-((d * d) as f64) / (2.0 * sigma * sigma)).exp();
+        let total: f64 = (-radius..=radius).map(weight).sum();
+        for y in 0..h as isize {
+            for x in 0..w as isize {
+                let mut direct = 0.0;
+                for dy in -radius..=radius {
+                    for dx in -radius..=radius {
+                        let xx = (x + dx).clamp(0, w as isize - 1) as usize;
+                        let yy = (y + dy).clamp(0, h as isize - 1) as usize;
+                        direct += weight(dx) * weight(dy) * image[yy * w + xx] as f64;
+                    }
+                }
+                direct /= total * total;
+                let got = fast[y as usize * w + x as usize] as f64;
+                assert!(
+                    (got - direct).abs() < 1e-3,
+                    "({x}, {y}): {got} against {direct}"
+                );
+            }
+        }
     }
 
     #[test]

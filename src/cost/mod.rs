@@ -42,6 +42,22 @@ pub trait ResidualSink {
         grad: [f64; 3],
         r: f64,
     );
+    /// Several residuals of [`ResidualSink::scalar_at_point`] at points inside one cell of four
+    /// `vertices`: residual `i` has coefficients `coeffs[i]`, gradient `grads[i]` and value
+    /// `r[i]`. The normal equations' sink sums their blocks before writing them (ten block
+    /// writes per call instead of ten per residual); the default passes them on one by one.
+    fn scalars_at_points(
+        &mut self,
+        weight: f64,
+        vertices: &[usize; 4],
+        coeffs: &[[f64; 4]],
+        grads: &[[f64; 3]],
+        r: &[f64],
+    ) {
+        for ((c, &g), &ri) in coeffs.iter().zip(grads).zip(r) {
+            self.scalar_at_point(weight, vertices, c, g, ri);
+        }
+    }
 }
 
 /// One energy term of the cost.
@@ -182,6 +198,18 @@ impl ResidualSink for TeeSink<'_> {
         self.cost += weight * r * r;
         self.inner
             .scalar_at_point(weight, vertices, coeffs, grad, r);
+    }
+    fn scalars_at_points(
+        &mut self,
+        weight: f64,
+        vertices: &[usize; 4],
+        coeffs: &[[f64; 4]],
+        grads: &[[f64; 3]],
+        r: &[f64],
+    ) {
+        self.cost += weight * r.iter().map(|v| v * v).sum::<f64>();
+        self.inner
+            .scalars_at_points(weight, vertices, coeffs, grads, r);
     }
 }
 

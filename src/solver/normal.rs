@@ -75,6 +75,27 @@ impl NormalSink<'_> {
         }
     }
 
+    /// Adds the symmetric 3x3 matrix `m` (entries 00, 10, 20, 11, 21, 22) to block (p, q) of
+    /// the full symmetric H (to the stored lower block; symmetric, so either order).
+    #[inline]
+    fn add_symmetric(&mut self, p: usize, q: usize, m: &[f64; 6]) {
+        let slot = self
+            .pattern
+            .slot(p, q)
+            .expect("terms couple only stencil neighbours");
+        let at = |a: usize, b: usize| {
+            let (a, b) = if a >= b { (a, b) } else { (b, a) };
+            m[[0, 3, 5][b] + a - b]
+        };
+        for b in 0..3 {
+            let first = if slot.i == slot.j { b } else { 0 };
+            for a in first..3 {
+                let k = self.pattern.value_index(slot, a, b);
+                self.normal.h[k] += at(a, b);
+            }
+        }
+    }
+
     #[inline]
     fn add_outer(&mut self, p: usize, q: usize, u: [f64; 3], v: [f64; 3], s: f64) {
         // Adds s * u v^T to block (p, q) of the full symmetric H, i.e. to the stored lower block.
@@ -135,6 +156,54 @@ impl ResidualSink for NormalSink<'_> {
             }
             for (&q, &cq) in vertices[..=x].iter().zip(&coeffs[..=x]) {
                 self.add_outer(p, q, grad, grad, weight * cp * cq);
+            }
+        }
+    }
+
+    fn scalars_at_points(
+        &mut self,
+        weight: f64,
+        vertices: &[usize; 4],
+        coeffs: &[[f64; 4]],
+        grads: &[[f64; 3]],
+        r: &[f64],
+    ) {
+        // Per residual: the six entries of w g g^T; then per vertex pair (a, b), a >= b, the
+        // sum over residuals of c_a c_b w g g^T, written once.
+        let mut blocks = [[0.0f64; 6]; 10];
+        let mut grad = [[0.0f64; 3]; 4];
+        for ((c, g), &ri) in coeffs.iter().zip(grads).zip(r) {
+            self.normal.cost += weight * ri * ri;
+            let o = [
+                g[0] * g[0],
+                g[1] * g[0],
+                g[2] * g[0],
+                g[1] * g[1],
+                g[2] * g[1],
+                g[2] * g[2],
+            ];
+            let mut pair = 0;
+            for a in 0..4 {
+                for k in 0..3 {
+                    grad[a][k] += weight * c[a] * g[k] * ri;
+                }
+                for b in 0..=a {
+                    let s = weight * c[a] * c[b];
+                    for (e, &v) in blocks[pair].iter_mut().zip(&o) {
+                        *e += s * v;
+                    }
+                    pair += 1;
+                }
+            }
+        }
+        let mut pair = 0;
+        for a in 0..4 {
+            for k in 0..3 {
+                self.normal.g[3 * vertices[a] + k] += grad[a][k];
+            }
+            for b in 0..=a {
+                self.add_symmetric(vertices[a], vertices[b], &blocks[pair]);
+                pair += 1;
             }
         }
     }
