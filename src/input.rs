@@ -215,11 +215,11 @@ impl Sequence {
             Some(p) => {
                 let image = crate::io::color::read_color(p, depth.width, depth.height)
                     .map_err(|e| with_frame(e, src.index))?;
-                let scale = self.options.depth_scale;
+                let metres_per_unit = (1.0 / self.options.depth_scale) as f32;
                 let depth = depth
                     .data
                     .iter()
-                    .map(|&d| (d as f64 / scale) as f32)
+                    .map(|&d| d as f32 * metres_per_unit)
                     .collect();
                 Some(crate::io::color::ColorFrame {
                     image,
