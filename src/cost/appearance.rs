@@ -57,6 +57,15 @@ pub struct AppearanceOptions {
     pub sample_spacing: f64,
     /// Smallest reference gradient for a sample, 8-bit levels per pixel (default 2).
     pub min_gradient: f64,
+    /// Frames between keyframes, at which cells the reference no longer explains are sampled
+    /// anew ([`AppearanceReference::refresh`]); 0 = never (default: it made the measured drift
+    /// worse, see the README's Colour section).
+    #[serde(default = "default_keyframe_interval")]
+    pub keyframe_interval: usize,
+}
+
+fn default_keyframe_interval() -> usize {
+    AppearanceOptions::default().keyframe_interval
 }
 
 impl Default for AppearanceOptions {
@@ -66,6 +75,7 @@ impl Default for AppearanceOptions {
             smoothing: 1.0,
             sample_spacing: 4.0,
             min_gradient: 2.0,
+            keyframe_interval: 0,
         }
     }
 }
@@ -96,6 +106,12 @@ const OCCLUSION_RATIO: f64 = 0.02;
 const BORDER: f64 = 2.0;
 /// The X84 rule's multiple of the MAD.
 const X84_MADS: f64 = 5.2;
+/// At a keyframe, a cell is sampled anew when fewer than this share of its reference samples
+/// are still visible and X84 inliers (or when it has none).
+const REFRESH_BELOW: f64 = 0.5;
+/// A keyframe needs at least this share of all reference samples still active: enough of the
+/// reference holds the mesh for the new samples to be taken where it belongs.
+const KEYFRAME_ACTIVE: f64 = 0.5;
 /// Most samples written to the sink in one batch (8 x 8, the densest lattice of a cell).
 const MAX_RUN: usize = 64;
 
@@ -244,17 +260,19 @@ pub struct Sample {
     pub coeffs: [f64; 4],
     /// Reference luminance, 8-bit levels.
     pub value: f64,
-    /// `s_i`: data units per level (depth over focal length over the gradient's norm).
+    /// `s_i`: data units per level (depth over focal length over the reference's median
+    /// gradient `G`).
     pub scale: f64,
 }
 
 /// The sheet's reference appearance: samples at material points of the grid.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct AppearanceReference {
-    /// The samples kept (visible and with a gradient).
+    /// The samples kept (visible and with a gradient), cell by cell (cells in row-major order,
+    /// the samples of a cell together).
     pub samples: Vec<Sample>,
-    /// Mean and standard deviation of the samples' values.
-    pub stats: [f64; 2],
+    /// `G`, the median of the samples' gradient norms, reference levels per pixel.
+    pub gradient: f64,
 }
 
 /// The position of a sample given vertex positions.
@@ -355,7 +373,9 @@ impl AppearanceReference {
             .round()
             .clamp(1.0, 8.0) as usize;
         let focal = 0.5 * (k.fx + k.fy);
+        // Samples with their gradient's norm in `scale` until the median is known.
         let mut samples = Vec::new();
+        let mut depths = Vec::new();
         for r in 0..rows - 1 {
             for c in 0..cols - 1 {
                 let v = [
@@ -389,8 +409,9 @@ impl AppearanceReference {
                             continue;
                         }
                         s.value = value;
-                        s.scale = p[2] / (focal * norm);
+                        s.scale = norm;
                         samples.push(s);
+                        depths.push(p[2]);
                     }
                 }
             }
@@ -398,8 +419,77 @@ impl AppearanceReference {
         if samples.is_empty() {
             return None;
         }
-        let stats = mean_sd(samples.iter().map(|s| s.value));
-        Some(AppearanceReference { samples, stats })
+        // s_i = z_i / (f G): the median gradient G, not each sample's own (module docs).
+        let mut norms: Vec<f64> = samples.iter().map(|s| s.scale).collect();
+        let gradient = crate::cost::x84::median_in_place(&mut norms).unwrap_or(1.0);
+        for (s, z) in samples.iter_mut().zip(&depths) {
+            s.scale = z / (focal * gradient);
+        }
+        Some(AppearanceReference { samples, gradient })
+    }
+
+    /// The keyframe refresh, at the fitted grid `x` of a frame tracked well: the cells whose
+    /// reference samples are mostly no longer visible or X84 inliers here (fewer than
+    /// [`REFRESH_BELOW`] of them), and the cells without any, take the samples of this frame,
+    /// their values brought to the reference's exposure by this frame's gain and offset. Every
+    /// other cell keeps its samples: what the reference still explains is never sampled again, so
+    /// the material points it pins do not drift from keyframe to keyframe. Nothing is done when
+    /// fewer than [`KEYFRAME_ACTIVE`] of all samples are active (too little of the reference
+    /// holds the mesh). Returns the number of cells sampled anew.
+    pub fn refresh(
+        &mut self,
+        x: &[[f64; 3]],
+        rows: usize,
+        cols: usize,
+        frame: &ColorFrame,
+        opts: &AppearanceOptions,
+    ) -> usize {
+        let Some(now) = Appearance::new(self, x, frame, opts) else {
+            return 0;
+        };
+        if (now.samples.len() as f64) < KEYFRAME_ACTIVE * self.samples.len() as f64 {
+            return 0;
+        }
+        let Some(fresh) = AppearanceReference::new(x, rows, cols, frame, opts) else {
+            return 0;
+        };
+        let cell = |s: &Sample| {
+            let v = s.vertices[0];
+            (v / cols) * (cols - 1) + v % cols
+        };
+        let cells = (rows - 1) * (cols - 1);
+        let (mut kept, mut active) = (vec![0usize; cells], vec![0usize; cells]);
+        self.samples.iter().for_each(|s| kept[cell(s)] += 1);
+        now.samples.iter().for_each(|s| active[cell(s)] += 1);
+        let stale: Vec<bool> = (0..cells)
+            .map(|c| kept[c] == 0 || (active[c] as f64) < REFRESH_BELOW * kept[c] as f64)
+            .collect();
+        let (gain, offset) = now.exposure();
+        let mut refreshed = vec![false; cells];
+        let mut samples: Vec<Sample> = Vec::with_capacity(self.samples.len());
+        samples.extend(self.samples.iter().filter(|s| !stale[cell(s)]));
+        for s in fresh.samples.iter().filter(|s| stale[cell(s)]) {
+            refreshed[cell(s)] = true;
+            samples.push(Sample {
+                value: gain * s.value + offset,
+                // z / (f G) with this reference's G (fresh.scale is z / (f G_fresh)).
+                scale: s.scale * fresh.gradient / self.gradient,
+                ..*s
+            });
+        }
+        let count = refreshed.iter().filter(|&&r| r).count();
+        if count == 0 {
+            return 0;
+        }
+        // A stale cell that this frame gives no sample for keeps its old samples.
+        samples.extend(
+            self.samples
+                .iter()
+                .filter(|s| stale[cell(s)] && !refreshed[cell(s)]),
+        );
+        samples.sort_by_key(|s| cell(s));
+        self.samples = samples;
+        count
     }
 }
 
@@ -467,13 +557,15 @@ impl Appearance {
         if seen.len() < 10 {
             return None;
         }
+        // The same samples' statistics on both sides, so that hidden ones bias neither.
         let stats = mean_sd(seen.iter().map(|s| s.1));
+        let reference_stats = mean_sd(seen.iter().map(|s| s.0.value));
         let gain = if stats[1] > 1e-9 {
-            reference.stats[1] / stats[1]
+            reference_stats[1] / stats[1]
         } else {
             1.0
         };
-        let offset = reference.stats[0] - gain * stats[0];
+        let offset = reference_stats[0] - gain * stats[0];
         let mut r: Vec<f64> = seen
             .iter()
             .map(|(s, v)| gain * v + offset - s.value)

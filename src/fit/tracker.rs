@@ -14,6 +14,12 @@
 //! of the paper's 15x20 grid on the sheet, see [`crate::cost::scale`]) is fitted
 //! from the moved mesh without the temporal term, which would otherwise hold the mesh back
 //! towards where the sheet was (by lambda_t / (1 + lambda_t) of the jump).
+//!
+//! **Appearance keyframes.** With colour, the reference appearance is taken on the first fitted
+//! frame; then every `keyframe_interval` frames, on a frame tracked without re-initialisation
+//! with [`KEYFRAME_INLIERS`] of the inner and [`KEYFRAME_BORDER_INLIERS`] of the border
+//! vertices matched, the cells the reference no longer explains are sampled anew
+//! ([`AppearanceReference::refresh`]).
 
 use super::density::Density;
 use super::init::{developed_size, place_grid, regular_rest_lengths};
@@ -30,6 +36,11 @@ use crate::io::color::ColorFrame;
 use crate::solver::lm::{Problem, Termination, Workspace};
 use std::collections::VecDeque;
 use std::time::Instant;
+
+/// A keyframe of the appearance reference needs this share of inner vertices matched...
+pub const KEYFRAME_INLIERS: f64 = 0.9;
+/// ... and this share of border vertices.
+pub const KEYFRAME_BORDER_INLIERS: f64 = 0.8;
 
 /// Consecutive frames without usable data after which the tracker re-initialises.
 pub const MAX_MISSED: usize = 3;
@@ -74,6 +85,13 @@ pub struct TrackerState {
     /// reference is taken again from that frame's colour image on resume).
     #[serde(default)]
     pub appearance_from: Option<(usize, Vec<[f64; 3]>)>,
+    /// The frame of the last keyframe (or of the reference), if any.
+    #[serde(default)]
+    pub appearance_keyframe: Option<usize>,
+    /// The reference appearance once a keyframe has sampled cells anew (it can then no longer
+    /// be taken again from one image).
+    #[serde(default)]
+    pub appearance_reference: Option<AppearanceReference>,
 }
 
 /// What survives a re-initialisation: the sheet's size and rest lengths.
@@ -138,6 +156,10 @@ pub struct Tracker {
     reference: Option<AppearanceReference>,
     /// The frame index and mesh `reference` was taken from.
     reference_from: Option<(usize, Vec<[f64; 3]>)>,
+    /// The frame of the last keyframe (or of the reference).
+    keyframe: Option<usize>,
+    /// Whether a keyframe has changed `reference`.
+    refreshed: bool,
 }
 
 impl Tracker {
@@ -162,6 +184,8 @@ impl Tracker {
             residuals: VecDeque::new(),
             reference: None,
             reference_from: None,
+            keyframe: None,
+            refreshed: false,
         })
     }
 
@@ -209,6 +233,8 @@ impl Tracker {
             missed: self.missed,
             residuals: self.residuals.iter().copied().collect(),
             appearance_from: self.reference_from.clone(),
+            appearance_keyframe: self.keyframe,
+            appearance_reference: self.reference.clone().filter(|_| self.refreshed),
         }
     }
 
@@ -253,8 +279,20 @@ impl Tracker {
                 )));
             }
         }
+        if let Some(r) = &state.appearance_reference {
+            if r.samples
+                .iter()
+                .any(|s| s.vertices.iter().any(|&v| v >= rows * cols))
+            {
+                return Err(bad(format!(
+                    "saved reference appearance does not fit a {rows}x{cols} grid"
+                )));
+            }
+        }
         self.reference_from = state.appearance_from.clone();
-        self.reference = None;
+        self.keyframe = state.appearance_keyframe;
+        self.refreshed = state.appearance_reference.is_some();
+        self.reference = state.appearance_reference.clone();
         Ok(())
     }
 
@@ -286,6 +324,8 @@ impl Tracker {
         self.residuals.clear();
         self.reference = None;
         self.reference_from = None;
+        self.keyframe = None;
+        self.refreshed = false;
     }
 
     /// The sheet's reference appearance, once taken.
@@ -469,7 +509,29 @@ impl Tracker {
             self.reference =
                 AppearanceReference::new(&fit.x, rows, cols, c, &self.options.appearance);
             self.reference_from = self.reference.as_ref().map(|_| (index, fit.x.clone()));
+            self.keyframe = self.reference.as_ref().map(|_| index);
             summary.times.appearance += t.elapsed().as_secs_f64();
+        } else if let (Some(r), Some(c), None, Some(last)) = (
+            &mut self.reference,
+            color,
+            &summary.reinitialised,
+            self.keyframe,
+        ) {
+            // A keyframe: every `keyframe_interval` frames, on a frame tracked well.
+            let every = self.options.appearance.keyframe_interval;
+            if every > 0
+                && index >= last + every
+                && summary.inlier_share >= KEYFRAME_INLIERS
+                && summary.boundary_inlier_share >= KEYFRAME_BORDER_INLIERS
+            {
+                let t = Instant::now();
+                let opts = &self.options.appearance;
+                if r.refresh(&fit.x, rows, cols, c, opts) > 0 {
+                    self.refreshed = true;
+                }
+                self.keyframe = Some(index);
+                summary.times.appearance += t.elapsed().as_secs_f64();
+            }
         }
         self.sheet = Some(sheet);
         let last = self.current.replace(grid.clone());

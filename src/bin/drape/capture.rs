@@ -73,6 +73,10 @@ pub struct Args {
     /// Distance between the appearance term's samples in the reference frame, pixels.
     #[arg(long, default_value_t = AppearanceOptions::default().sample_spacing)]
     pub color_spacing: f64,
+    /// Frames between the appearance reference's keyframes, at which the cells it no longer
+    /// explains are sampled anew (0: never; the reference stays the first frame's).
+    #[arg(long, default_value_t = AppearanceOptions::default().keyframe_interval)]
+    pub color_keyframes: usize,
     /// Ignore SEQ/color even when present (no appearance term).
     #[arg(long)]
     pub no_color: bool,
@@ -210,6 +214,7 @@ impl Args {
             appearance: AppearanceOptions {
                 weight: color_weight,
                 sample_spacing: self.color_spacing,
+                keyframe_interval: self.color_keyframes,
                 ..AppearanceOptions::default()
             },
             lm: LmOptions {
