@@ -411,3 +411,76 @@ fn killed_then_resumed_with_colour_equals_uninterrupted() {
         );
     }
 }
+
+/// Keyframes (`--color-keyframes`) change the reference during the run; a tracker restored from
+/// the state saved after a keyframe that sampled cells anew continues exactly as the
+/// uninterrupted one (the refreshed reference is part of the saved state).
+#[test]
+fn keyframe_refresh_is_saved_and_resumed_exactly() {
+    use drape::fit::problem::StageTimes;
+    use drape::fit::tracker::TrackerState;
+    use drape::fit::{CaptureOptions, Tracker};
+    use drape::io::sequence::{ReadOptions, Sequence};
+    let dir = tempfile::tempdir().unwrap();
+    let seq_dir = dir.path().join("seq");
+    synth("blanket", &seq_dir, &["--sensor", "light"]);
+    let seq = Sequence::open(&seq_dir, ReadOptions::default()).unwrap();
+    let mut options = CaptureOptions::default();
+    options.appearance.keyframe_interval = 2;
+    let frames: Vec<_> = (0..seq.len()).map(|k| seq.load(k).unwrap()).collect();
+    let run = |tracker: &mut Tracker, range: std::ops::Range<usize>| -> Vec<Vec<[f64; 3]>> {
+        range
+            .map(|k| {
+                let l = &frames[k];
+                let r = tracker
+                    .track_with_color(
+                        k,
+                        &seq.frames[k].name,
+                        &l.frame,
+                        l.color.as_ref(),
+                        StageTimes::default(),
+                    )
+                    .unwrap();
+                r.grid.unwrap().positions
+            })
+            .collect()
+    };
+    let mut whole = Tracker::new(options).unwrap();
+    let all = run(&mut whole, 0..seq.len());
+    let split = 7;
+    let mut first = Tracker::new(options).unwrap();
+    let mut resumed = run(&mut first, 0..split);
+    let saved: TrackerState = first.state();
+    assert!(
+        saved.appearance_reference.is_some(),
+        "no keyframe sampled cells anew in the first {split} frames"
+    );
+    assert_eq!(
+        saved.appearance_reference.as_ref(),
+        first.appearance_reference()
+    );
+    // The checkpoint's JSON holds the same samples (values to JSON's float precision).
+    let read: TrackerState = serde_json::from_str(&serde_json::to_string(&saved).unwrap()).unwrap();
+    let (a, b) = (
+        saved.appearance_reference.as_ref().unwrap(),
+        read.appearance_reference.as_ref().unwrap(),
+    );
+    assert_eq!(a.samples.len(), b.samples.len());
+    for (p, q) in a.samples.iter().zip(&b.samples) {
+        assert_eq!(p.vertices, q.vertices);
+        assert!((p.value - q.value).abs() <= 1e-12 * p.value.abs().max(1.0));
+    }
+    let mut second = Tracker::new(options).unwrap();
+    second.restore(&saved).unwrap();
+    assert_eq!(
+        second.appearance_frame(),
+        None,
+        "the saved reference is used as is"
+    );
+    resumed.extend(run(&mut second, split..seq.len()));
+    assert_eq!(all, resumed);
+    // Keyframes off: the reference is the first frame's, taken again from its image on resume.
+    let mut off = Tracker::new(CaptureOptions::default()).unwrap();
+    run(&mut off, 0..split);
+    assert!(off.state().appearance_reference.is_none());
+}

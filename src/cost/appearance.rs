@@ -893,6 +893,74 @@ mod tests {
     }
 
     #[test]
+    fn keyframes_sample_anew_only_the_cells_the_reference_no_longer_explains() {
+        let f = frame();
+        let x = plane(5, 6, [0.0, 0.0]);
+        let opts = options();
+        let mut reference = AppearanceReference::new(&x, 5, 6, &f, &opts).unwrap();
+        let before = reference.clone();
+        // Nothing changed: every cell is still explained, nothing is sampled anew.
+        assert_eq!(reference.refresh(&x, 5, 6, &f, &opts), 0);
+        assert_eq!(reference, before);
+        // A hand over the sheet's left column of cells (pixels u < 64): hidden, so stale, but
+        // the frame gives no sample there either (the hand is not sampled): nothing changes.
+        let mut hand = f.clone();
+        for v in 0..hand.image.height {
+            for u in 0..64 {
+                hand.depth[v * hand.image.width + u] = 0.5;
+            }
+        }
+        assert_eq!(reference.refresh(&x, 5, 6, &hand, &opts), 0);
+        assert_eq!(reference, before);
+        // The print changed over the same column (a stain), under a new exposure: those cells
+        // are sampled anew, brought to the reference's exposure; the others keep their samples.
+        let mut stained = f.clone();
+        for v in 0..stained.image.height {
+            for u in 0..stained.image.width {
+                let p = 3 * (v * stained.image.width + u);
+                let l = if u < 64 {
+                    128.0 + 60.0 * (u as f64 * 0.53).cos() * (v as f64 * 0.41).sin()
+                } else {
+                    stained.image.rgb[p] as f64
+                };
+                let l = (0.9 * l + 10.0).round() as u8;
+                stained.image.rgb[p..p + 3].copy_from_slice(&[l; 3]);
+            }
+        }
+        let outliers = Appearance::new(&reference, &x, &stained, &opts).unwrap();
+        let cells = reference.refresh(&x, 5, 6, &stained, &opts);
+        assert!(cells > 0, "no cell sampled anew");
+        let left = |s: &Sample| s.vertices[0] % 6 == 0;
+        let kept: Vec<&Sample> = before.samples.iter().filter(|s| !left(s)).collect();
+        let now: Vec<&Sample> = reference.samples.iter().filter(|s| !left(s)).collect();
+        assert_eq!(kept, now, "cells away from the stain keep their samples");
+        assert_ne!(
+            before
+                .samples
+                .iter()
+                .filter(|s| left(s))
+                .collect::<Vec<_>>(),
+            reference
+                .samples
+                .iter()
+                .filter(|s| left(s))
+                .collect::<Vec<_>>()
+        );
+        // The refreshed reference explains the stained frame: more samples are active and the
+        // residuals are back at the rounding level.
+        let term = Appearance::new(&reference, &x, &stained, &opts).unwrap();
+        assert!(term.active_samples() > outliers.active_samples());
+        let mut sink = DenseSink {
+            n: x.len(),
+            ..Default::default()
+        };
+        term.evaluate(&x, &Correspondences::new(vec![], vec![], 0.0), &mut sink);
+        let rms = (sink.residuals.iter().map(|r| r * r).sum::<f64>() / sink.residuals.len() as f64)
+            .sqrt();
+        assert!(rms < 0.3e-3, "rms residual {rms}");
+    }
+
+    #[test]
     fn no_sample_without_texture_and_occluders_are_dropped() {
         let mut f = frame();
         let x = plane(5, 6, [0.0, 0.0]);
