@@ -15,6 +15,7 @@ use crate::boundary::range::range_frame;
 use crate::boundary::surface_edge::surface_edges;
 use crate::error::{DrapeError, Result};
 use crate::frame::Frame;
+use crate::io::color::{ColorFrame, ColorImage};
 use crate::io::depth::read_depth;
 use crate::io::depth::DepthImage;
 use crate::io::intrinsics::Intrinsics;
@@ -74,6 +75,26 @@ pub fn range_image_frame(
         region: seg.region,
     };
     (loaded, detail)
+}
+
+/// The colour image `image` registered to `depth` (raw units, `opts.depth_scale` per metre),
+/// with that depth in metres: what the appearance term looks the sheet up in.
+pub fn color_frame(
+    depth: &DepthImage,
+    image: ColorImage,
+    k: &Intrinsics,
+    opts: &ReadOptions,
+) -> ColorFrame {
+    let metres_per_unit = (1.0 / opts.depth_scale) as f32;
+    ColorFrame {
+        image,
+        depth: depth
+            .data
+            .iter()
+            .map(|&d| d as f32 * metres_per_unit)
+            .collect(),
+        intrinsics: *k,
+    }
 }
 
 /// Splits a cloud into interior and boundary points: points outside `opts`' depth range (or not
@@ -215,17 +236,7 @@ impl Sequence {
             Some(p) => {
                 let image = crate::io::color::read_color(p, depth.width, depth.height)
                     .map_err(|e| with_frame(e, src.index))?;
-                let metres_per_unit = (1.0 / self.options.depth_scale) as f32;
-                let depth = depth
-                    .data
-                    .iter()
-                    .map(|&d| d as f32 * metres_per_unit)
-                    .collect();
-                Some(crate::io::color::ColorFrame {
-                    image,
-                    depth,
-                    intrinsics: *k,
-                })
+                Some(color_frame(&depth, image, k, &self.options))
             }
             None => None,
         };

@@ -10,7 +10,8 @@ use crate::error::{DrapeError, Result};
 use crate::fit::{FrameResult, FrameSummary};
 use crate::grid::Grid;
 use crate::input::LoadedFrame;
-use crate::input::{cloud_frame, range_image_frame, unusable_reason};
+use crate::input::{cloud_frame, color_frame, range_image_frame, unusable_reason};
+use crate::io::color::ColorImage;
 use crate::io::depth::DepthImage;
 use crate::io::intrinsics::Intrinsics;
 use crate::settings::Settings;
@@ -68,19 +69,34 @@ impl Tracker {
     /// A frame that cannot be fitted is not an error: the result is carried (or skipped) with
     /// the reason in its summary. Errors are for input that does not match the camera.
     pub fn track_depth(&mut self, depth: &[u16], mask: Option<&[u8]>) -> Result<FrameResult> {
+        self.track_depth_with_color(depth, mask, None)
+    }
+
+    /// [`Tracker::track_depth`] with the frame's colour image, registered to the depth image
+    /// (pixel (u, v) sees the same ray): row-major RGB, `3 * width * height` bytes, or grey,
+    /// `width * height` bytes. It feeds the appearance term ([`crate::cost::appearance`]) as
+    /// `SEQ/color/` does in a folder capture (unless `no-color` is set or `color-weight` is 0),
+    /// so the same frames give the same meshes as `drape capture` on their folder.
+    pub fn track_depth_with_color(
+        &mut self,
+        depth: &[u16],
+        mask: Option<&[u8]>,
+        color: Option<&[u8]>,
+    ) -> Result<FrameResult> {
         let start = Instant::now();
         let k = self.camera()?;
         self.check_len("depth image", depth.len(), k)?;
         if let Some(m) = mask {
             self.check_len("mask", m.len(), k)?;
         }
+        let color = self.color_image(color, k)?;
         let image = DepthImage {
             width: k.width,
             height: k.height,
             data: depth.to_vec(),
         };
         let read = self.settings.read;
-        self.track_image(&image, mask, &read, start)
+        self.track_image(&image, mask, color, &read, start)
     }
 
     /// [`Tracker::track_depth`] for depths in metres (`NaN`, infinite or `<= 0` = no
@@ -91,12 +107,24 @@ impl Tracker {
         depth: &[T],
         mask: Option<&[u8]>,
     ) -> Result<FrameResult> {
+        self.track_depth_metres_with_color(depth, mask, None)
+    }
+
+    /// [`Tracker::track_depth_metres`] with the frame's registered colour image (as in
+    /// [`Tracker::track_depth_with_color`]).
+    pub fn track_depth_metres_with_color<T: Copy + Into<f64>>(
+        &mut self,
+        depth: &[T],
+        mask: Option<&[u8]>,
+        color: Option<&[u8]>,
+    ) -> Result<FrameResult> {
         let start = Instant::now();
         let k = self.camera()?;
         self.check_len("depth image", depth.len(), k)?;
         if let Some(m) = mask {
             self.check_len("mask", m.len(), k)?;
         }
+        let color = self.color_image(color, k)?;
         let valid = |z: f64| z.is_finite() && z > 0.0;
         let max = depth
             .iter()
@@ -122,7 +150,7 @@ impl Tracker {
         };
         let mut read = self.settings.read;
         read.depth_scale = scale;
-        self.track_image(&image, mask, &read, start)
+        self.track_image(&image, mask, color, &read, start)
     }
 
     /// Fits the next frame from a point cloud, shape (N, 3), in the units the settings assume
@@ -211,17 +239,46 @@ impl Tracker {
         )))
     }
 
+    /// The colour bytes as an image of the camera's size (RGB, or grey repeated), or `None`
+    /// when none is given or colour is off (`no-color`, or a colour weight of 0).
+    fn color_image(&self, color: Option<&[u8]>, k: Intrinsics) -> Result<Option<ColorImage>> {
+        let Some(bytes) = color else { return Ok(None) };
+        let n = k.width * k.height;
+        let rgb = if bytes.len() == 3 * n {
+            bytes.to_vec()
+        } else if bytes.len() == n {
+            bytes.iter().flat_map(|&l| [l; 3]).collect()
+        } else {
+            return Err(self.input(format!(
+                "the colour image has {} bytes, the camera {}x{} needs {} (RGB) or {} (grey)",
+                bytes.len(),
+                k.width,
+                k.height,
+                3 * n,
+                n
+            )));
+        };
+        let on = self.settings.read.use_color && self.settings.fit.appearance.weight > 0.0;
+        Ok(on.then_some(ColorImage {
+            width: k.width,
+            height: k.height,
+            rgb,
+        }))
+    }
+
     fn track_image(
         &mut self,
         image: &DepthImage,
         mask: Option<&[u8]>,
+        color: Option<ColorImage>,
         read: &crate::io::sequence::ReadOptions,
         start: Instant,
     ) -> Result<FrameResult> {
         let k = self.camera()?;
         let mask = mask.filter(|_| read.use_mask);
+        let color = color.map(|c| color_frame(image, c, &k, read));
         let (loaded, detail) =
-            range_image_frame(image, mask, &k, read, start.elapsed().as_secs_f64(), None);
+            range_image_frame(image, mask, &k, read, start.elapsed().as_secs_f64(), color);
         self.fit_next(loaded, &detail)
     }
 

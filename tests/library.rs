@@ -122,3 +122,56 @@ fn tracker_carries_unusable_frames_and_rejects_bad_input() {
         .unwrap_err();
     assert!(e.to_string().starts_with("invalid option stride:"), "{e}");
 }
+
+/// The live tracker fed depth, mask and the registered colour image of each frame gives the
+/// folder capture's meshes with `SEQ/color/`; without the colour it gives other meshes (the
+/// appearance term was used); a colour image of the wrong size is an error naming the frame.
+#[test]
+fn tracker_with_colour_equals_folder_capture_with_color() {
+    let dir = tempfile::tempdir().unwrap();
+    let seq_dir = dir.path().join("seq");
+    let opts = SynthOptions {
+        color: Some(drape::synth::color::ColorOptions::default()),
+        ..SynthOptions::quarter_resolution(6)
+    };
+    let generated = synth::generate(SynthKind::Blanket, &opts).unwrap();
+    synth::write(&generated, &seq_dir).unwrap();
+    assert!(seq_dir.join("color").is_dir());
+    let captured = Capture::new(&seq_dir)
+        .grid(9, 12)
+        .option("inextensibility_weight", 0.3)
+        .run_in_memory()
+        .unwrap();
+    let settings = Settings::from_pairs([
+        ("grid", "9x12".into()),
+        ("inextensibility-weight", 0.3.into()),
+    ])
+    .unwrap();
+    let mut live = Tracker::new(Some(generated.intrinsics), settings).unwrap();
+    let mut blind = Tracker::new(Some(generated.intrinsics), settings).unwrap();
+    let mut differs = false;
+    for (k, f) in generated.frames.iter().enumerate() {
+        let color = f.color.as_deref();
+        let r = live
+            .track_depth_with_color(&f.depth, Some(&f.mask), color)
+            .unwrap();
+        let mesh = r.grid.unwrap();
+        assert_eq!(
+            max_gap(&mesh, captured.meshes[k].as_ref().unwrap()),
+            0.0,
+            "frame {k}"
+        );
+        let b = blind.track_depth(&f.depth, Some(&f.mask)).unwrap();
+        differs |= max_gap(&mesh, b.grid.as_ref().unwrap()) > 1e-6;
+    }
+    assert!(differs, "the colour images changed no mesh");
+    let f = &generated.frames[0];
+    let short = &f.color.as_ref().unwrap()[1..];
+    match live.track_depth_with_color(&f.depth, Some(&f.mask), Some(short)) {
+        Err(DrapeError::Input { frame, message }) => {
+            assert_eq!(frame, generated.frames.len());
+            assert!(message.contains("colour image"), "{message}");
+        }
+        other => panic!("expected an input error, got {other:?}"),
+    }
+}
