@@ -84,10 +84,13 @@ class Tracker:
         self,
         depth: npt.NDArray[Union[np.uint16, np.float32, np.float64]],
         mask: Optional[npt.NDArray[Union[np.bool_, np.uint8]]] = None,
+        color: Optional[npt.NDArray[np.uint8]] = None,
     ) -> npt.NDArray[np.float64]:
         """Fits the next frame. ``depth``: (height, width) uint16 in depth units
         (``depth_scale`` per metre, 0 = none) or float32/float64 in metres (NaN or <= 0 = none);
-        ``mask``: (height, width) bool or uint8, non-zero = the sheet. Returns the mesh,
+        ``mask``: (height, width) bool or uint8, non-zero = the sheet; ``color``: the colour
+        image registered to the depth, (height, width, 3) uint8 RGB or (height, width) grey,
+        for the appearance term (as a sequence's color/ folder). Returns the mesh,
         (rows, cols, 3) float64; NaN before the first fitted frame. A frame that cannot be
         fitted carries the previous mesh (see :attr:`summary`)."""
     def track_points(
@@ -119,6 +122,9 @@ def read_depth(path: _Path) -> npt.NDArray[np.uint16]:
 
 def read_mask(path: _Path) -> npt.NDArray[np.bool_]:
     """Reads a mask PNG (a sequence's mask/*.png): (height, width), True = the sheet."""
+
+def read_color(path: _Path) -> npt.NDArray[np.uint8]:
+    """Reads a colour PNG (a sequence's color/*.png): (height, width, 3) RGB."""
 
 def synth(kind: str, seq: _Path, frames: int = 30, **options: Any) -> None:
     """Writes a generated sequence ("flat", "bend" or "wave") with exact ground truth, as

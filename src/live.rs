@@ -3,7 +3,9 @@
 //! [`Tracker`] turns each depth image (or point cloud) into a frame with the same function the
 //! folder reader uses ([`crate::input`]), and fits it with the same step as a folder capture
 //! (`capture::fit_loaded` over [`crate::fit::Tracker`]): fed the frames of a sequence folder, it
-//! gives the meshes of `drape capture` on that folder.
+//! gives the meshes of `drape capture` on that folder. A depth image may come with its
+//! registered colour image ([`Tracker::track_depth_with_color`]), which feeds the appearance
+//! term as a folder's `SEQ/color/` does.
 
 use crate::capture::fit_loaded;
 use crate::error::{DrapeError, Result};

@@ -7,7 +7,9 @@
 use drape::synth::{SynthKind, SynthOptions};
 use drape::{DrapeError, Grid, Settings};
 use numpy::ndarray::{Array2, Array3, Array4};
-use numpy::{PyArray2, PyArray3, PyArray4, PyReadonlyArray2, PyUntypedArrayMethods};
+use numpy::{
+    PyArray2, PyArray3, PyArray4, PyReadonlyArray2, PyReadonlyArray3, PyUntypedArrayMethods,
+};
 use pyo3::exceptions::{PyOSError, PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::{PyBool, PyDict, PyList, PyTuple};
@@ -318,13 +320,15 @@ impl Tracker {
         Ok(Tracker { inner })
     }
 
-    /// Fits the next frame from a depth image; returns the mesh, (rows, cols, 3) float64.
-    #[pyo3(signature = (depth, mask=None))]
+    /// Fits the next frame from a depth image (and its registered colour image, if given);
+    /// returns the mesh, (rows, cols, 3) float64.
+    #[pyo3(signature = (depth, mask=None, color=None))]
     fn track<'py>(
         &mut self,
         py: Python<'py>,
         depth: &Bound<'py, PyAny>,
         mask: Option<&Bound<'py, PyAny>>,
+        color: Option<&Bound<'py, PyAny>>,
     ) -> PyResult<Bound<'py, PyArray3<f64>>> {
         let k = self.inner.intrinsics().copied().ok_or_else(|| {
             PyValueError::new_err("depth images need the camera intrinsics: Tracker(intrinsics)")
@@ -358,6 +362,30 @@ impl Tracker {
                 }
             }
         };
+        let color: Option<Vec<u8>> = match color {
+            None => None,
+            Some(c) => {
+                if let Ok(a) = c.extract::<PyReadonlyArray3<'py, u8>>() {
+                    let shape = a.shape();
+                    shape_ok("colour image", &shape[..2])?;
+                    if shape[2] != 3 {
+                        return Err(PyValueError::new_err(format!(
+                            "frame {}: the colour image has {} channels, 3 (RGB) needed",
+                            self.inner.frames(),
+                            shape[2]
+                        )));
+                    }
+                    Some(a.as_array().iter().copied().collect())
+                } else if let Ok(a) = c.extract::<PyReadonlyArray2<'py, u8>>() {
+                    shape_ok("colour image", a.shape())?;
+                    Some(a.as_array().iter().copied().collect())
+                } else {
+                    return Err(PyValueError::new_err(
+                        "the colour image must be a uint8 numpy array, (height, width, 3) RGB or (height, width) grey",
+                    ));
+                }
+            }
+        };
         enum Depth {
             Raw(Vec<u16>),
             F32(Vec<f32>),
@@ -379,11 +407,11 @@ impl Tracker {
         };
         let tracker = &mut self.inner;
         let result = run(py, move || {
-            let m = mask.as_deref();
+            let (m, c) = (mask.as_deref(), color.as_deref());
             match &data {
-                Depth::Raw(d) => tracker.track_depth(d, m),
-                Depth::F32(d) => tracker.track_depth_metres(d, m),
-                Depth::F64(d) => tracker.track_depth_metres(d, m),
+                Depth::Raw(d) => tracker.track_depth_with_color(d, m, c),
+                Depth::F32(d) => tracker.track_depth_metres_with_color(d, m, c),
+                Depth::F64(d) => tracker.track_depth_metres_with_color(d, m, c),
             }
         })?;
         let o = self.inner.settings().fit;
@@ -472,6 +500,18 @@ fn read_mask<'py>(py: Python<'py>, path: PathBuf) -> PyResult<Bound<'py, PyArray
     Ok(PyArray2::from_owned_array(py, a))
 }
 
+/// Reads a colour PNG (a sequence's `color/*.png`): (height, width, 3) uint8 RGB.
+#[pyfunction]
+fn read_color<'py>(py: Python<'py>, path: PathBuf) -> PyResult<Bound<'py, PyArray3<u8>>> {
+    let c = run(py, || {
+        let bytes = std::fs::read(&path).map_err(|e| DrapeError::io(&path, e))?;
+        drape::io::color::decode_color_png(&bytes).map_err(|m| DrapeError::format(&path, None, m))
+    })?;
+    let a = Array3::from_shape_vec((c.height, c.width, 3), c.rgb)
+        .map_err(|e| PyRuntimeError::new_err(e.to_string()))?;
+    Ok(PyArray3::from_owned_array(py, a))
+}
+
 /// Writes a generated sequence with exact ground truth, as `drape synth KIND SEQ`.
 #[pyfunction]
 #[pyo3(signature = (kind, seq, frames=30, **options))]
@@ -525,5 +565,6 @@ fn drape_module(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(faces, m)?)?;
     m.add_function(wrap_pyfunction!(read_depth, m)?)?;
     m.add_function(wrap_pyfunction!(read_mask, m)?)?;
+    m.add_function(wrap_pyfunction!(read_color, m)?)?;
     Ok(())
 }

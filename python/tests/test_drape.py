@@ -160,3 +160,28 @@ def test_faces_index_the_vertices():
     f = drape.faces(3, 4)
     assert f.shape == (12, 3) and f.dtype == np.int64
     assert f.min() == 0 and f.max() == 11
+
+
+def test_tracker_with_colour_equals_cli(tmp_path):
+    """Depth, mask and the registered colour image from numpy give the CLI's meshes of the
+    same folder with color/; without the colour the meshes differ (the appearance term ran)."""
+    seq, out = tmp_path / "seq", tmp_path / "cli"
+    run = cli("synth", "blanket", seq, "--frames", 6, "--color")
+    assert run.returncode == 0, run.stderr
+    run = cli("capture", seq, "-o", out, "--quiet", "--inextensibility-weight", 0.3)
+    assert run.returncode == 0, run.stderr
+    k = drape.Intrinsics.from_json(seq / "intrinsics.json")
+    tracker = drape.Tracker(k, inextensibility_weight=0.3)
+    blind = drape.Tracker(k, inextensibility_weight=0.3)
+    differs = False
+    for i, path in enumerate(sorted((seq / "depth").iterdir())):
+        depth = drape.read_depth(path)
+        mask = drape.read_mask(seq / "mask" / path.name)
+        color = drape.read_color(seq / "color" / path.name)
+        assert color.shape == (480, 640, 3) and color.dtype == np.uint8
+        mesh = tracker.track(depth, mask, color=color)
+        assert np.abs(mesh - drape.read_obj(out / "frames" / path.name.replace(".png", ".obj"))).max() < TOL, f"frame {i}"
+        differs |= np.abs(mesh - blind.track(depth, mask)).max() > TOL
+    assert differs
+    with pytest.raises(ValueError, match="colour image"):
+        tracker.track(depth, mask, color=color[:, :-1])
