@@ -12,30 +12,39 @@
 //! **texture-less regions give no sample and so no pull**.
 //!
 //! **Residual.** For sample `i` at material point `X_i = sum_k w_k x_k`,
-//! `r_i = s_i * (g * I(pi(X_i)) + o - A_i)`: `I` is the frame's smoothed luminance sampled
-//! bilinearly, `pi` the pinhole projection, `A_i` the reference value, `g, o` the frame's
-//! **gain and offset** and `s_i = z_i / (f |grad A_i|)` converts levels to a length (metres at
-//! the sheet for range images: the displacement along the image gradient that explains the
-//! difference). So `r_i` is a length like every other residual of the cost, and
-//! `e_c = lc / N * sum_i r_i^2` with `N` the number of reference samples: a mean over the sheet's
-//! area, the same whatever the grid size. Its Jacobian is `s_i g grad I . d pi / dX * w_k` for
-//! vertex `k`, exact for the bilinear interpolant (checked against finite differences).
+//! `r_i = s_i * (g * I(pi(X_i)) + o - A_i)`: `I` is the frame's smoothed luminance sampled with
+//! the cubic B-spline through its pixels (twice continuously differentiable, so the
+//! Gauss-Newton model holds near convergence; a bilinear interpolant's gradient jumps at every
+//! pixel edge), `pi` the pinhole projection, `A_i` the reference value, `g, o` the frame's
+//! **gain and offset** and `s_i = z_i / (f G)` converts levels to a length, with `G` the median
+//! of the reference samples' gradient norms (metres at the sheet for range images: for a sample
+//! of the median gradient, the displacement along the image gradient that explains the
+//! difference; a sample with a stronger gradient, whose displacement is better determined,
+//! weighs more, as in Lucas-Kanade). So `r_i` is a length like every other residual of the
+//! cost, and `e_c = lc / N * sum_i r_i^2` with `N` the number of reference samples: a mean over
+//! the sheet's area, the same whatever the grid size. Its Jacobian is
+//! `s_i g grad I . d pi / dX * w_k` for vertex `k`, exact for the interpolant (checked against
+//! finite differences). The samples of one cell go to the sink together
+//! ([`ResidualSink::scalars_at_points`]).
 //!
 //! **Per frame** ([`Appearance::new`], at the start of the frame's fit, from the rigidly
 //! pre-aligned mesh): the gain and offset by matching the mean and standard deviation of the
-//! visible samples' values to the reference's (robust to the small misalignment the fit is there
-//! to remove, unlike a regression); then the samples that are hidden (the depth image sees
-//! something more than 2% of the depth in front of the sample: **an occluder**), seen
-//! edge-on, out of the image, or whose residual is an X84 outlier (`|r - median| > 5.2 MAD`)
-//! are dropped for this frame. All of this is held fixed while the frame's LM runs, so the term
-//! is a fixed smooth function of the vertices.
+//! visible samples' values to those samples' reference values (robust to the small
+//! misalignment the fit is there to remove, unlike a regression; hidden samples bias neither
+//! side); then the samples that are hidden (the depth image sees something more than 2% of the
+//! depth in front of the sample: **an occluder**), seen edge-on, out of the image, or whose
+//! residual is an X84 outlier (`|r - median| > 5.2 MAD`) are dropped for this frame. All of
+//! this is held fixed while the frame's LM runs, so the term is a fixed smooth function of the
+//! vertices.
 //!
 //! **Blur.** Both images are smoothed with the same Gaussian before sampling, which widens the
 //! basin (a few pixels) and makes a blurred frame and a sharp reference comparable. There is no
 //! image pyramid: the fit starts from the pre-aligned previous mesh, whose sliding per frame is
-//! well inside that basin on the generated sequences. The reference is not refreshed at
-//! keyframes: the first appearance is kept for the whole sequence (no drift of the reference
-//! itself), and material not seen in the reference frame gets no sample.
+//! well inside that basin on the generated sequences.
+//!
+//! **Keyframes** ([`AppearanceReference::refresh`], every `keyframe_interval` frames; off by
+//! default): only the cells the reference no longer explains are sampled anew; the rest keep
+//! the first frame's samples, so what the reference still explains does not drift.
 
 use super::{Correspondences, ResidualSink, Term};
 use crate::io::color::ColorFrame;
