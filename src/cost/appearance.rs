@@ -117,10 +117,10 @@ const BORDER: f64 = 2.0;
 const X84_MADS: f64 = 5.2;
 /// At a keyframe, a cell is sampled anew when fewer than this share of its reference samples
 /// are still visible and X84 inliers (or when it has none).
-const REFRESH_BELOW: f64 = 0.5;
+pub const REFRESH_BELOW: f64 = 0.5;
 /// A keyframe needs at least this share of all reference samples still active: enough of the
 /// reference holds the mesh for the new samples to be taken where it belongs.
-const KEYFRAME_ACTIVE: f64 = 0.5;
+pub const KEYFRAME_ACTIVE: f64 = 0.5;
 /// Most samples written to the sink in one batch (8 x 8, the densest lattice of a cell).
 const MAX_RUN: usize = 64;
 
