@@ -14,7 +14,8 @@
 //! - `NAME-weight` sets field `NAME` of [`crate::cost::Weights`] (`boundary-weight`,
 //!   `bending-weight`, `temporal-weight`, `inextensibility-weight`); `color-NAME` sets field
 //!   `NAME` of [`crate::cost::appearance::AppearanceOptions`] (`color-weight`,
-//!   `color-sample-spacing`, alias `color-spacing`, ...).
+//!   `color-sample-spacing`, alias `color-spacing`, `color-keyframe-interval`, alias
+//!   `color-keyframes`, ...).
 //! - Any other name `a-b` sets the field `a_b` of [`ReadOptions`], else of [`CaptureOptions`],
 //!   else of [`crate::solver::lm::LmOptions`] (`max-iterations`, `x84-floor`, `stride`, ...).
 //!   A field added to one of these structs is settable by its name without code here (fields
@@ -219,12 +220,13 @@ pub fn set_synth(opts: &mut SynthOptions, name: &str, value: Value) -> Result<()
 }
 
 /// The field name (with `_`) of the command-line name `cli` (with `-`), through the command
-/// line's aliases: `solver` is the LM's `linear_solver`, `color-spacing` the appearance term's
-/// `sample_spacing`.
+/// line's aliases: `solver` is the LM's `linear_solver`, `color-spacing` and `color-keyframes`
+/// the appearance term's `sample_spacing` and `keyframe_interval`.
 fn field_name(cli: &str) -> String {
     match cli {
         "solver" => "linear_solver".to_string(),
         "color-spacing" => "color_sample_spacing".to_string(),
+        "color-keyframes" => "color_keyframe_interval".to_string(),
         _ => cli.replace('-', "_"),
     }
 }

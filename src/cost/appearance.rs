@@ -12,30 +12,39 @@
 //! **texture-less regions give no sample and so no pull**.
 //!
 //! **Residual.** For sample `i` at material point `X_i = sum_k w_k x_k`,
-//! `r_i = s_i * (g * I(pi(X_i)) + o - A_i)`: `I` is the frame's smoothed luminance sampled
-//! bilinearly, `pi` the pinhole projection, `A_i` the reference value, `g, o` the frame's
-//! **gain and offset** and `s_i = z_i / (f |grad A_i|)` converts levels to a length (metres at
-//! the sheet for range images: the displacement along the image gradient that explains the
-//! difference). So `r_i` is a length like every other residual of the cost, and
-//! `e_c = lc / N * sum_i r_i^2` with `N` the number of reference samples: a mean over the sheet's
-//! area, the same whatever the grid size. Its Jacobian is `s_i g grad I . d pi / dX * w_k` for
-//! vertex `k`, exact for the bilinear interpolant (checked against finite differences).
+//! `r_i = s_i * (g * I(pi(X_i)) + o - A_i)`: `I` is the frame's smoothed luminance sampled with
+//! the cubic B-spline through its pixels (twice continuously differentiable, so the
+//! Gauss-Newton model holds near convergence; a bilinear interpolant's gradient jumps at every
+//! pixel edge), `pi` the pinhole projection, `A_i` the reference value, `g, o` the frame's
+//! **gain and offset** and `s_i = z_i / (f G)` converts levels to a length, with `G` the median
+//! of the reference samples' gradient norms (metres at the sheet for range images: for a sample
+//! of the median gradient, the displacement along the image gradient that explains the
+//! difference; a sample with a stronger gradient, whose displacement is better determined,
+//! weighs more, as in Lucas-Kanade). So `r_i` is a length like every other residual of the
+//! cost, and `e_c = lc / N * sum_i r_i^2` with `N` the number of reference samples: a mean over
+//! the sheet's area, the same whatever the grid size. Its Jacobian is
+//! `s_i g grad I . d pi / dX * w_k` for vertex `k`, exact for the interpolant (checked against
+//! finite differences). The samples of one cell go to the sink together
+//! ([`ResidualSink::scalars_at_points`]).
 //!
 //! **Per frame** ([`Appearance::new`], at the start of the frame's fit, from the rigidly
 //! pre-aligned mesh): the gain and offset by matching the mean and standard deviation of the
-//! visible samples' values to the reference's (robust to the small misalignment the fit is there
-//! to remove, unlike a regression); then the samples that are hidden (the depth image sees
-//! something more than 2% of the depth in front of the sample: **an occluder**), seen
-//! edge-on, out of the image, or whose residual is an X84 outlier (`|r - median| > 5.2 MAD`)
-//! are dropped for this frame. All of this is held fixed while the frame's LM runs, so the term
-//! is a fixed smooth function of the vertices.
+//! visible samples' values to those samples' reference values (robust to the small
+//! misalignment the fit is there to remove, unlike a regression; hidden samples bias neither
+//! side); then the samples that are hidden (the depth image sees something more than 2% of the
+//! depth in front of the sample: **an occluder**), seen edge-on, out of the image, or whose
+//! residual is an X84 outlier (`|r - median| > 5.2 MAD`) are dropped for this frame. All of
+//! this is held fixed while the frame's LM runs, so the term is a fixed smooth function of the
+//! vertices.
 //!
 //! **Blur.** Both images are smoothed with the same Gaussian before sampling, which widens the
 //! basin (a few pixels) and makes a blurred frame and a sharp reference comparable. There is no
 //! image pyramid: the fit starts from the pre-aligned previous mesh, whose sliding per frame is
-//! well inside that basin on the generated sequences. The reference is not refreshed at
-//! keyframes: the first appearance is kept for the whole sequence (no drift of the reference
-//! itself), and material not seen in the reference frame gets no sample.
+//! well inside that basin on the generated sequences.
+//!
+//! **Keyframes** ([`AppearanceReference::refresh`], every `keyframe_interval` frames; off by
+//! default): only the cells the reference no longer explains are sampled anew; the rest keep
+//! the first frame's samples, so what the reference still explains does not drift.
 
 use super::{Correspondences, ResidualSink, Term};
 use crate::io::color::ColorFrame;
@@ -57,6 +66,15 @@ pub struct AppearanceOptions {
     pub sample_spacing: f64,
     /// Smallest reference gradient for a sample, 8-bit levels per pixel (default 2).
     pub min_gradient: f64,
+    /// Frames between keyframes, at which cells the reference no longer explains are sampled
+    /// anew ([`AppearanceReference::refresh`]); 0 = never (default: it made the measured drift
+    /// worse, see the README's Colour section).
+    #[serde(default = "default_keyframe_interval")]
+    pub keyframe_interval: usize,
+}
+
+fn default_keyframe_interval() -> usize {
+    AppearanceOptions::default().keyframe_interval
 }
 
 impl Default for AppearanceOptions {
@@ -66,6 +84,7 @@ impl Default for AppearanceOptions {
             smoothing: 1.0,
             sample_spacing: 4.0,
             min_gradient: 2.0,
+            keyframe_interval: 0,
         }
     }
 }
@@ -96,6 +115,14 @@ const OCCLUSION_RATIO: f64 = 0.02;
 const BORDER: f64 = 2.0;
 /// The X84 rule's multiple of the MAD.
 const X84_MADS: f64 = 5.2;
+/// At a keyframe, a cell is sampled anew when fewer than this share of its reference samples
+/// are still visible and X84 inliers (or when it has none).
+pub const REFRESH_BELOW: f64 = 0.5;
+/// A keyframe needs at least this share of all reference samples still active: enough of the
+/// reference holds the mesh for the new samples to be taken where it belongs.
+pub const KEYFRAME_ACTIVE: f64 = 0.5;
+/// Most samples written to the sink in one batch (8 x 8, the densest lattice of a cell).
+const MAX_RUN: usize = 64;
 
 /// A luminance image (8-bit levels) smoothed over a rectangle of interest; outside it, nothing.
 #[derive(Debug, Clone)]
@@ -139,61 +166,96 @@ impl SmoothImage {
         }
     }
 
-    /// Value and gradient (levels, levels per pixel) of the bilinear interpolant at pixel
-    /// `(x, y)` of the full image, or `None` outside the window (less one pixel).
+    /// Value and gradient (levels, levels per pixel) of the cubic B-spline through the window's
+    /// pixels at pixel `(x, y)` of the full image, or `None` where its 4x4 support leaves the
+    /// window. The B-spline is twice continuously differentiable (a bilinear interpolant's
+    /// gradient jumps at every pixel edge, which spoils the Gauss-Newton model of the steps near
+    /// convergence and made LM reject steps); it smooths a little more, like a Gaussian of 0.58 px.
     #[inline]
     pub fn sample(&self, x: f64, y: f64) -> Option<(f64, [f64; 2])> {
         let (lx, ly) = (x - self.origin[0] as f64, y - self.origin[1] as f64);
-        if !(lx >= 0.0 && ly >= 0.0) {
+        if !(lx >= 1.0 && ly >= 1.0) {
             return None;
         }
         let (ix, iy) = (lx.floor() as usize, ly.floor() as usize);
-        if ix + 1 >= self.window[0] || iy + 1 >= self.window[1] {
+        if ix + 2 >= self.window[0] || iy + 2 >= self.window[1] {
             return None;
         }
-        let (fx, fy) = (lx - ix as f64, ly - iy as f64);
+        let (wx, dx) = bspline(lx - ix as f64);
+        let (wy, dy) = bspline(ly - iy as f64);
         let ww = self.window[0];
-        let at = |x: usize, y: usize| self.data[y * ww + x] as f64;
-        let (a, b) = (at(ix, iy), at(ix + 1, iy));
-        let (c, d) = (at(ix, iy + 1), at(ix + 1, iy + 1));
-        let top = a + (b - a) * fx;
-        let bottom = c + (d - c) * fx;
-        let value = top + (bottom - top) * fy;
-        let gx = (b - a) * (1.0 - fy) + (d - c) * fy;
-        let gy = bottom - top;
+        let (mut value, mut gx, mut gy) = (0.0, 0.0, 0.0);
+        for j in 0..4 {
+            let row = &self.data[(iy + j - 1) * ww + ix - 1..][..4];
+            let (mut v, mut d) = (0.0, 0.0);
+            for i in 0..4 {
+                v += wx[i] * row[i] as f64;
+                d += dx[i] * row[i] as f64;
+            }
+            value += wy[j] * v;
+            gx += wy[j] * d;
+            gy += dy[j] * v;
+        }
         Some((value, [gx, gy]))
     }
 }
 
-/// Separable Gaussian blur of a single-channel image in place (borders clamped).
+/// Weights of the uniform cubic B-spline at fraction `f` in [0, 1) of the way from tap 1 to tap
+/// 2 of four taps, and their derivatives.
+#[inline]
+fn bspline(f: f64) -> ([f64; 4], [f64; 4]) {
+    let (f2, g) = (f * f, 1.0 - f);
+    let f3 = f2 * f;
+    (
+        [
+            g * g * g / 6.0,
+            (3.0 * f3 - 6.0 * f2 + 4.0) / 6.0,
+            (-3.0 * f3 + 3.0 * f2 + 3.0 * f + 1.0) / 6.0,
+            f3 / 6.0,
+        ],
+        [
+            -0.5 * g * g,
+            1.5 * f2 - 2.0 * f,
+            -1.5 * f2 + f + 0.5,
+            0.5 * f2,
+        ],
+    )
+}
+
+/// Separable Gaussian blur of a single-channel image in place (borders clamped). Each pass
+/// runs over whole rows (the vertical one adds scaled rows), so that it vectorises.
 fn blur(data: &mut [f32], w: usize, h: usize, sigma: f64) {
-    let radius = (3.0 * sigma).ceil() as isize;
-    let mut kernel: Vec<f32> = (-radius..=radius)
-        .map(|x| (-((x * x) as f64) / (2.0 * sigma * sigma)).exp() as f32)
+    let radius = (3.0 * sigma).ceil() as usize;
+    let mut kernel: Vec<f32> = (0..=2 * radius)
+        .map(|k| {
+            let x = k as f64 - radius as f64;
+            (-(x * x) / (2.0 * sigma * sigma)).exp() as f32
+        })
         .collect();
     let total: f32 = kernel.iter().sum();
     kernel.iter_mut().for_each(|k| *k /= total);
-    let mut tmp = vec![0f32; data.len()];
-    let (wi, hi) = (w as isize, h as isize);
-    for y in 0..h {
-        let row = &data[y * w..(y + 1) * w];
-        for x in 0..w {
-            let mut acc = 0.0;
-            for (k, &kw) in kernel.iter().enumerate() {
-                let xx = (x as isize + k as isize - radius).clamp(0, wi - 1) as usize;
-                acc += kw * row[xx];
+    // Horizontal: each row padded by its end values.
+    let mut padded = vec![0f32; w + 2 * radius];
+    for row in data.chunks_exact_mut(w) {
+        padded[..radius].fill(row[0]);
+        padded[radius..radius + w].copy_from_slice(row);
+        padded[radius + w..].fill(row[w - 1]);
+        row.fill(0.0);
+        for (k, &kw) in kernel.iter().enumerate() {
+            for (o, &p) in row.iter_mut().zip(&padded[k..k + w]) {
+                *o += kw * p;
             }
-            tmp[y * w + x] = acc;
         }
     }
-    for y in 0..h {
-        for x in 0..w {
-            let mut acc = 0.0;
-            for (k, &kw) in kernel.iter().enumerate() {
-                let yy = (y as isize + k as isize - radius).clamp(0, hi - 1) as usize;
-                acc += kw * tmp[yy * w + x];
+    // Vertical: output row y sums the rows y - radius ..= y + radius (clamped).
+    let source = data.to_vec();
+    for (y, out) in data.chunks_exact_mut(w).enumerate() {
+        out.fill(0.0);
+        for (k, &kw) in kernel.iter().enumerate() {
+            let yy = (y + k).saturating_sub(radius).min(h - 1);
+            for (o, &p) in out.iter_mut().zip(&source[yy * w..(yy + 1) * w]) {
+                *o += kw * p;
             }
-            data[y * w + x] = acc;
         }
     }
 }
@@ -207,17 +269,19 @@ pub struct Sample {
     pub coeffs: [f64; 4],
     /// Reference luminance, 8-bit levels.
     pub value: f64,
-    /// `s_i`: data units per level (depth over focal length over the gradient's norm).
+    /// `s_i`: data units per level (depth over focal length over the reference's median
+    /// gradient `G`).
     pub scale: f64,
 }
 
 /// The sheet's reference appearance: samples at material points of the grid.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct AppearanceReference {
-    /// The samples kept (visible and with a gradient).
+    /// The samples kept (visible and with a gradient), cell by cell (cells in row-major order,
+    /// the samples of a cell together).
     pub samples: Vec<Sample>,
-    /// Mean and standard deviation of the samples' values.
-    pub stats: [f64; 2],
+    /// `G`, the median of the samples' gradient norms, reference levels per pixel.
+    pub gradient: f64,
 }
 
 /// The position of a sample given vertex positions.
@@ -318,7 +382,9 @@ impl AppearanceReference {
             .round()
             .clamp(1.0, 8.0) as usize;
         let focal = 0.5 * (k.fx + k.fy);
+        // Samples with their gradient's norm in `scale` until the median is known.
         let mut samples = Vec::new();
+        let mut depths = Vec::new();
         for r in 0..rows - 1 {
             for c in 0..cols - 1 {
                 let v = [
@@ -352,8 +418,9 @@ impl AppearanceReference {
                             continue;
                         }
                         s.value = value;
-                        s.scale = p[2] / (focal * norm);
+                        s.scale = norm;
                         samples.push(s);
+                        depths.push(p[2]);
                     }
                 }
             }
@@ -361,8 +428,77 @@ impl AppearanceReference {
         if samples.is_empty() {
             return None;
         }
-        let stats = mean_sd(samples.iter().map(|s| s.value));
-        Some(AppearanceReference { samples, stats })
+        // s_i = z_i / (f G): the median gradient G, not each sample's own (module docs).
+        let mut norms: Vec<f64> = samples.iter().map(|s| s.scale).collect();
+        let gradient = crate::cost::x84::median_in_place(&mut norms).unwrap_or(1.0);
+        for (s, z) in samples.iter_mut().zip(&depths) {
+            s.scale = z / (focal * gradient);
+        }
+        Some(AppearanceReference { samples, gradient })
+    }
+
+    /// The keyframe refresh, at the fitted grid `x` of a frame tracked well: the cells whose
+    /// reference samples are mostly no longer visible or X84 inliers here (fewer than
+    /// [`REFRESH_BELOW`] of them), and the cells without any, take the samples of this frame,
+    /// their values brought to the reference's exposure by this frame's gain and offset. Every
+    /// other cell keeps its samples: what the reference still explains is never sampled again, so
+    /// the material points it pins do not drift from keyframe to keyframe. Nothing is done when
+    /// fewer than [`KEYFRAME_ACTIVE`] of all samples are active (too little of the reference
+    /// holds the mesh). Returns the number of cells sampled anew.
+    pub fn refresh(
+        &mut self,
+        x: &[[f64; 3]],
+        rows: usize,
+        cols: usize,
+        frame: &ColorFrame,
+        opts: &AppearanceOptions,
+    ) -> usize {
+        let Some(now) = Appearance::new(self, x, frame, opts) else {
+            return 0;
+        };
+        if (now.samples.len() as f64) < KEYFRAME_ACTIVE * self.samples.len() as f64 {
+            return 0;
+        }
+        let Some(fresh) = AppearanceReference::new(x, rows, cols, frame, opts) else {
+            return 0;
+        };
+        let cell = |s: &Sample| {
+            let v = s.vertices[0];
+            (v / cols) * (cols - 1) + v % cols
+        };
+        let cells = (rows - 1) * (cols - 1);
+        let (mut kept, mut active) = (vec![0usize; cells], vec![0usize; cells]);
+        self.samples.iter().for_each(|s| kept[cell(s)] += 1);
+        now.samples.iter().for_each(|s| active[cell(s)] += 1);
+        let stale: Vec<bool> = (0..cells)
+            .map(|c| kept[c] == 0 || (active[c] as f64) < REFRESH_BELOW * kept[c] as f64)
+            .collect();
+        let (gain, offset) = now.exposure();
+        let mut refreshed = vec![false; cells];
+        let mut samples: Vec<Sample> = Vec::with_capacity(self.samples.len());
+        samples.extend(self.samples.iter().filter(|s| !stale[cell(s)]));
+        for s in fresh.samples.iter().filter(|s| stale[cell(s)]) {
+            refreshed[cell(s)] = true;
+            samples.push(Sample {
+                value: gain * s.value + offset,
+                // z / (f G) with this reference's G (fresh.scale is z / (f G_fresh)).
+                scale: s.scale * fresh.gradient / self.gradient,
+                ..*s
+            });
+        }
+        let count = refreshed.iter().filter(|&&r| r).count();
+        if count == 0 {
+            return 0;
+        }
+        // A stale cell that this frame gives no sample for keeps its old samples.
+        samples.extend(
+            self.samples
+                .iter()
+                .filter(|s| stale[cell(s)] && !refreshed[cell(s)]),
+        );
+        samples.sort_by_key(|s| cell(s));
+        self.samples = samples;
+        count
     }
 }
 
@@ -389,6 +525,9 @@ fn seen_around(frame: &ColorFrame, q: [f64; 2], z: f64) -> bool {
 #[derive(Debug, Clone)]
 pub struct Appearance {
     samples: Vec<Sample>,
+    /// Runs of `samples` in the same cell (at most [`MAX_RUN`] each), written to the sink
+    /// together.
+    cells: Vec<std::ops::Range<usize>>,
     image: SmoothImage,
     intrinsics: Intrinsics,
     gain: f64,
@@ -427,13 +566,15 @@ impl Appearance {
         if seen.len() < 10 {
             return None;
         }
+        // The same samples' statistics on both sides, so that hidden ones bias neither.
         let stats = mean_sd(seen.iter().map(|s| s.1));
+        let reference_stats = mean_sd(seen.iter().map(|s| s.0.value));
         let gain = if stats[1] > 1e-9 {
-            reference.stats[1] / stats[1]
+            reference_stats[1] / stats[1]
         } else {
             1.0
         };
-        let offset = reference.stats[0] - gain * stats[0];
+        let offset = reference_stats[0] - gain * stats[0];
         let mut r: Vec<f64> = seen
             .iter()
             .map(|(s, v)| gain * v + offset - s.value)
@@ -445,8 +586,18 @@ impl Appearance {
             .filter(|(_, ri)| keep.contains(*ri))
             .map(|(s, _)| s.0)
             .collect();
+        let mut cells: Vec<std::ops::Range<usize>> = Vec::new();
+        for (i, s) in samples.iter().enumerate() {
+            match cells.last_mut() {
+                Some(c) if samples[c.start].vertices == s.vertices && c.len() < MAX_RUN => {
+                    c.end = i + 1
+                }
+                _ => cells.push(i..i + 1),
+            }
+        }
         Some(Appearance {
             samples,
+            cells,
             image,
             intrinsics: k,
             gain,
@@ -485,26 +636,42 @@ impl Term for Appearance {
 
     fn evaluate(&self, x: &[[f64; 3]], _: &Correspondences, sink: &mut dyn ResidualSink) {
         let k = &self.intrinsics;
-        for s in &self.samples {
-            let p = point(s, x);
-            if p[2] <= 0.0 {
-                continue;
+        let mut coeffs = [[0.0; 4]; MAX_RUN];
+        let mut grads = [[0.0; 3]; MAX_RUN];
+        let mut residuals = [0.0; MAX_RUN];
+        for cell in &self.cells {
+            let mut n = 0;
+            for s in &self.samples[cell.clone()] {
+                let p = point(s, x);
+                if p[2] <= 0.0 {
+                    continue;
+                }
+                let q = [k.fx * p[0] / p[2] + k.cx, k.fy * p[1] / p[2] + k.cy];
+                let (value, g) = match self.image.sample(q[0], q[1]) {
+                    Some(v) => v,
+                    // Left the window: a constant residual at the reference value, no pull.
+                    None => ((s.value - self.offset) / self.gain, [0.0, 0.0]),
+                };
+                let c = s.scale * self.gain;
+                let (iz, gx, gy) = (1.0 / p[2], g[0] * k.fx, g[1] * k.fy);
+                coeffs[n] = s.coeffs;
+                grads[n] = [
+                    c * gx * iz,
+                    c * gy * iz,
+                    -c * (gx * p[0] + gy * p[1]) * iz * iz,
+                ];
+                residuals[n] = s.scale * (self.gain * value + self.offset - s.value);
+                n += 1;
             }
-            let q = [k.fx * p[0] / p[2] + k.cx, k.fy * p[1] / p[2] + k.cy];
-            let (value, g) = match self.image.sample(q[0], q[1]) {
-                Some(v) => v,
-                // Left the window: a constant residual at the reference value, no pull.
-                None => ((s.value - self.offset) / self.gain, [0.0, 0.0]),
-            };
-            let r = s.scale * (self.gain * value + self.offset - s.value);
-            let c = s.scale * self.gain;
-            let (iz, gx, gy) = (1.0 / p[2], g[0] * k.fx, g[1] * k.fy);
-            let grad = [
-                c * gx * iz,
-                c * gy * iz,
-                -c * (gx * p[0] + gy * p[1]) * iz * iz,
-            ];
-            sink.scalar_at_point(self.weight, &s.vertices, &s.coeffs, grad, r);
+            if n > 0 {
+                sink.scalars_at_points(
+                    self.weight,
+                    &self.samples[cell.start].vertices,
+                    &coeffs[..n],
+                    &grads[..n],
+                    &residuals[..n],
+                );
+            }
         }
     }
 }
@@ -515,6 +682,8 @@ mod tests {
     use crate::cost::testing::DenseSink;
     use crate::cost::{Correspondences, DataIndex};
     use crate::io::color::ColorImage;
+    use crate::solver::normal::{NormalEquations, NormalSink};
+    use crate::solver::pattern::Pattern;
 
     /// A textured plane at depth 1 m seen by a 160x120 camera: luminance a smooth pattern of
     /// pixel coordinates, depth 1 m everywhere.
@@ -618,6 +787,94 @@ mod tests {
         );
     }
 
+    /// A sink that hands every residual of a batch to [`NormalSink::scalar_at_point`] one by
+    /// one (the trait's default), to compare with the normal sink's own batched sum.
+    struct OneByOne<'a>(NormalSink<'a>);
+
+    impl ResidualSink for OneByOne<'_> {
+        fn linear(&mut self, w: f64, v: &[usize], c: &[f64], r: [f64; 3]) {
+            self.0.linear(w, v, c, r)
+        }
+        fn scalar(&mut self, w: f64, v: [usize; 2], g: [[f64; 3]; 2], r: f64) {
+            self.0.scalar(w, v, g, r)
+        }
+        fn scalar_at_point(&mut self, w: f64, v: &[usize], c: &[f64], g: [f64; 3], r: f64) {
+            self.0.scalar_at_point(w, v, c, g, r)
+        }
+    }
+
+    #[test]
+    fn batched_normal_equations_match_one_residual_at_a_time() {
+        let f = frame();
+        let x0 = plane(5, 6, [0.0, 0.0]);
+        let reference = AppearanceReference::new(&x0, 5, 6, &f, &options()).unwrap();
+        let x = plane(5, 6, [0.003, 0.002]);
+        let term = Appearance::new(&reference, &x, &f, &options()).unwrap();
+        let pattern = Pattern::new(5, 6);
+        let corr = Correspondences::new(vec![], vec![], 0.0);
+        let mut batched = NormalEquations::new(&pattern);
+        term.evaluate(
+            &x,
+            &corr,
+            &mut NormalSink {
+                pattern: &pattern,
+                normal: &mut batched,
+            },
+        );
+        let mut single = NormalEquations::new(&pattern);
+        term.evaluate(
+            &x,
+            &corr,
+            &mut OneByOne(NormalSink {
+                pattern: &pattern,
+                normal: &mut single,
+            }),
+        );
+        let largest = single.h.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+        assert!(largest > 0.0);
+        for (a, b) in batched.h.iter().zip(&single.h) {
+            assert!((a - b).abs() <= 1e-12 * largest, "{a} against {b}");
+        }
+        for (a, b) in batched.g.iter().zip(&single.g) {
+            assert!(
+                (a - b).abs() <= 1e-12 * largest.sqrt().max(1.0),
+                "{a} against {b}"
+            );
+        }
+        assert!((batched.cost - single.cost).abs() <= 1e-12 * single.cost);
+    }
+
+    #[test]
+    fn row_wise_blur_matches_a_direct_convolution() {
+        let (w, h, sigma) = (23, 17, 1.3);
+        let image: Vec<f32> = (0..w * h)
+            .map(|i| ((i * 7919) % 251) as f32 + 0.5 * (i % w) as f32)
+            .collect();
+        let mut fast = image.clone();
+        blur(&mut fast, w, h, sigma);
+        let radius = (3.0 * sigma).ceil() as isize;
+        let weight = |d: isize| (-((d * d) as f64) / (2.0 * sigma * sigma)).exp();
+        let total: f64 = (-radius..=radius).map(weight).sum();
+        for y in 0..h as isize {
+            for x in 0..w as isize {
+                let mut direct = 0.0;
+                for dy in -radius..=radius {
+                    for dx in -radius..=radius {
+                        let xx = (x + dx).clamp(0, w as isize - 1) as usize;
+                        let yy = (y + dy).clamp(0, h as isize - 1) as usize;
+                        direct += weight(dx) * weight(dy) * image[yy * w + xx] as f64;
+                    }
+                }
+                direct /= total * total;
+                let got = fast[y as usize * w + x as usize] as f64;
+                assert!(
+                    (got - direct).abs() < 1e-3,
+                    "({x}, {y}): {got} against {direct}"
+                );
+            }
+        }
+    }
+
     #[test]
     fn zero_at_the_reference_and_robust_to_gain_and_offset() {
         let f = frame();
@@ -643,6 +900,74 @@ mod tests {
             .sqrt();
         // Rounding to 8 bits after the exposure change: well under a pixel (1 px = 7.6 mm).
         assert!(rms < 0.2e-3, "rms residual {rms}");
+    }
+
+    #[test]
+    fn keyframes_sample_anew_only_the_cells_the_reference_no_longer_explains() {
+        let f = frame();
+        let x = plane(5, 6, [0.0, 0.0]);
+        let opts = options();
+        let mut reference = AppearanceReference::new(&x, 5, 6, &f, &opts).unwrap();
+        let before = reference.clone();
+        // Nothing changed: every cell is still explained, nothing is sampled anew.
+        assert_eq!(reference.refresh(&x, 5, 6, &f, &opts), 0);
+        assert_eq!(reference, before);
+        // A hand over the sheet's left column of cells (pixels u < 64): hidden, so stale, but
+        // the frame gives no sample there either (the hand is not sampled): nothing changes.
+        let mut hand = f.clone();
+        for v in 0..hand.image.height {
+            for u in 0..64 {
+                hand.depth[v * hand.image.width + u] = 0.5;
+            }
+        }
+        assert_eq!(reference.refresh(&x, 5, 6, &hand, &opts), 0);
+        assert_eq!(reference, before);
+        // The print changed over the same column (a stain), under a new exposure: those cells
+        // are sampled anew, brought to the reference's exposure; the others keep their samples.
+        let mut stained = f.clone();
+        for v in 0..stained.image.height {
+            for u in 0..stained.image.width {
+                let p = 3 * (v * stained.image.width + u);
+                let l = if u < 64 {
+                    128.0 + 60.0 * (u as f64 * 0.53).cos() * (v as f64 * 0.41).sin()
+                } else {
+                    stained.image.rgb[p] as f64
+                };
+                let l = (0.9 * l + 10.0).round() as u8;
+                stained.image.rgb[p..p + 3].copy_from_slice(&[l; 3]);
+            }
+        }
+        let outliers = Appearance::new(&reference, &x, &stained, &opts).unwrap();
+        let cells = reference.refresh(&x, 5, 6, &stained, &opts);
+        assert!(cells > 0, "no cell sampled anew");
+        let left = |s: &Sample| s.vertices[0] % 6 == 0;
+        let kept: Vec<&Sample> = before.samples.iter().filter(|s| !left(s)).collect();
+        let now: Vec<&Sample> = reference.samples.iter().filter(|s| !left(s)).collect();
+        assert_eq!(kept, now, "cells away from the stain keep their samples");
+        assert_ne!(
+            before
+                .samples
+                .iter()
+                .filter(|s| left(s))
+                .collect::<Vec<_>>(),
+            reference
+                .samples
+                .iter()
+                .filter(|s| left(s))
+                .collect::<Vec<_>>()
+        );
+        // The refreshed reference explains the stained frame: more samples are active and the
+        // residuals are back at the rounding level.
+        let term = Appearance::new(&reference, &x, &stained, &opts).unwrap();
+        assert!(term.active_samples() > outliers.active_samples());
+        let mut sink = DenseSink {
+            n: x.len(),
+            ..Default::default()
+        };
+        term.evaluate(&x, &Correspondences::new(vec![], vec![], 0.0), &mut sink);
+        let rms = (sink.residuals.iter().map(|r| r * r).sum::<f64>() / sink.residuals.len() as f64)
+            .sqrt();
+        assert!(rms < 0.3e-3, "rms residual {rms}");
     }
 
     #[test]

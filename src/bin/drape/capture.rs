@@ -73,6 +73,10 @@ pub struct Args {
     /// Distance between the appearance term's samples in the reference frame, pixels.
     #[arg(long, default_value_t = AppearanceOptions::default().sample_spacing)]
     pub color_spacing: f64,
+    /// Frames between the appearance reference's keyframes, at which the cells it no longer
+    /// explains are sampled anew (0: never; the reference stays the first frame's).
+    #[arg(long, default_value_t = AppearanceOptions::default().keyframe_interval)]
+    pub color_keyframes: usize,
     /// Ignore SEQ/color even when present (no appearance term).
     #[arg(long)]
     pub no_color: bool,
@@ -190,6 +194,7 @@ impl Args {
                 "color-spacing",
                 number("color-spacing", self.color_spacing)?,
             ),
+            ("color-keyframes", json!(self.color_keyframes)),
             ("no-color", json!(self.no_color)),
             ("max-iterations", json!(self.max_iterations)),
             ("solver", choice(self.solver)),
