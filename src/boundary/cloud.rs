@@ -2,7 +2,7 @@
 //!
 //! The rules:
 //!
-//! 1. Fit a robust plane to the points ([`fit_plane_robust`]) and project every point to its
+//! 1. Fit a robust plane to the points (`fit_plane_robust`) and project every point to its
 //!    in-plane coordinates `(u, v)`.
 //! 2. Estimate the point spacing as the median distance, in the plane, from a sample of up to
 //!    2000 points to their nearest other point (a kd-tree over all points). The cell size of the

@@ -1,7 +1,7 @@
 //! Which region of a frame is the sheet: the scoring shared by range images and clouds, and the
 //! description of the region taken that goes into the frame's summary.
 //!
-//! A frame is split into depth-continuous components (pixels, [`crate::boundary::range`]) or 3D
+//! A frame is split into depth-continuous components (pixels, `crate::boundary::range`) or 3D
 //! clusters (points, [`crate::boundary::cloud`]). Along the contour between two components, one
 //! of them is nearer to the sensor. A component is **foreground** when, along its contour, it is
 //! more often the nearer side than the farther one (the sheet in front of the wall, a box in

@@ -1,30 +1,30 @@
 //! The cost of eq. (1), `e = e_g + lb*e_b + ls*e_s + lt*e_t + lx*e_x`: one type per term behind
-//! the [`Term`] trait.
+//! the `Term` trait.
 //!
-//! A term writes its weighted residual blocks with their Jacobians to a [`ResidualSink`]: the
+//! A term writes its weighted residual blocks with their Jacobians to a `ResidualSink`: the
 //! solver's sink accumulates the normal equations in place, a cost sink only sums, and the
 //! tests' dense sink builds J for finite-difference checks. Closest points and the X84 outcome
-//! live in [`Correspondences`], refreshed once per evaluation point before the terms run.
+//! live in `Correspondences`, refreshed once per evaluation point before the terms run.
 //!
 //! Units: every residual is a length, so the cost is in (data units)^2 and the weights are pure
 //! numbers: the same sequence in metres and in millimetres gives the same mesh up to the scale.
-//! Each term is the quadrature of one continuous energy over the sheet ([`scale`]), so the same
+//! Each term is the quadrature of one continuous energy over the sheet (`scale`), so the same
 //! weights give the same surface at any grid size.
 
 pub mod appearance;
-pub mod attraction;
-pub mod bending;
-pub mod correspondences;
-pub mod inextensibility;
-pub mod scale;
-pub mod temporal;
+pub(crate) mod attraction;
+pub(crate) mod bending;
+pub(crate) mod correspondences;
+pub(crate) mod inextensibility;
+pub(crate) mod scale;
+pub(crate) mod temporal;
 /// The X84 rule lives in [`crate::stats`], below both the cost and the geometry.
-pub use crate::stats as x84;
+pub(crate) use crate::stats as x84;
 
-pub use correspondences::{Correspondences, DataIndex};
+pub(crate) use correspondences::{Correspondences, DataIndex};
 
 /// Receives residual blocks and their Jacobians.
-pub trait ResidualSink {
+pub(crate) trait ResidualSink {
     /// A 3-vector residual `r = sum_k coeffs[k] * x[vertices[k]] + const`, whose Jacobian with
     /// respect to vertex `vertices[k]` is `coeffs[k] * I3`; contributes `weight * |r|^2`.
     fn linear(&mut self, weight: f64, vertices: &[usize], coeffs: &[f64], r: [f64; 3]);
@@ -45,7 +45,7 @@ pub trait ResidualSink {
 }
 
 /// One energy term of the cost.
-pub trait Term: Send + Sync {
+pub(crate) trait Term: Send + Sync {
     /// The term's name as used in reports (`"global"`, `"boundary"`, `"bending"`, ...).
     fn name(&self) -> &'static str;
     /// Writes the term's weighted residuals at positions `x` (shape (R*C, 3)) to `sink`.
@@ -59,7 +59,7 @@ pub trait Term: Send + Sync {
 
 /// A sink that only sums the cost.
 #[derive(Debug, Default, Clone, Copy)]
-pub struct CostSink {
+pub(crate) struct CostSink {
     /// Sum of `weight * r^2` so far.
     pub cost: f64,
 }
@@ -77,7 +77,7 @@ impl ResidualSink for CostSink {
 }
 
 /// Weights of eq. (1), pure numbers. The global attraction term has weight 1 by definition. Each
-/// multiplies a continuous energy written with the reference spacing `h0` of [`scale`] (a length
+/// multiplies a continuous energy written with the reference spacing `h0` of `scale` (a length
 /// of the sheet), so a weight means the same at every grid size and in every unit of length.
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Weights {
@@ -125,7 +125,7 @@ impl Weights {
 }
 
 /// The cost function: a list of terms, each already weighted.
-pub struct Cost {
+pub(crate) struct Cost {
     /// The terms, evaluated in order.
     pub terms: Vec<Box<dyn Term>>,
 }

@@ -40,9 +40,9 @@ pub struct StageTimes {
 
 /// The cost terms of one frame on the grid and sheet of `disc`: `previous` enables the temporal
 /// term, `rest` the inextensibility term (rest length per edge of `grid.edges()`). Each term is
-/// weighted as a quadrature of its continuous energy ([`crate::cost::scale`]), so `weights`
+/// weighted as a quadrature of its continuous energy (`crate::cost::scale`), so `weights`
 /// mean the same at every grid size.
-pub fn build_cost(
+pub(crate) fn build_cost(
     disc: &Discretisation,
     weights: &Weights,
     previous: Option<&[[f64; 3]]>,
@@ -85,7 +85,7 @@ pub fn build_cost(
 }
 
 /// A frame's problem for the LM solver.
-pub struct FrameProblem<'a> {
+pub(crate) struct FrameProblem<'a> {
     /// The weighted terms.
     pub cost: Cost,
     /// The frame's data.
@@ -105,7 +105,7 @@ pub struct FrameProblem<'a> {
 }
 
 /// Grids with at least this many vertices assemble the normal equations on two threads.
-pub const PARALLEL_ASSEMBLY_VERTICES: usize = 2048;
+pub(crate) const PARALLEL_ASSEMBLY_VERTICES: usize = 2048;
 
 /// Assembles the normal equations with the bending term (the largest) on one thread and the
 /// other terms on another, each into its own buffer, then sums the buffers. Fills `per_term`

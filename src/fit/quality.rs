@@ -5,7 +5,7 @@
 //!   non-boundary points D \ E_D and the boundary points E_D), the distance to the fitted mesh's
 //!   *surface* (its two triangles per grid cell), not to its vertices.
 //! * **Inlier sheet points** are the points whose data-to-mesh distance passes the X84 rule
-//!   used by the fit (`median + max(5.2 MAD, floor)`, one-sided, see [`crate::cost::x84`]) with a
+//!   used by the fit (`median + max(5.2 MAD, floor)`, one-sided, see `crate::cost::x84`) with a
 //!   floor of [`QUALITY_X84_FLOOR`] grid spacings (the fit's floor of one spacing would keep
 //!   points a centimetre off the sheet). `data_to_mesh_rms` and `data_to_mesh_p95` are the RMS
 //!   and the 95th percentile (nearest rank) of the inliers' distances.

@@ -9,7 +9,7 @@ use serde::{Deserialize, Serialize};
 /// colour image or reference).
 ///
 /// In `report.json` it is a list of `[name, cost]` pairs of the terms present, in this order,
-/// named as [`crate::cost::Term::name`] names them: `"global"` (the data term),
+/// named as `crate::cost::Term::name` names them: `"global"` (the data term),
 /// `"boundary"`, `"bending"`, `"temporal"`, `"inextensibility"`, `"appearance"`.
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
 pub struct TermCosts {
@@ -40,7 +40,7 @@ const NAMES: [&str; 6] = [
 impl TermCosts {
     /// The costs of the terms named `names` (as [`crate::cost::Term::name`]), `values` in the
     /// same order. `None` when a name is not one of the report's.
-    pub fn from_named<'a>(
+    pub(crate) fn from_named<'a>(
         names: impl IntoIterator<Item = &'a str>,
         values: impl IntoIterator<Item = f64>,
     ) -> Option<TermCosts> {

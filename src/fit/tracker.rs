@@ -1,6 +1,6 @@
 //! The sequence tracker: initialises on the first usable frame, then fits every frame starting
 //! from the previous frame's result, extrapolated at constant velocity from the last two fits
-//! when there are two ([`super::predict`]), and moved rigidly onto the new data. Holds the
+//! when there are two (`super::predict`), and moved rigidly onto the new data. Holds the
 //! per-sequence precomputation (sparsity pattern, symbolic Cholesky, rest lengths).
 //!
 //! **Tracking health.** Every fitted frame is checked: it is *lost* when fewer than 80% of the
@@ -10,10 +10,10 @@
 //! ([`RESIDUAL_HISTORY`]), once 3 are known ([`MIN_RESIDUAL_HISTORY`]). After
 //! [`MAX_MISSED`] consecutive frames without usable data, the stale mesh is not trusted either.
 //! In both cases the last good mesh is placed anew on the frame, rigidly with a wide basin
-//! ([`super::reinit`]), and fitted from there with the sequence's rest lengths and without the
+//! (`super::reinit`), and fitted from there with the sequence's rest lengths and without the
 //! temporal term, so a bent sheet is re-found bent; the frame's summary says so. A *jump*
 //! (the rigid pre-alignment moves a vertex more than [`JUMP_SPACINGS`] reference spacings, those
-//! of the paper's 15x20 grid on the sheet, see [`crate::cost::scale`]) is fitted
+//! of the paper's 15x20 grid on the sheet, see `crate::cost::scale`) is fitted
 //! from the moved mesh without the temporal term, which would otherwise hold the mesh back
 //! towards where the sheet was (by lambda_t / (1 + lambda_t) of the jump).
 

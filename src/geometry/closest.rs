@@ -43,6 +43,7 @@ impl PointIndex {
     }
 
     /// True when queries try the pixel window before the k-d tree.
+    #[cfg(test)]
     pub fn is_projective(&self) -> bool {
         self.projective.is_some()
     }
@@ -50,11 +51,6 @@ impl PointIndex {
     /// The indexed points.
     pub fn points(&self) -> &[[f64; 3]] {
         &self.points
-    }
-
-    /// Number of indexed points.
-    pub fn len(&self) -> usize {
-        self.points.len()
     }
 
     /// True when no point is indexed.

@@ -13,12 +13,6 @@ pub struct Rigid {
 }
 
 impl Rigid {
-    /// The identity motion.
-    pub const IDENTITY: Rigid = Rigid {
-        rotation: [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]],
-        translation: [0.0; 3],
-    };
-
     /// Applies the motion to `p`.
     pub fn apply(&self, p: [f64; 3]) -> [f64; 3] {
         let r = &self.rotation;

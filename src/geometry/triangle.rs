@@ -171,16 +171,6 @@ impl TriangleMesh {
         TriangleMesh::new(&grid.positions, grid.faces())
     }
 
-    /// Number of faces F.
-    pub fn len(&self) -> usize {
-        self.faces.len()
-    }
-
-    /// True when the mesh has no face.
-    pub fn is_empty(&self) -> bool {
-        self.faces.is_empty()
-    }
-
     /// The vertex indices of face `f`.
     pub fn face(&self, f: usize) -> [usize; 3] {
         self.faces[f]
@@ -310,6 +300,7 @@ impl TriangleMesh {
     }
 
     /// The point with barycentric coordinates `w` in face `face` of this mesh.
+    #[cfg(test)]
     pub fn point_at(&self, face: usize, w: [f64; 3]) -> [f64; 3] {
         let [a, b, c] = self.corners[face];
         barycentric_point([a, b, c], w)

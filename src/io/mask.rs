@@ -4,7 +4,7 @@
 //! the surface (alpha is ignored). 8-bit grayscale is the expected format, but grayscale with
 //! alpha, RGB, RGBA and their 16-bit variants are accepted too, since segmentation tools write
 //! all of these. The mask is treated as coarse: the boundary extraction
-//! ([`crate::boundary::range`]) tolerates masks that spill over onto the background.
+//! (`crate::boundary::range`) tolerates masks that spill over onto the background.
 
 use crate::error::{DrapeError, Result};
 use crate::io::depth::{describe_color, dimensions_u32};

@@ -3,10 +3,10 @@
 pub mod atomic;
 pub mod color;
 pub mod depth;
-pub mod fingerprint;
+pub(crate) mod fingerprint;
 pub mod intrinsics;
 pub mod mask;
-pub mod natural_sort;
+pub(crate) mod natural_sort;
 pub mod obj;
 pub mod ply;
 pub mod sequence;

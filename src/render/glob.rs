@@ -4,7 +4,7 @@
 //! `?` one character, everything else literally, case-sensitive); a folder alone lists all its
 //! files. Wildcards are allowed in the file-name part only. Names starting with a dot are left
 //! out unless the pattern starts with one. The files come in natural order of their names
-//! ([`crate::io::natural_sort`]: `f2` before `f10`).
+//! (`crate::io::natural_sort`: `f2` before `f10`).
 
 use crate::error::{DrapeError, Result};
 use crate::io::natural_sort::sort_paths;

@@ -6,8 +6,8 @@
 //! runs on the CPU: a grid mesh is a few hundred triangles.
 //!
 //! - [`camera`], [`view`]: the sensor's pinhole, orbit and look-at viewpoints.
-//! - [`raster`]: triangle rasteriser (near-plane clipping, depth buffer, perspective-correct
-//!   texture coordinates) into a [`raster::GBuffer`].
+//! - `raster`: triangle rasteriser (near-plane clipping, depth buffer, perspective-correct
+//!   texture coordinates) into a `raster::GBuffer`.
 //! - [`shade`], [`texture`]: vertex normals, Lambert-plus-ambient light, bilinear sampling.
 //! - [`render()`]: the three together, with supersampling, into an RGB image.
 //! - [`overlay`], [`sheet`], [`gif`]: the wireframe over the input, contact sheets, animations.
@@ -31,7 +31,7 @@ pub mod folder;
 pub mod gif;
 pub mod glob;
 pub mod overlay;
-pub mod raster;
+pub(crate) mod raster;
 pub mod shade;
 pub mod sheet;
 pub mod texture;

@@ -22,7 +22,7 @@ pub enum LinearSolverKind {
     Auto,
     /// Sparse Cholesky (supernodal, AMD ordering): exact, the reference path.
     Cholesky,
-    /// CG preconditioned by a geometric multigrid V-cycle ([`super::multigrid`]).
+    /// CG preconditioned by a geometric multigrid V-cycle (`super::multigrid`).
     Multigrid,
 }
 

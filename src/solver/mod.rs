@@ -4,13 +4,13 @@
 //! built and analysed (symbolic Cholesky, or the multigrid hierarchy) once per grid size; every
 //! iteration only refills values and refactors numerically ([`linear`] chooses the solver).
 
-pub mod block;
-pub mod cholesky;
+pub(crate) mod block;
+pub(crate) mod cholesky;
 pub mod linear;
 pub mod lm;
-pub mod multigrid;
-pub mod normal;
-pub mod pattern;
+pub(crate) mod multigrid;
+pub(crate) mod normal;
+pub(crate) mod pattern;
 
 #[cfg(test)]
 mod tests;

@@ -1,9 +1,9 @@
 //! Generated range sequences of a deforming sheet with exact ground truth.
 //!
 //! Five kinds of motion ([`SynthKind`]): a flat sheet under rigid motion, an isometric bend, a
-//! stretching wave, and an isometric curl and wave ([`developable`]). Each frame holds the dense true surface as a material grid
+//! stretching wave, and an isometric curl and wave (`developable`). Each frame holds the dense true surface as a material grid
 //! ([`surface::SurfaceFrame::grid`]), a 16-bit depth image rendered from it through a simulated
-//! sensor ([`sensor`]), the sheet's mask and the back-projected point cloud. [`write()`] lays a
+//! sensor (`sensor`), the sheet's mask and the back-projected point cloud. [`write()`] lays a
 //! sequence out on disk in the layout the capture reads; [`crate::eval`] scores a capture
 //! against the truth it wrote.
 //!
@@ -17,11 +17,11 @@
 //! ```
 
 pub mod color;
-pub mod developable;
-pub mod mask;
+pub(crate) mod developable;
+pub(crate) mod mask;
 mod rng;
 pub mod scene;
-pub mod sensor;
+pub(crate) mod sensor;
 pub mod surface;
 pub mod write;
 
@@ -57,11 +57,11 @@ pub enum SynthKind {
     /// along `s`, 4% along `t`), with moderate rigid motion. Not isometric.
     Blanket,
     /// A page curling up from its middle towards one short edge (the edge's tangent turning from 0
-    /// at the flat first frame to 60 degrees, [`developable`]), with moderate rigid motion.
+    /// at the flat first frame to 60 degrees, `developable`), with moderate rigid motion.
     /// Exactly isometric.
     Curl,
     /// A travelling wave of 1.4 to 2.1 cm amplitude that keeps the sheet's lengths
-    /// ([`developable`]), with moderate rigid motion. Exactly isometric.
+    /// (`developable`), with moderate rigid motion. Exactly isometric.
     #[serde(rename = "isowave")]
     IsoWave,
     /// The sheet rolled convex towards the camera through 120 to 200 degrees of arc: past half a
