@@ -90,7 +90,8 @@ impl Capture {
 
     /// Sets an option by its `drape capture` long name (`"temporal-weight"`, `"stride"`, ...;
     /// see [`Settings::set`]), or the run options `"strict"` and `"resume"` (booleans). An
-    /// error is kept and returned by `run`.
+    /// error is kept and returned by `run`. Options apply in call order: set `material` (a
+    /// weight preset) before the weights it should not override.
     pub fn option(mut self, name: &str, value: impl Into<Value>) -> Capture {
         if self.error.is_some() {
             return self;

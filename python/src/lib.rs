@@ -278,9 +278,13 @@ fn capture(
     grid: (usize, usize),
     options: Option<&Bound<'_, PyDict>>,
 ) -> PyResult<Capture> {
-    let options = pairs(options)?;
+    // The preset first, so that weights given explicitly override it whatever their order (as
+    // on the command line and in `Settings::from_pairs`).
+    let (material, others): (Vec<_>, Vec<_>) = pairs(options)?
+        .into_iter()
+        .partition(|(name, _)| name.replace('_', "-") == "material");
     let mut c = drape::Capture::new(&seq).grid(grid.0, grid.1);
-    for (name, value) in options {
+    for (name, value) in material.into_iter().chain(others) {
         c = c.option(&name, value);
     }
     let captured = run(py, move || match out {

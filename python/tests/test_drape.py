@@ -4,6 +4,7 @@ The CLI binary is DRAPE_BIN, else target/release/drape of this repository (built
 `cargo build --release` or `cargo test --release`, as .ci/run does first).
 """
 
+import json
 import os
 import pathlib
 import subprocess
@@ -154,6 +155,26 @@ def test_errors_match_the_cli(sequence, tmp_path):
     # An empty frame is an outcome, not an error.
     mesh = t.track(np.zeros((480, 640), np.uint16))
     assert np.isnan(mesh).all() and t.summary["status"] == "skipped"
+
+
+def test_presets_and_solver_by_name_equal_the_cli(sequence, tmp_path):
+    seq, _, _ = sequence
+    out = tmp_path / "cloth"
+    flags = ["--material", "cloth", "--inextensibility-weight", "2", "--solver", "cholesky"]
+    run = cli("capture", seq, "-o", out, "--quiet", *flags)
+    assert run.returncode == 0, run.stderr
+    # The explicit weight overrides the preset even when given before it, as on the CLI.
+    c = drape.capture(seq, inextensibility_weight=2.0, material="cloth", solver="cholesky")
+    options = json.loads((out / "report.json").read_text())["options"]
+    assert c.report["options"] == options
+    assert options["weights"]["inextensibility"] == 2.0
+    assert options["lm"]["linear_solver"] == "cholesky"
+    for k, s in enumerate(c.status):
+        if s != "skipped":
+            cli_mesh = drape.read_obj(out / "frames" / f"{k:06}.obj")
+            assert np.abs(c.vertices[k] - cli_mesh).max() < TOL, k
+    with pytest.raises(ValueError, match="cloth"):
+        drape.capture(seq, material="rubber")
 
 
 def test_faces_index_the_vertices():
