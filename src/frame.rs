@@ -17,7 +17,7 @@ pub struct Frame {
     pub camera: Option<Intrinsics>,
     /// For a range image, every valid depth of the image (the sheet, hands, other objects),
     /// so that the fit can tell which vertices something nearer hides
-    /// (see [`crate::cost::visibility`]); `None` for point clouds.
+    /// (see `cost::visibility`); `None` for point clouds.
     pub observed: Option<Arc<ObservedDepth>>,
 }
 

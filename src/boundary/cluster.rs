@@ -14,8 +14,8 @@
 //! 3. The sheet is chosen by [`crate::boundary::region::choose`]: the largest foreground
 //!    cluster.
 
-use super::cloud::median_spacing_3d;
 use super::region::{choose, Candidate, Region, MIN_SHARE};
+use super::spacing::median_spacing_3d;
 use std::collections::HashMap;
 
 /// Voxel edge, in median point spacings.

@@ -16,7 +16,7 @@
 //!
 //! Work: one k-nearest query per point; about 50 ms for 20,000 points on this project's machine.
 
-use super::cloud::median_spacing_3d;
+use super::spacing::median_spacing_3d;
 use crate::geometry::plane::symmetric_eigen3;
 use crate::grid::vec3;
 use kiddo::{ImmutableKdTree, SquaredEuclidean};

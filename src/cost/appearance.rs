@@ -25,7 +25,7 @@
 //! the sheet's area, the same whatever the grid size. Its Jacobian is
 //! `s_i g grad I . d pi / dX * w_k` for vertex `k`, exact for the interpolant (checked against
 //! finite differences). The samples of one cell go to the sink together
-//! ([`ResidualSink::scalars_at_points`]).
+//! (`ResidualSink::scalars_at_points`).
 //!
 //! **Per frame** ([`Appearance::new`], at the start of the frame's fit, from the rigidly
 //! pre-aligned mesh): the gain and offset by matching the mean and standard deviation of the

@@ -1,15 +1,17 @@
 //! Fitting the grid to frames: the per-frame problem, first-frame initialisation, and the
 //! sequence tracker that carries each frame's result into the next.
 
+#[doc(hidden)]
+pub mod bench_support;
 pub mod density;
 pub mod init;
 pub mod material;
 pub mod options;
-pub mod prealign;
-pub mod predict;
+pub(crate) mod prealign;
+pub(crate) mod predict;
 pub mod problem;
 pub mod quality;
-pub mod reinit;
+pub(crate) mod reinit;
 pub mod summary;
 pub mod term_costs;
 pub mod tracker;
