@@ -7,7 +7,7 @@
 
 use super::problem::build_cost;
 use crate::cost::scale::Discretisation;
-use crate::cost::{Correspondences, DataIndex, Weights};
+use crate::cost::{Correspondences, Cost, DataIndex, Weights};
 use crate::error::Result;
 use crate::solver::cholesky::SparseCholesky;
 use crate::solver::multigrid::{Multigrid, MultigridOptions};
@@ -123,11 +123,21 @@ fn damped_system(rows: usize, cols: usize) -> (Pattern, Vec<f64>, Vec<f64>) {
         disc.reference,
     );
     corr.refresh(&grid.positions, &data);
-    let pattern = Pattern::new(rows, cols);
+    damped_normal_equations(&cost, &grid, &corr)
+}
+
+/// The damped normal equations `(H + 1e-3 diag(H)) s = -g` of `cost` at `grid`'s positions with
+/// correspondences `corr`: the pattern, the damped lower-triangular values and `-g`.
+pub(crate) fn damped_normal_equations(
+    cost: &Cost,
+    grid: &Grid,
+    corr: &Correspondences,
+) -> (Pattern, Vec<f64>, Vec<f64>) {
+    let pattern = Pattern::new(grid.rows, grid.cols);
     let mut normal = NormalEquations::new(&pattern);
     cost.evaluate_into(
         &grid.positions,
-        &corr,
+        corr,
         &mut NormalSink {
             pattern: &pattern,
             normal: &mut normal,

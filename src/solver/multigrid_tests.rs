@@ -4,9 +4,10 @@
 use super::cholesky::SparseCholesky;
 use super::linear::LinearSolverKind;
 use super::multigrid::{Multigrid, MultigridOptions};
-use super::normal::{NormalEquations, NormalSink};
+use super::normal::NormalEquations;
 use super::pattern::Pattern;
 use crate::cost::{Correspondences, DataIndex, Weights};
+use crate::fit::bench_support::damped_normal_equations;
 use crate::fit::problem::{build_cost, StageTimes};
 use crate::fit::tests::bent_sheet;
 use crate::fit::{CaptureOptions, Tracker};
@@ -35,23 +36,7 @@ fn damped_system() -> (Pattern, Vec<f64>, Vec<f64>) {
     let cost = build_cost(&disc, &Weights::default(), None, Some((&edges, &rest)));
     let mut corr = Correspondences::new(grid.inner_vertices(), grid.border_vertices(), 0.0);
     corr.refresh(&grid.positions, &data);
-    let pattern = Pattern::new(rows, cols);
-    let mut normal = NormalEquations::new(&pattern);
-    cost.evaluate_into(
-        &grid.positions,
-        &corr,
-        &mut NormalSink {
-            pattern: &pattern,
-            normal: &mut normal,
-        },
-        &mut Vec::new(),
-    );
-    let mut values = normal.h.clone();
-    for k in 0..pattern.dim() {
-        values[pattern.col_ptr[k]] *= 1.0 + 1e-3;
-    }
-    let rhs: Vec<f64> = normal.g.iter().map(|g| -g).collect();
-    (pattern, values, rhs)
+    damped_normal_equations(&cost, &grid, &corr)
 }
 
 #[test]
