@@ -28,7 +28,6 @@ use drape::fit::problem::StageTimes;
 use drape::fit::{CaptureOptions, FrameStatus, FrameSummary, Tracker};
 use drape::io::sequence::{ReadOptions, Sequence};
 use drape::synth::{generate, write, SynthKind, SynthOptions};
-use drape::DrapeError;
 use std::path::PathBuf;
 use std::time::{Duration, Instant};
 
@@ -135,6 +134,10 @@ impl<'a> Runner<'a> {
         let start = Instant::now();
         let name = &self.seq.frames[k].name;
         let result = match self.seq.load(k) {
+            Ok(loaded) if loaded.unusable.is_some() => {
+                let reason = loaded.unusable.unwrap_or_default();
+                self.tracker.carry(k, name, reason, StageTimes::default())
+            }
             Ok(loaded) => {
                 let times = StageTimes {
                     read: loaded.read_seconds,
@@ -142,9 +145,6 @@ impl<'a> Runner<'a> {
                     ..StageTimes::default()
                 };
                 self.tracker.track(k, name, &loaded.frame, times)
-            }
-            Err(DrapeError::Unusable { message, .. }) => {
-                self.tracker.carry(k, name, message, StageTimes::default())
             }
             Err(e) => panic!("frame {k} of {}: {e}", self.seq.root.display()),
         };

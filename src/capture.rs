@@ -387,6 +387,19 @@ pub(crate) fn fit_loaded(
     strict: bool,
 ) -> Result<(FrameResult, Option<Frame>)> {
     Ok(match loaded {
+        Ok(l) if l.unusable.is_some() => {
+            let times = StageTimes {
+                read: l.read_seconds,
+                boundary: l.boundary_seconds,
+                ..Default::default()
+            };
+            let reason = l.unusable.clone().unwrap_or_default();
+            let mut r = tracker.carry(k, name, reason, times);
+            r.summary.points = [l.frame.interior.len(), l.frame.boundary.len()];
+            r.summary.region = l.region.clone();
+            r.summary.non_finite_points = l.non_finite_points;
+            (r, None)
+        }
         Ok(l) => {
             let times = StageTimes {
                 read: l.read_seconds,
@@ -398,10 +411,6 @@ pub(crate) fn fit_loaded(
             r.summary.non_finite_points = l.non_finite_points;
             (r, Some(l.frame))
         }
-        Err(e @ DrapeError::Unusable { .. }) => (
-            tracker.carry(k, name, e.to_string(), StageTimes::default()),
-            None,
-        ),
         Err(e) if strict => return Err(e),
         Err(e) => (
             tracker.carry(k, name, format!("unreadable: {e}"), StageTimes::default()),

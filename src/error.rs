@@ -40,16 +40,6 @@ pub enum DrapeError {
         /// What it holds and how to go on.
         message: String,
     },
-    /// A frame that was read but cannot be fitted (too few points, no boundary).
-    #[error("frame {frame} ({path}): {message}")]
-    Unusable {
-        /// The frame's file.
-        path: PathBuf,
-        /// The frame index.
-        frame: usize,
-        /// Why it cannot be used.
-        message: String,
-    },
     /// An option or parameter outside its valid range.
     #[error("invalid option {field}: {message}")]
     InvalidOption {

@@ -44,6 +44,10 @@ pub struct LoadedFrame {
     /// The region taken as the sheet (see [`crate::boundary::region`]); `None` for clouds whose
     /// file gives the boundary.
     pub region: Option<crate::boundary::region::Region>,
+    /// Why the frame cannot be fitted (fewer than [`MIN_POINTS`] points, or no boundary point),
+    /// naming the frame and its file: an outcome of reading, which the capture and the live
+    /// tracker turn into a carried frame with this reason; `None` for a fittable frame.
+    pub unusable: Option<String>,
 }
 
 /// Splits range image `depth` (raw units, `opts.depth_scale` per metre) into interior and
@@ -84,6 +88,7 @@ pub fn range_image_frame(
         non_finite_points: 0,
         color,
         region: seg.region,
+        unusable: None,
     };
     (loaded, detail)
 }
@@ -177,6 +182,7 @@ pub fn cloud_frame(
         non_finite_points: non_finite,
         color: None,
         region,
+        unusable: None,
     };
     let detail = match non_finite {
         0 => detail,
@@ -187,7 +193,7 @@ pub fn cloud_frame(
 
 /// Why `frame` cannot be fitted (fewer than [`MIN_POINTS`] points, or no boundary point), with
 /// `detail` from the conversion; `None` when it can.
-pub fn unusable_reason(frame: &Frame, detail: &str) -> Option<String> {
+pub(crate) fn unusable_reason(frame: &Frame, detail: &str) -> Option<String> {
     if frame.len() < MIN_POINTS {
         return Some(format!(
             "only {} surface points, at least {MIN_POINTS} needed ({detail})",
@@ -202,12 +208,17 @@ pub fn unusable_reason(frame: &Frame, detail: &str) -> Option<String> {
     None
 }
 
+/// The carried frame's reason: `frame K (PATH): REASON`.
+pub(crate) fn unusable_message(k: usize, path: &std::path::Path, reason: &str) -> String {
+    format!("frame {k} ({}): {reason}", path.display())
+}
+
 impl Sequence {
     /// Reads frame `k` and finds its surface and boundary points.
     ///
     /// A file that cannot be read is a [`DrapeError::Io`] or [`DrapeError::Format`] naming the
-    /// file and frame; a frame with fewer than [`MIN_POINTS`] points or no boundary point is
-    /// [`DrapeError::Unusable`].
+    /// file and frame; a frame with fewer than [`MIN_POINTS`] points or no boundary point is read
+    /// all the same, with the reason in [`LoadedFrame::unusable`].
     pub fn load(&self, k: usize) -> Result<LoadedFrame> {
         let src = self.frames.get(k).ok_or_else(|| DrapeError::Sequence {
             path: self.root.clone(),
@@ -218,13 +229,9 @@ impl Sequence {
             LayoutKind::Range => self.load_range(src, start)?,
             LayoutKind::Clouds => load_cloud(src, start, &self.options)?,
         };
-        if let Some(message) = unusable_reason(&loaded.frame, &detail) {
-            return Err(DrapeError::Unusable {
-                path: src.path.clone(),
-                frame: k,
-                message,
-            });
-        }
+        let mut loaded = loaded;
+        loaded.unusable = unusable_reason(&loaded.frame, &detail)
+            .map(|reason| unusable_message(k, &src.path, &reason));
         Ok(loaded)
     }
 

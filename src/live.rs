@@ -12,12 +12,13 @@ use crate::error::{DrapeError, Result};
 use crate::fit::{FrameResult, FrameSummary};
 use crate::grid::Grid;
 use crate::input::LoadedFrame;
-use crate::input::{cloud_frame, color_frame, range_image_frame, unusable_reason};
+use crate::input::{
+    cloud_frame, color_frame, range_image_frame, unusable_message, unusable_reason,
+};
 use crate::io::color::ColorImage;
 use crate::io::depth::DepthImage;
 use crate::io::intrinsics::Intrinsics;
 use crate::settings::Settings;
-use std::path::PathBuf;
 use std::time::Instant;
 
 /// Fits a grid to frames handed over one at a time (see the module docs).
@@ -287,15 +288,10 @@ impl Tracker {
     fn fit_next(&mut self, loaded: LoadedFrame, detail: &str) -> Result<FrameResult> {
         let k = self.next;
         let name = k.to_string();
-        let loaded = match unusable_reason(&loaded.frame, detail) {
-            None => Ok(loaded),
-            Some(message) => Err(DrapeError::Unusable {
-                path: PathBuf::new(),
-                frame: k,
-                message,
-            }),
-        };
-        let (mut result, _) = fit_loaded(&mut self.fit, k, &name, loaded, true)?;
+        let mut loaded = loaded;
+        loaded.unusable = unusable_reason(&loaded.frame, detail)
+            .map(|reason| unusable_message(k, std::path::Path::new(""), &reason));
+        let (mut result, _) = fit_loaded(&mut self.fit, k, &name, Ok(loaded), true)?;
         let times = &mut result.summary.times;
         times.total += times.read + times.boundary;
         self.next += 1;

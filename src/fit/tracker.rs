@@ -411,13 +411,8 @@ impl Tracker {
     ) -> std::result::Result<FrameResult, String> {
         let color = color.filter(|_| self.options.appearance.weight > 0.0);
         let start = Instant::now();
-        let unusable = |message: String| {
-            DrapeError::Unusable {
-                path: name.into(),
-                frame: index,
-                message,
-            }
-            .to_string()
+        let unusable = |reason: String| {
+            crate::input::unusable_message(index, std::path::Path::new(name), &reason)
         };
         enough_points(frame).map_err(unusable)?;
         let t = Instant::now();

@@ -485,10 +485,15 @@ mod tests {
         fs::write(depth.join("c.png"), b"truncated").unwrap();
         let seq = Sequence::open(dir.path(), full()).unwrap();
         assert!(seq.load(0).is_ok());
-        match seq.load(1) {
-            Err(DrapeError::Unusable { frame: 1, path, .. }) => assert!(path.ends_with("b.png")),
-            other => panic!("{other:?}"),
-        }
+        let reason = seq
+            .load(1)
+            .unwrap()
+            .unusable
+            .expect("an empty frame is unusable");
+        assert!(
+            reason.starts_with("frame 1 (") && reason.contains("b.png"),
+            "{reason}"
+        );
         match seq.load(2) {
             Err(e @ DrapeError::Format { frame: Some(2), .. }) => {
                 assert!(e.to_string().contains("c.png"))
@@ -499,8 +504,8 @@ mod tests {
         let mut full = DepthImage::new(W, H);
         full.data.fill(1000);
         full.write(&depth.join("b.png")).unwrap();
-        let err = seq.load(1).unwrap_err();
-        assert!(matches!(err, DrapeError::Unusable { .. }) && err.to_string().contains("boundary"));
+        let reason = seq.load(1).unwrap().unusable.expect("no contour: unusable");
+        assert!(reason.contains("boundary"), "{reason}");
         // A depth image of the wrong size.
         DepthImage::new(W + 1, H)
             .write(&depth.join("b.png"))

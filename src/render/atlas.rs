@@ -175,6 +175,9 @@ pub fn unwrap_color(
         let Ok(loaded) = seq.load(f.index) else {
             continue;
         };
+        if loaded.unusable.is_some() {
+            continue;
+        }
         let Some(color) = loaded.color else { continue };
         accumulate(&grid, &color, width, height, &mut sum);
         frames += 1;

@@ -57,10 +57,9 @@ pub fn run(args: Args) -> Result<()> {
                 Some(_) => Some(folder.read_mesh(f)?),
                 None => None,
             };
-            let (boundary, note) = match seq.load(f.index) {
-                Ok(l) => (l.boundary_pixels, None),
-                Err(DrapeError::Unusable { message, .. }) => (Vec::new(), Some(message)),
-                Err(e) => return Err(e.into()),
+            let (boundary, note) = match seq.load(f.index)? {
+                l if l.unusable.is_some() => (Vec::new(), l.unusable),
+                l => (l.boundary_pixels, None),
             };
             let image = overlay::overlay(input, grid.as_ref(), &camera, &boundary);
             drape::render::write_png(
