@@ -87,12 +87,7 @@ impl Tracker {
         color: Option<&[u8]>,
     ) -> Result<FrameResult> {
         let start = Instant::now();
-        let k = self.camera()?;
-        self.check_len("depth image", depth.len(), k)?;
-        if let Some(m) = mask {
-            self.check_len("mask", m.len(), k)?;
-        }
-        let color = self.color_image(color, k)?;
+        let (k, color) = self.depth_inputs(depth.len(), mask, color)?;
         let image = DepthImage {
             width: k.width,
             height: k.height,
@@ -122,12 +117,7 @@ impl Tracker {
         color: Option<&[u8]>,
     ) -> Result<FrameResult> {
         let start = Instant::now();
-        let k = self.camera()?;
-        self.check_len("depth image", depth.len(), k)?;
-        if let Some(m) = mask {
-            self.check_len("mask", m.len(), k)?;
-        }
-        let color = self.color_image(color, k)?;
+        let (k, color) = self.depth_inputs(depth.len(), mask, color)?;
         let valid = |z: f64| z.is_finite() && z > 0.0;
         let max = depth
             .iter()
@@ -228,6 +218,22 @@ impl Tracker {
             frame: self.next,
             message,
         }
+    }
+
+    /// The camera and the colour image of a depth frame of `depth_len` pixels, once the depth
+    /// image, the mask and the colour image are checked against the camera.
+    fn depth_inputs(
+        &self,
+        depth_len: usize,
+        mask: Option<&[u8]>,
+        color: Option<&[u8]>,
+    ) -> Result<(Intrinsics, Option<ColorImage>)> {
+        let k = self.camera()?;
+        self.check_len("depth image", depth_len, k)?;
+        if let Some(m) = mask {
+            self.check_len("mask", m.len(), k)?;
+        }
+        Ok((k, self.color_image(color, k)?))
     }
 
     fn check_len(&self, what: &str, len: usize, k: Intrinsics) -> Result<()> {
