@@ -3,7 +3,7 @@
 
 mod common;
 
-use common::{drape, synth_cli, text};
+use common::{drape, read_report, synth_cli, text};
 use std::path::Path;
 
 /// Corrupts frame 1 with `damage`, captures, and checks frame 1 is carried with a reason that
@@ -22,8 +22,7 @@ fn frame_is_carried(layout: &str, file: &str, damage: impl Fn(&Path), words: &st
         layout,
     ]);
     assert!(o.status.success(), "{file}: {}", text(&o));
-    let report: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(out.join("report.json")).unwrap()).unwrap();
+    let report: serde_json::Value = read_report(&out);
     let f = &report["frames"][1];
     assert_eq!(f["status"], "carried", "{file}: {f}");
     let reason = f["reason"].as_str().unwrap();
@@ -200,8 +199,7 @@ fn runs_that_cannot_go_on_fail_clearly() {
         out4.to_str().unwrap(),
     ]);
     assert!(o.status.success(), "{}", text(&o));
-    let report: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(out4.join("report.json")).unwrap()).unwrap();
+    let report: serde_json::Value = read_report(&out4);
     let names: Vec<&str> = report["frames"]
         .as_array()
         .unwrap()

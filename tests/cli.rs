@@ -3,7 +3,7 @@
 
 mod common;
 
-use common::{drape, synth_cli, text};
+use common::{drape, read_report, synth_cli, text};
 
 #[test]
 fn synth_capture_eval() {
@@ -33,8 +33,7 @@ fn synth_capture_eval() {
             2 * 8 * 11
         );
     }
-    let report: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(out.join("report.json")).unwrap()).unwrap();
+    let report: serde_json::Value = read_report(&out);
     assert_eq!(report["complete"], true);
     assert_eq!(report["frames"].as_array().unwrap().len(), 3);
     assert_eq!(report["options"]["rows"], 9);
@@ -62,8 +61,7 @@ fn an_empty_depth_frame_is_carried_and_reported() {
         out.to_str().unwrap(),
     ]);
     assert!(o.status.success(), "{}", text(&o));
-    let report: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(out.join("report.json")).unwrap()).unwrap();
+    let report: serde_json::Value = read_report(&out);
     assert_eq!(report["frames"][1]["status"], "carried");
     assert!(report["frames"][1]["reason"].as_str().unwrap().len() > 5);
     assert!(out.join("frames/000001.obj").exists());
@@ -100,8 +98,7 @@ fn bad_input_gives_clear_errors() {
     std::fs::write(seq.join("depth/000001.png"), b"not a png at all").unwrap();
     let o = drape(&["capture", seq.to_str().unwrap(), "-o", out_s]);
     assert!(o.status.success(), "{}", text(&o));
-    let report: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(out.join("report.json")).unwrap()).unwrap();
+    let report: serde_json::Value = read_report(&out);
     assert_eq!(report["frames"][1]["status"], "carried");
     assert!(report["frames"][1]["reason"]
         .as_str()

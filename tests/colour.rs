@@ -161,8 +161,7 @@ fn colour_of_the_wrong_size_is_a_carried_frame_naming_the_file() {
         out.to_str().unwrap(),
     ]);
     assert!(o.status.success(), "{}", text(&o));
-    let report: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(out.join("report.json")).unwrap()).unwrap();
+    let report: serde_json::Value = read_report(&out);
     let f = &report["frames"][2];
     assert_eq!(f["status"], "carried");
     let reason = f["reason"].as_str().unwrap();

@@ -107,3 +107,8 @@ pub fn gap_and_jump(full: SynthSequence, dir: &Path) {
     };
     synth::write(&seq, dir).unwrap();
 }
+
+/// The `report.json` of capture folder `out`, parsed.
+pub fn read_report(out: &Path) -> serde_json::Value {
+    serde_json::from_str(&std::fs::read_to_string(out.join("report.json")).unwrap()).unwrap()
+}

@@ -3,16 +3,12 @@
 
 mod common;
 
-use common::{drape, synth_cli, text};
+use common::{drape, read_report as report, synth_cli, text};
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
 fn s(p: &Path) -> &str {
     p.to_str().unwrap()
-}
-
-fn report(out: &Path) -> serde_json::Value {
-    serde_json::from_str(&std::fs::read_to_string(out.join("report.json")).unwrap()).unwrap()
 }
 
 /// Every file under `dir` with its bytes.
