@@ -53,13 +53,10 @@ impl ObservedDepth {
         let inv = (1.0 / scale) as f32;
         let depth = raw.iter().map(|&d| d as f32 * inv).collect();
         let mut sheet_depth = vec![0f32; width * height];
-        for p in points.filter(|p| p[2] > 0.0) {
-            let u = (camera.fx * p[0] / p[2] + camera.cx).round();
-            let v = (camera.fy * p[1] / p[2] + camera.cy).round();
-            if !(u >= 0.0 && v >= 0.0 && (u as usize) < width && (v as usize) < height) {
-                continue;
+        for p in points {
+            if let Some((u, v)) = camera.pixel(p).filter(|&(u, v)| u < width && v < height) {
+                sheet_depth[v * width + u] = p[2] as f32;
             }
-            sheet_depth[v as usize * width + u as usize] = p[2] as f32;
         }
         ObservedDepth {
             width,

@@ -89,16 +89,7 @@ pub const NEARER_PIXELS: usize = 3;
 /// else `Some(by_sheet)`: whether the nearer measurement is the sheet's own (a sheet point within
 /// `observed.reach` pixels at the nearer pixels' median depth, within [`HIDDEN_RATIO`]).
 fn nearer_than(p: &[f64; 3], camera: &Intrinsics, observed: &ObservedDepth) -> Option<bool> {
-    if !(p[2] > 0.0) {
-        return None;
-    }
-    let u = (camera.fx * p[0] / p[2] + camera.cx).round();
-    let v = (camera.fy * p[1] / p[2] + camera.cy).round();
-    let (w, h) = (observed.width as f64, observed.height as f64);
-    if !(u >= 0.0 && v >= 0.0 && u < w && v < h) {
-        return None;
-    }
-    let (u, v) = (u as usize, v as usize);
+    let (u, v) = camera.pixel(*p)?;
     let limit = (p[2] * (1.0 - HIDDEN_RATIO)) as f32;
     let mut near = [0f32; 9];
     let mut n = 0;

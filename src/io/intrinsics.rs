@@ -130,6 +130,16 @@ impl Intrinsics {
             self.fy * p[1] / p[2] + self.cy,
         ])
     }
+
+    /// The pixel `(u, v)` whose centre is nearest to `p`'s projection; `None` behind the camera
+    /// or outside the image.
+    #[inline]
+    pub fn pixel(&self, p: [f64; 3]) -> Option<(usize, usize)> {
+        let [u, v] = self.project(p)?;
+        let (u, v) = (u.round(), v.round());
+        (u >= 0.0 && v >= 0.0 && u < self.width as f64 && v < self.height as f64)
+            .then_some((u as usize, v as usize))
+    }
 }
 
 #[cfg(test)]
