@@ -34,8 +34,17 @@ pub fn median_in_place(values: &mut [f64]) -> Option<f64> {
 /// X84 acceptance threshold for the magnitudes in `values`: `median + 5.2 * MAD`, at least
 /// `median + floor`. `scratch` is reused to avoid allocation. Returns +inf for no values.
 pub fn x84_threshold(values: &[f64], floor: f64, scratch: &mut Vec<f64>) -> f64 {
+    x84_threshold_of(values.iter().copied(), floor, scratch)
+}
+
+/// [`x84_threshold`] of the magnitudes that `values` yields (copied into `scratch` once).
+pub fn x84_threshold_of(
+    values: impl Iterator<Item = f64>,
+    floor: f64,
+    scratch: &mut Vec<f64>,
+) -> f64 {
     scratch.clear();
-    scratch.extend_from_slice(values);
+    scratch.extend(values);
     let Some(med) = median_in_place(scratch) else {
         return f64::INFINITY;
     };

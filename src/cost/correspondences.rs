@@ -5,7 +5,7 @@
 //! [`PARALLEL_VERTICES`] vertices on.
 
 use super::visibility::hidden_vertices;
-use super::x84::x84_threshold;
+use super::x84::x84_threshold_of;
 use crate::frame::{Frame, ObservedDepth};
 use crate::geometry::closest::PointIndex;
 use crate::io::intrinsics::Intrinsics;
@@ -109,17 +109,16 @@ impl Matches {
                 .with_min_len(256)
                 .for_each(query);
         }
-        let seen: Vec<f64> = self
+        let seen = self
             .distance
             .iter()
             .zip(&self.hidden)
             .filter(|(_, &h)| !h)
-            .map(|(&d, _)| d)
-            .collect();
+            .map(|(&d, _)| d);
         self.threshold = if points.is_empty() {
             0.0
         } else {
-            x84_threshold(&seen, floor, scratch)
+            x84_threshold_of(seen, floor, scratch)
         };
         for (flag, &d) in self.inlier.iter_mut().zip(&self.distance) {
             *flag = d.is_finite() && d <= self.threshold;
