@@ -156,7 +156,10 @@ pub fn run(
     sinks: &mut [&mut dyn FrameSink],
     progress: &mut dyn FnMut(&FrameSummary),
 ) -> std::result::Result<CaptureReport, Stopped> {
-    run_with(seq, options, sinks, progress, RunOptions::default())
+    match Tracker::new(options) {
+        Ok(tracker) => run_with(seq, tracker, sinks, progress, RunOptions::default()),
+        Err(e) => Err(stop(empty_report(seq, options), e)),
+    }
 }
 
 /// A capture stopped by an error: the error, and the report of the frames done before it
@@ -219,23 +222,28 @@ struct SavedState {
     identity: Option<SequenceIdentity>,
 }
 
-/// [`run`] with [`RunOptions`]: with a checkpoint, one is written after every frame, and with
+/// [`run`] with a tracker already built (its options validated, so that a caller can refuse bad
+/// options before it touches an output folder) and [`RunOptions`]: with a checkpoint, one is written after every frame, and with
 /// `resume`, frames already recorded in it are not fitted again: the tracker continues from its
 /// saved state and the result is the same as an uninterrupted run's. Resuming needs the same
 /// sequence (frame list, reading options, camera, and the same files for the frames already
 /// done) and the same options, else it is an error naming what differs.
 pub fn run_with(
     seq: &Sequence,
-    options: CaptureOptions,
+    mut tracker: Tracker,
     sinks: &mut [&mut dyn FrameSink],
     progress: &mut dyn FnMut(&FrameSummary),
     run: RunOptions<'_>,
 ) -> std::result::Result<CaptureReport, Stopped> {
     let start = Instant::now();
+    let options = *tracker.options();
     let mut report = empty_report(seq, options);
-    let (mut tracker, first) = match start_tracker(seq, options, run.checkpoint, &mut report) {
-        Ok(started) => started,
-        Err(e) => return Err(stop(report, e)),
+    let first = match run.checkpoint {
+        Some(c) => match open_checkpoint(c, seq, &options, &mut tracker, &mut report) {
+            Ok(first) => first,
+            Err(e) => return Err(stop(report, e)),
+        },
+        None => 0,
     };
     let outcome = std::thread::scope(|scope| -> Result<()> {
         let frames = read_ahead(scope, seq, first, run.checkpoint.is_some());
@@ -289,22 +297,6 @@ fn empty_report(seq: &Sequence, options: CaptureOptions) -> CaptureReport {
         },
         frames: Vec::with_capacity(seq.len()),
     }
-}
-
-/// The tracker and the first frame to fit: 0, or the frame after the checkpoint's last one
-/// when resuming (the frames done are then in `report`).
-fn start_tracker(
-    seq: &Sequence,
-    options: CaptureOptions,
-    checkpoint: Option<Checkpoint<'_>>,
-    report: &mut CaptureReport,
-) -> Result<(Tracker, usize)> {
-    let mut tracker = Tracker::new(options)?;
-    let first = match checkpoint {
-        Some(c) => open_checkpoint(c, seq, &options, &mut tracker, report)?,
-        None => 0,
-    };
-    Ok((tracker, first))
 }
 
 /// A frame read ahead: its index, the frame or why it could not be read, and its input

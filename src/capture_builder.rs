@@ -3,7 +3,7 @@
 use crate::capture::{self, CaptureReport, Checkpoint, FrameSink, ObjWriter, RunOptions};
 use crate::cost::Weights;
 use crate::error::{DrapeError, Result};
-use crate::fit::{FrameResult, FrameStatus, FrameSummary};
+use crate::fit::{self, FrameResult, FrameStatus, FrameSummary};
 use crate::frame::Frame;
 use crate::grid::Grid;
 use crate::io::sequence::Sequence;
@@ -143,13 +143,13 @@ impl Capture {
     /// checkpoint (`progress.jsonl`, `state.json`).
     pub fn run(mut self, out: impl AsRef<Path>) -> Result<Captured> {
         let out = out.as_ref();
-        let (seq, mut sinks) = self.open()?;
+        let (seq, tracker, mut sinks) = self.open()?;
         let mut objs = ObjWriter::new(&out.join("frames"))?;
         let checkpoint = Checkpoint {
             dir: out,
             resume: self.resume,
         };
-        let outcome = self.run_with(&seq, &mut objs, &mut sinks, Some(checkpoint));
+        let outcome = self.run_with(&seq, tracker, &mut objs, &mut sinks, Some(checkpoint));
         let report_path = out.join("report.json");
         match outcome {
             Ok(report) => {
@@ -178,30 +178,33 @@ impl Capture {
 
     /// Runs the capture without writing anything.
     pub fn run_in_memory(mut self) -> Result<Captured> {
-        let (seq, mut sinks) = self.open()?;
+        let (seq, tracker, mut sinks) = self.open()?;
         let mut none = NoSink;
-        let report = self.run_with(&seq, &mut none, &mut sinks, None)?;
+        let report = self.run_with(&seq, tracker, &mut none, &mut sinks, None)?;
         Ok(Captured {
             report,
             meshes: sinks.meshes,
         })
     }
 
-    fn open(&self) -> Result<(Sequence, Meshes)> {
+    /// The sequence and the tracker, each validating its own options (before anything is
+    /// written).
+    fn open(&self) -> Result<(Sequence, fit::Tracker, Meshes)> {
         if let Some((name, message)) = &self.error {
             return Err(DrapeError::OptionValue {
                 name: name.clone(),
                 message: message.clone(),
             });
         }
-        self.settings.validate()?;
+        let tracker = fit::Tracker::new(self.settings.fit)?;
         let seq = Sequence::open(&self.sequence, self.settings.read_options())?;
-        Ok((seq, Meshes::default()))
+        Ok((seq, tracker, Meshes::default()))
     }
 
     fn run_with(
         &mut self,
         seq: &Sequence,
+        tracker: fit::Tracker,
         writer: &mut dyn FrameSink,
         meshes: &mut Meshes,
         checkpoint: Option<Checkpoint<'_>>,
@@ -211,14 +214,13 @@ impl Capture {
             checkpoint,
             strict: self.strict,
         };
-        let fit = self.settings.fit;
         let callback = &mut self.progress;
         let mut progress = |s: &FrameSummary| {
             if let Some(p) = callback.as_mut() {
                 p(s)
             }
         };
-        capture::run_with(seq, fit, &mut sinks, &mut progress, run)
+        capture::run_with(seq, tracker, &mut sinks, &mut progress, run)
     }
 }
 

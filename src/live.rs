@@ -52,10 +52,11 @@ pub struct Tracker {
 }
 
 impl Tracker {
-    /// A tracker for `settings` (validated here). `intrinsics` is the camera, needed for depth
+    /// A tracker for `settings` (validated here: the reading options, then the fitting options
+    /// by the fit's own tracker). `intrinsics` is the camera, needed for depth
     /// images; point clouds need none.
     pub fn new(intrinsics: Option<Intrinsics>, settings: Settings) -> Result<Tracker> {
-        settings.validate()?;
+        settings.read.validate()?;
         Ok(Tracker {
             fit: crate::fit::Tracker::new(settings.fit)?,
             settings,

@@ -97,7 +97,6 @@ fn settings(grid: (usize, usize), options: &[(String, Value)]) -> PyResult<Setti
     let mut s = Settings::from_pairs(pairs).map_err(py_err)?;
     s.fit.rows = grid.0;
     s.fit.cols = grid.1;
-    s.validate().map_err(py_err)?;
     Ok(s)
 }
 
@@ -538,7 +537,6 @@ fn synth(
         drape::settings::set_synth(&mut opts, &name, value).map_err(py_err)?;
     }
     run(py, move || {
-        opts.validate()?;
         let generated = drape::synth::generate(kind, &opts)?;
         drape::synth::write(&generated, &seq)
     })

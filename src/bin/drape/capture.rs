@@ -239,8 +239,8 @@ fn optional(name: &str, x: Option<f64>) -> drape::Result<Value> {
 /// Runs a capture and prints the summary; returns the report.
 pub fn run(args: Args) -> Result<CaptureReport> {
     let settings = args.settings()?;
-    settings.validate()?;
-    let fit = settings.fit;
+    // Each validates its own options, before the output folder is touched.
+    let tracker = drape::fit::Tracker::new(settings.fit)?;
     let seq = Sequence::open(&args.sequence, settings.read_options())?;
     let folder = OutputFolder::new(&args.output);
     folder.prepare(match (args.force, args.resume) {
@@ -307,7 +307,7 @@ pub fn run(args: Args) -> Result<CaptureReport> {
         }),
         strict: args.strict,
     };
-    let outcome = capture::run_with(&seq, fit, &mut sinks, &mut progress, run);
+    let outcome = capture::run_with(&seq, tracker, &mut sinks, &mut progress, run);
     bar.finish_and_clear();
     let report_path = folder.report();
     let report = match outcome {

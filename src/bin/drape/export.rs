@@ -54,7 +54,7 @@ pub fn run(args: Args) -> Result<()> {
         fps: args.fps,
         texture,
     };
-    options.validate()?;
+    // export_glb validates the options before it writes anything.
     let (timeline, report) = Timeline::from_capture(&args.capture)?;
     let path = args
         .output

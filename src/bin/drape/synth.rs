@@ -116,9 +116,9 @@ impl Args {
 /// Generates and writes the sequence.
 pub fn run(args: Args) -> Result<()> {
     let opts = args.options();
-    opts.validate()?;
-    synth::write::prepare_folder(&args.sequence, args.force)?;
+    // Generating validates the options, before an existing folder is replaced.
     let seq = synth::generate(args.kind, &opts)?;
+    synth::write::prepare_folder(&args.sequence, args.force)?;
     synth::write(&seq, &args.sequence)?;
     println!(
         "wrote {} frames of '{}' to {}",
