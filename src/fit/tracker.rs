@@ -622,35 +622,13 @@ impl Tracker {
         if self.residuals.len() > RESIDUAL_HISTORY {
             self.residuals.pop_front();
         }
-        if let (None, Some(c), None) = (&self.reference, color, &summary.reinitialised) {
-            let t = Instant::now();
-            self.reference =
-                AppearanceReference::new(&fit.x, rows, cols, c, &self.options.appearance);
-            self.reference_from = self.reference.as_ref().map(|_| (index, fit.x.clone()));
-            self.keyframe = self.reference.as_ref().map(|_| index);
-            summary.times.appearance += t.elapsed().as_secs_f64();
-        } else if let (Some(r), Some(c), None, Some(last)) = (
-            &mut self.reference,
+        summary.times.appearance += self.update_reference(
+            index,
+            &fit.x,
             color,
-            &summary.reinitialised,
-            self.keyframe,
-        ) {
-            // A keyframe: every `keyframe_interval` frames, on a frame tracked well.
-            let every = self.options.appearance.keyframe_interval;
-            if every > 0
-                && index >= last + every
-                && summary.inlier_share >= KEYFRAME_INLIERS
-                && summary.boundary_inlier_share >= KEYFRAME_BORDER_INLIERS
-            {
-                let t = Instant::now();
-                let opts = &self.options.appearance;
-                if r.refresh(&fit.x, rows, cols, c, opts) > 0 {
-                    self.refreshed = true;
-                }
-                self.keyframe = Some(index);
-                summary.times.appearance += t.elapsed().as_secs_f64();
-            }
-        }
+            summary.reinitialised.is_none(),
+            &summary,
+        );
         self.sheet = Some(sheet);
         let last = self.current.replace(grid.clone());
         self.before = last.filter(|_| tracked).map(|g| g.positions);
@@ -661,6 +639,48 @@ impl Tracker {
             distance,
             summary,
         }
+    }
+
+    /// The appearance reference after an accepted frame `index` fitted at `x`: taken from the
+    /// first frame with colour, then refreshed at keyframes (every `keyframe_interval` frames, on
+    /// a frame tracked well); never on a re-initialised frame (`tracked` false). Returns the
+    /// seconds spent.
+    fn update_reference(
+        &mut self,
+        index: usize,
+        x: &[[f64; 3]],
+        color: Option<&ColorFrame>,
+        tracked: bool,
+        summary: &FrameSummary,
+    ) -> f64 {
+        let (Some(c), true) = (color, tracked) else {
+            return 0.0;
+        };
+        let t = Instant::now();
+        let (rows, cols) = (self.options.rows, self.options.cols);
+        let opts = &self.options.appearance;
+        match (&mut self.reference, self.keyframe) {
+            (None, _) => {
+                self.reference = AppearanceReference::new(x, rows, cols, c, opts);
+                self.reference_from = self.reference.as_ref().map(|_| (index, x.to_vec()));
+                self.keyframe = self.reference.as_ref().map(|_| index);
+            }
+            (Some(r), Some(last)) => {
+                let every = opts.keyframe_interval;
+                if every > 0
+                    && index >= last + every
+                    && summary.inlier_share >= KEYFRAME_INLIERS
+                    && summary.boundary_inlier_share >= KEYFRAME_BORDER_INLIERS
+                {
+                    if r.refresh(x, rows, cols, c, opts) > 0 {
+                        self.refreshed = true;
+                    }
+                    self.keyframe = Some(index);
+                }
+            }
+            (Some(_), None) => return 0.0,
+        }
+        t.elapsed().as_secs_f64()
     }
 
     /// The result for a frame that could not be fitted (or read): the previous mesh carried
