@@ -14,6 +14,7 @@ use pyo3::exceptions::{PyOSError, PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::{PyBool, PyDict, PyList, PyTuple};
 use serde_json::Value;
+use std::borrow::Cow;
 use std::panic::{catch_unwind, AssertUnwindSafe};
 use std::path::PathBuf;
 
@@ -104,6 +105,15 @@ fn settings(grid: (usize, usize), options: &[(String, Value)]) -> PyResult<Setti
 fn to_py<'py>(py: Python<'py>, v: &impl serde::Serialize) -> PyResult<Bound<'py, PyAny>> {
     let text = serde_json::to_string(v).map_err(|e| PyRuntimeError::new_err(e.to_string()))?;
     py.import("json")?.call_method1("loads", (text,))
+}
+
+/// The elements of `a` in row-major order: borrowed when the array is C-contiguous, else
+/// copied.
+fn contiguous<'a, T: numpy::Element + Copy>(a: &'a PyReadonlyArray2<'_, T>) -> Cow<'a, [T]> {
+    match a.as_slice() {
+        Ok(s) => Cow::Borrowed(s),
+        Err(_) => Cow::Owned(a.as_array().iter().copied().collect()),
+    }
 }
 
 fn mesh_array<'py>(
@@ -349,15 +359,21 @@ impl Tracker {
                 )))
             }
         };
-        let mask: Option<Vec<u8>> = match mask {
-            None => None,
-            Some(m) => {
+        // uint8 masks and uint16 depths in C order are borrowed, not copied (the GIL is released
+        // while drape reads them; the read-only borrow keeps numpy from writing to them).
+        let mask_u8 = mask.and_then(|m| m.extract::<PyReadonlyArray2<'py, u8>>().ok());
+        let mask: Option<Cow<'_, [u8]>> = match (mask, &mask_u8) {
+            (None, _) => None,
+            (Some(_), Some(a)) => {
+                shape_ok("mask", a.shape())?;
+                Some(contiguous(a))
+            }
+            (Some(m), None) => {
                 if let Ok(a) = m.extract::<PyReadonlyArray2<'py, bool>>() {
                     shape_ok("mask", a.shape())?;
-                    Some(a.as_array().iter().map(|&b| b as u8).collect())
-                } else if let Ok(a) = m.extract::<PyReadonlyArray2<'py, u8>>() {
-                    shape_ok("mask", a.shape())?;
-                    Some(a.as_array().iter().copied().collect())
+                    Some(Cow::Owned(
+                        contiguous(&a).iter().map(|&b| b as u8).collect(),
+                    ))
                 } else {
                     return Err(PyValueError::new_err(
                         "the mask must be a 2D numpy array of bool or uint8",
@@ -389,20 +405,28 @@ impl Tracker {
                 }
             }
         };
-        enum Depth {
-            Raw(Vec<u16>),
-            F32(Vec<f32>),
-            F64(Vec<f64>),
+        enum Depth<'a> {
+            Raw(Cow<'a, [u16]>),
+            F32(Cow<'a, [f32]>),
+            F64(Cow<'a, [f64]>),
         }
-        let data = if let Ok(a) = depth.extract::<PyReadonlyArray2<'py, u16>>() {
+        let raw = depth.extract::<PyReadonlyArray2<'py, u16>>().ok();
+        let f32s = raw
+            .is_none()
+            .then(|| depth.extract::<PyReadonlyArray2<'py, f32>>().ok())
+            .flatten();
+        let f64s = (raw.is_none() && f32s.is_none())
+            .then(|| depth.extract::<PyReadonlyArray2<'py, f64>>().ok())
+            .flatten();
+        let data = if let Some(a) = &raw {
             shape_ok("depth image", a.shape())?;
-            Depth::Raw(a.as_array().iter().copied().collect())
-        } else if let Ok(a) = depth.extract::<PyReadonlyArray2<'py, f32>>() {
+            Depth::Raw(contiguous(a))
+        } else if let Some(a) = &f32s {
             shape_ok("depth image", a.shape())?;
-            Depth::F32(a.as_array().iter().copied().collect())
-        } else if let Ok(a) = depth.extract::<PyReadonlyArray2<'py, f64>>() {
+            Depth::F32(contiguous(a))
+        } else if let Some(a) = &f64s {
             shape_ok("depth image", a.shape())?;
-            Depth::F64(a.as_array().iter().copied().collect())
+            Depth::F64(contiguous(a))
         } else {
             return Err(PyValueError::new_err(
                 "depth must be a 2D numpy array: uint16 in depth units, or float32/float64 in metres",
