@@ -2,7 +2,8 @@
 
 Keyword options are the long options of ``drape capture`` with underscores
 (``temporal_weight=0.01``, ``stride=1``, ``no_mask=True``, ``layout="clouds"``). A bad option
-raises ValueError and a file problem OSError, with the command line's messages. The GIL is
+raises ValueError and a file problem OSError (FileExistsError for a folder that already holds
+a sequence or a capture), with the command line's messages. The GIL is
 released while drape works.
 """
 
@@ -65,8 +66,9 @@ def capture(
 ) -> Capture:
     """Captures the sequence folder ``seq`` (intrinsics.json + depth/*.png [+ mask/*.png], or
     clouds/*.ply). With ``out``, writes the folder ``drape capture SEQ -o OUT`` writes
-    (frames/NNNNNN.obj, report.json, the checkpoint). Options also include ``strict`` and
-    ``resume``."""
+    (frames/NNNNNN.obj, report.json, the checkpoint); a folder that already holds a capture is
+    refused (FileExistsError) unless ``force=True`` (replace it) or ``resume=True``. Options
+    also include ``strict``."""
 
 class Tracker:
     """A live tracker: frames handed over one at a time, as a camera SDK delivers them. It uses
@@ -126,9 +128,16 @@ def read_mask(path: _Path) -> npt.NDArray[np.bool_]:
 def read_color(path: _Path) -> npt.NDArray[np.uint8]:
     """Reads a colour PNG (a sequence's color/*.png): (height, width, 3) RGB."""
 
-def synth(kind: str, seq: _Path, frames: int = 30, **options: Any) -> None:
-    """Writes a generated sequence ("flat", "bend" or "wave") with exact ground truth, as
-    ``drape synth``; options: seed, clean, noise_mm, no_background, width, height, ..."""
+def synth(
+    kind: str, seq: _Path, frames: int = 30, force: bool = False, **options: Any
+) -> None:
+    """Writes a generated sequence (kind "flat", "bend", "wave", "curl", "isowave", "blanket"
+    or "roll") with exact ground truth, as ``drape synth``. A folder holding a sequence is
+    refused unless ``force``. Options are ``drape synth``'s long options with underscores:
+    seed, clean, noise_mm, sensor ("standard", "stereo", "light"), color, color_noise,
+    color_blur, no_background, hand, box_mask, near_box, scene_clouds, sparse_cloud; and the
+    generator's other fields by name: width, height, fx, fy, cx, cy (the camera),
+    sheet_width, sheet_height (metres), truth_rows, truth_cols."""
 
 def evaluate(seq: _Path, out: _Path) -> dict[str, Any]:
     """Scores the capture in ``out`` against the ground truth of ``seq``, as ``drape eval``."""

@@ -1,5 +1,6 @@
 //! [`Capture`]: a whole capture of a sequence folder in one call, as `drape capture` runs it.
 
+use crate::capture::output_folder::{OutputFolder, Reuse};
 use crate::capture::{self, CaptureReport, Checkpoint, FrameSink, ObjWriter, RunOptions};
 use crate::cost::Weights;
 use crate::error::{DrapeError, Result};
@@ -21,6 +22,7 @@ pub struct Capture {
     settings: Settings,
     strict: bool,
     resume: bool,
+    force: bool,
     /// The first option that could not be set: its name and the problem.
     error: Option<(String, String)>,
     progress: Option<Progress>,
@@ -35,6 +37,7 @@ impl std::fmt::Debug for Capture {
             .field("settings", &self.settings)
             .field("strict", &self.strict)
             .field("resume", &self.resume)
+            .field("force", &self.force)
             .field("error", &self.error)
             .finish_non_exhaustive()
     }
@@ -64,6 +67,7 @@ impl Capture {
             settings: Settings::default(),
             strict: false,
             resume: false,
+            force: false,
             error: None,
             progress: None,
         }
@@ -89,7 +93,8 @@ impl Capture {
     }
 
     /// Sets an option by its `drape capture` long name (`"temporal-weight"`, `"stride"`, ...;
-    /// see [`Settings::set`]), or the run options `"strict"` and `"resume"` (booleans). An
+    /// see [`Settings::set`]), or the run options `"strict"`, `"resume"` and `"force"`
+    /// (booleans). An
     /// error is kept and returned by `run`. Options apply in call order: set `material` (a
     /// weight preset) before the weights it should not override.
     pub fn option(mut self, name: &str, value: impl Into<Value>) -> Capture {
@@ -98,9 +103,10 @@ impl Capture {
         }
         let value = value.into();
         let result = match name {
-            "strict" | "resume" => match value.as_bool() {
+            "strict" | "resume" | "force" => match value.as_bool() {
                 Some(b) if name == "strict" => Ok(self.strict = b),
-                Some(b) => Ok(self.resume = b),
+                Some(b) if name == "resume" => Ok(self.resume = b),
+                Some(b) => Ok(self.force = b),
                 None => Err(DrapeError::OptionValue {
                     name: name.to_string(),
                     message: format!("expected true or false, got {value}"),
@@ -127,6 +133,13 @@ impl Capture {
         self
     }
 
+    /// Replace a capture already in the output folder (`--force`; without it, and without
+    /// `resume`, [`Capture::run`] refuses a folder holding a capture).
+    pub fn force(mut self, force: bool) -> Capture {
+        self.force = force;
+        self
+    }
+
     /// Called with every frame's summary as soon as it is done.
     pub fn on_frame(mut self, progress: impl FnMut(&FrameSummary) + Send + 'static) -> Capture {
         self.progress = Some(Box::new(progress));
@@ -140,10 +153,23 @@ impl Capture {
 
     /// Runs the capture and writes `out` as `drape capture` does: `out/frames/NNNNNN.obj`,
     /// `out/report.json` (also, partial, when the capture stops on an error) and the
-    /// checkpoint (`progress.jsonl`, `state.json`).
+    /// checkpoint (`progress.jsonl`, `state.json`). A folder that already holds a capture is
+    /// refused ([`DrapeError::FolderInUse`]) unless `force` (replace it) or `resume` is set, as
+    /// on the command line.
     pub fn run(mut self, out: impl AsRef<Path>) -> Result<Captured> {
         let out = out.as_ref();
         let (seq, tracker, mut sinks) = self.open()?;
+        if self.force && self.resume {
+            return Err(DrapeError::OptionValue {
+                name: "force".into(),
+                message: "cannot be used with resume".into(),
+            });
+        }
+        OutputFolder::new(out).prepare(match (self.force, self.resume) {
+            (true, _) => Reuse::Replace,
+            (_, true) => Reuse::Resume,
+            _ => Reuse::Refuse,
+        })?;
         let mut objs = ObjWriter::new(&out.join("frames"))?;
         let checkpoint = Checkpoint {
             dir: out,

@@ -29,7 +29,6 @@ use crate::error::{DrapeError, Result};
 use crate::fit::material::Material;
 use crate::fit::CaptureOptions;
 use crate::io::sequence::ReadOptions;
-use crate::synth::SynthOptions;
 use serde_json::{Map, Value};
 
 /// Reading and fitting options of a capture.
@@ -192,33 +191,6 @@ impl Settings {
     }
 }
 
-/// Sets option `name` of a generated sequence (a long option of `drape synth`: `seed`,
-/// `clean`, `noise-mm`, `no-background`; or any other field of [`SynthOptions`] by name, such
-/// as `width` or `sheet-width`). Not validated: see [`SynthOptions::validate`].
-pub fn set_synth(opts: &mut SynthOptions, name: &str, value: Value) -> Result<()> {
-    let cli = name.replace('_', "-");
-    let bad = |message: String| DrapeError::OptionValue {
-        name: cli.clone(),
-        message,
-    };
-    let negated = |field: &str, value: &Value| match value.as_bool() {
-        Some(b) => Ok((field.to_string(), Value::Bool(!b))),
-        None => Err(bad(format!("expected true or false, got {value}"))),
-    };
-    let (field, value) = match cli.as_str() {
-        "clean" => negated("noise", &value)?,
-        "no-background" => negated("background", &value)?,
-        "noise-mm" => ("depth_noise_mm".to_string(), value),
-        _ => (cli.replace('-', "_"), value),
-    };
-    let mut m = to_object(opts);
-    if !replace(&mut m, &field, &value) {
-        return Err(bad("unknown option of a generated sequence".into()));
-    }
-    *opts = from_object(m).map_err(bad)?;
-    Ok(())
-}
-
 /// The field name (with `_`) of the command-line name `cli` (with `-`), through the command
 /// line's aliases: `solver` is the LM's `linear_solver`, `color-spacing` and `color-keyframes`
 /// the appearance term's `sample_spacing` and `keyframe_interval`.
@@ -366,21 +338,6 @@ mod tests {
         assert!(t.read_options().use_color);
         t.set("color-weight", json!(0.0)).unwrap();
         assert!(!t.read_options().use_color);
-    }
-
-    #[test]
-    fn synth_options_by_name() {
-        let mut o = SynthOptions::default();
-        set_synth(&mut o, "clean", json!(true)).unwrap();
-        set_synth(&mut o, "noise_mm", json!(2)).unwrap();
-        set_synth(&mut o, "seed", json!(9)).unwrap();
-        assert!(!o.noise && o.depth_noise_mm == 2.0 && o.seed == 9);
-        // The camera's fields are options of their own.
-        set_synth(&mut o, "width", json!(320)).unwrap();
-        set_synth(&mut o, "fx", json!(262.5)).unwrap();
-        assert_eq!((o.camera.width, o.camera.fx), (320, 262.5));
-        assert_eq!(o.camera.height, SynthOptions::default().camera.height);
-        assert!(set_synth(&mut o, "colour", json!(1)).is_err());
     }
 
     #[test]

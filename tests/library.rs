@@ -27,6 +27,18 @@ fn tracker_from_memory_equals_folder_capture() {
         .unwrap();
     assert!(out.join("report.json").is_file() && out.join("frames/000007.obj").is_file());
     assert_eq!(captured.statuses(), vec![FrameStatus::Fitted; 8]);
+    // Runs never mix: the folder now holds a capture, refused unless replaced or resumed.
+    let again = || {
+        Capture::new(&seq_dir)
+            .grid(9, 12)
+            .option("temporal_weight", 0.02)
+    };
+    let e = again().run(&out).unwrap_err();
+    assert!(matches!(e, DrapeError::FolderInUse { .. }), "{e}");
+    assert!(e.to_string().contains("--force"), "{e}");
+    let replaced = again().force(true).run(&out).unwrap();
+    assert_eq!(replaced.statuses(), captured.statuses());
+    assert!(again().force(true).resume(true).run(&out).is_err());
     let in_memory = Capture::new(&seq_dir)
         .grid(9, 12)
         .option("temporal_weight", 0.02)

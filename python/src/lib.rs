@@ -4,13 +4,13 @@
 //! underscores), so a new capture option needs no code here. Every call into drape releases the
 //! GIL and runs under `catch_unwind`: a panic becomes a `RuntimeError`, never an abort.
 
-use drape::synth::{SynthKind, SynthOptions};
+use drape::synth::SynthKind;
 use drape::{DrapeError, Grid, Settings};
 use numpy::ndarray::{Array2, Array3, Array4};
 use numpy::{
     PyArray2, PyArray3, PyArray4, PyReadonlyArray2, PyReadonlyArray3, PyUntypedArrayMethods,
 };
-use pyo3::exceptions::{PyOSError, PyRuntimeError, PyValueError};
+use pyo3::exceptions::{PyFileExistsError, PyOSError, PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::{PyBool, PyDict, PyList, PyTuple};
 use serde_json::Value;
@@ -25,6 +25,8 @@ fn py_err(e: DrapeError) -> PyErr {
         DrapeError::Io { .. } | DrapeError::Format { .. } | DrapeError::Sequence { .. } => {
             PyOSError::new_err(message)
         }
+        // FileExistsError, an OSError: the folder holds a sequence or capture already.
+        DrapeError::FolderInUse { .. } => PyFileExistsError::new_err(message),
         DrapeError::InvalidOption { .. }
         | DrapeError::OptionValue { .. }
         | DrapeError::Input { .. } => PyValueError::new_err(message),
@@ -539,29 +541,33 @@ fn read_color<'py>(py: Python<'py>, path: PathBuf) -> PyResult<Bound<'py, PyArra
     Ok(PyArray3::from_owned_array(py, a))
 }
 
-/// Writes a generated sequence with exact ground truth, as `drape synth KIND SEQ`.
+/// Writes a generated sequence with exact ground truth, as `drape synth KIND SEQ`: the same
+/// option names (`drape::synth::named`), and a folder holding a sequence is refused unless
+/// `force` is set.
 #[pyfunction]
-#[pyo3(signature = (kind, seq, frames=30, **options))]
+#[pyo3(signature = (kind, seq, frames=30, force=false, **options))]
 fn synth(
     py: Python<'_>,
     kind: &str,
     seq: PathBuf,
     frames: usize,
+    force: bool,
     options: Option<&Bound<'_, PyDict>>,
 ) -> PyResult<()> {
     let kind: SynthKind =
         serde_json::from_value(Value::String(kind.to_lowercase())).map_err(|_| {
-            PyValueError::new_err(format!("unknown synth kind '{kind}' (flat, bend or wave)"))
+            PyValueError::new_err(format!(
+                "unknown synth kind '{kind}' (flat, bend, wave, curl, isowave, blanket or roll)"
+            ))
         })?;
-    let mut opts = SynthOptions {
-        frames,
-        ..SynthOptions::default()
-    };
-    for (name, value) in pairs(options)? {
-        drape::settings::set_synth(&mut opts, &name, value).map_err(py_err)?;
-    }
+    let options = pairs(options)?;
+    let named = options.iter().map(|(n, v)| (n.as_str(), v.clone()));
+    let pairs = std::iter::once(("frames", Value::from(frames))).chain(named);
+    let opts = drape::synth::named::from_pairs(pairs).map_err(py_err)?;
     run(py, move || {
+        // Generating validates the options before an existing folder is replaced.
         let generated = drape::synth::generate(kind, &opts)?;
+        drape::synth::write::prepare_folder(&seq, force)?;
         drape::synth::write(&generated, &seq)
     })
 }

@@ -206,3 +206,32 @@ def test_tracker_with_colour_equals_cli(tmp_path):
     assert differs
     with pytest.raises(ValueError, match="colour image"):
         tracker.track(depth, mask, color=color[:, :-1])
+
+
+def test_synth_takes_the_cli_options_and_writes_the_same_files(tmp_path):
+    flags = ["--sensor", "stereo", "--color", "--color-noise", "1.5", "--hand", "--box-mask",
+             "30", "--seed", "4"]
+    run = cli("synth", "bend", tmp_path / "cli", "--frames", 3, *flags)
+    assert run.returncode == 0, run.stderr
+    drape.synth("bend", tmp_path / "py", frames=3, sensor="stereo", color=True,
+                color_noise=1.5, hand=True, box_mask=30, seed=4)
+    for sub in ["depth", "mask", "color", "truth"]:
+        names = sorted(p.name for p in (tmp_path / "cli" / sub).iterdir())
+        assert names == sorted(p.name for p in (tmp_path / "py" / sub).iterdir())
+        for n in names:
+            a = (tmp_path / "cli" / sub / n).read_bytes()
+            assert a == (tmp_path / "py" / sub / n).read_bytes(), f"{sub}/{n}"
+    # A folder holding a sequence is refused, as by the CLI, unless force is set.
+    with pytest.raises(FileExistsError, match="force"):
+        drape.synth("bend", tmp_path / "py", frames=3)
+    drape.synth("flat", tmp_path / "py", frames=2, force=True)
+    assert len(list((tmp_path / "py" / "depth").iterdir())) == 2
+    # So is an output folder holding a capture.
+    drape.capture(tmp_path / "py", tmp_path / "out")
+    with pytest.raises(FileExistsError, match="force"):
+        drape.capture(tmp_path / "py", tmp_path / "out")
+    # A colour option without colour images is an error on both paths.
+    with pytest.raises(ValueError, match="set color too"):
+        drape.synth("bend", tmp_path / "z", frames=2, color_blur=1.0)
+    run = cli("synth", "bend", tmp_path / "z", "--frames", 2, "--color-blur", 1.0)
+    assert run.returncode != 0 and "set color too" in run.stderr

@@ -19,6 +19,7 @@
 pub mod color;
 pub(crate) mod developable;
 pub(crate) mod mask;
+pub mod named;
 mod rng;
 pub mod scene;
 pub(crate) mod sensor;

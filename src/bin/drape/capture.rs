@@ -222,7 +222,7 @@ fn choice(value: impl clap::ValueEnum) -> Value {
 }
 
 /// A number flag as JSON, which has no NaN or infinity: those are refused here, naming the flag.
-fn number(name: &str, x: f64) -> drape::Result<Value> {
+pub fn number(name: &str, x: f64) -> drape::Result<Value> {
     if x.is_finite() {
         return Ok(json!(x));
     }

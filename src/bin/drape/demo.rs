@@ -33,7 +33,7 @@ pub fn run(args: Args) -> Result<()> {
         sensor: crate::synth::SensorPreset::Standard,
         color: false,
         color_noise: None,
-        color_blur: 0.0,
+        color_blur: None,
         no_background: false,
         force: true,
         hand: false,

@@ -1,8 +1,8 @@
 //! `drape synth KIND SEQ`.
 
 use anyhow::Result;
-use drape::synth::color::ColorOptions;
 use drape::synth::{self, SynthKind, SynthOptions};
+use serde_json::{json, Value};
 use std::path::PathBuf;
 
 /// Options of `drape synth`.
@@ -37,9 +37,9 @@ pub struct Args {
     /// Colour pixel noise, 8-bit levels (default: the `--sensor` preset's).
     #[arg(long)]
     pub color_noise: Option<f64>,
-    /// Gaussian blur of the colour images, pixels of standard deviation.
-    #[arg(long, default_value_t = 0.0)]
-    pub color_blur: f64,
+    /// Gaussian blur of the colour images, pixels of standard deviation [default: 0].
+    #[arg(long)]
+    pub color_blur: Option<f64>,
     /// No wall behind the sheet.
     #[arg(long)]
     pub no_background: bool,
@@ -64,7 +64,7 @@ pub struct Args {
     pub force: bool,
 }
 
-/// Noise levels of the simulated depth and colour sensors.
+/// `--sensor` values (see `drape::synth::named::Sensor`).
 #[derive(clap::ValueEnum, Debug, Clone, Copy, PartialEq, Eq)]
 pub enum SensorPreset {
     /// 1 mm depth noise at 1 m, colour noise 2 levels.
@@ -75,47 +75,56 @@ pub enum SensorPreset {
     Light,
 }
 
-impl SensorPreset {
-    /// Depth noise at 1 m (mm) and colour noise (levels).
-    pub fn levels(self) -> (f64, f64) {
-        match self {
-            SensorPreset::Standard => (1.0, 2.0),
-            SensorPreset::Stereo => (3.0, 3.0),
-            SensorPreset::Light => (0.5, 1.0),
-        }
-    }
-}
-
 impl Args {
-    /// The library's options.
-    pub fn options(&self) -> SynthOptions {
-        let (depth_noise, color_noise) = self.sensor.levels();
-        SynthOptions {
-            frames: self.frames,
-            seed: self.seed,
-            noise: !self.clean,
-            depth_noise_mm: self.noise_mm.unwrap_or(depth_noise),
-            background: !self.no_background,
-            color: self.color.then(|| ColorOptions {
-                noise: self.color_noise.unwrap_or(color_noise),
-                blur: self.color_blur,
-                ..ColorOptions::default()
-            }),
-            scene: synth::scene::Scene {
-                hand: self.hand,
-                box_mask: self.box_mask,
-                near_box: self.near_box,
-                scene_clouds: self.scene_clouds,
-                sparse_cloud: self.sparse_cloud,
-            },
-            ..SynthOptions::default()
+    /// The library's options, built by name as the Python package builds them
+    /// (`drape::synth::named`): only the flags given are passed.
+    pub fn options(&self) -> drape::Result<SynthOptions> {
+        use clap::ValueEnum;
+        let sensor = self
+            .sensor
+            .to_possible_value()
+            .map(|v| v.get_name().to_string());
+        let mut pairs: Vec<(&str, Value)> = vec![
+            ("frames", json!(self.frames)),
+            ("seed", json!(self.seed)),
+            ("sensor", json!(sensor)),
+        ];
+        for (name, on) in [
+            ("clean", self.clean),
+            ("color", self.color),
+            ("no-background", self.no_background),
+            ("hand", self.hand),
+            ("near-box", self.near_box),
+            ("scene-clouds", self.scene_clouds),
+        ] {
+            if on {
+                pairs.push((name, json!(true)));
+            }
         }
+        for (name, x) in [
+            ("noise-mm", self.noise_mm),
+            ("color-noise", self.color_noise),
+            ("color-blur", self.color_blur),
+        ] {
+            if let Some(x) = x {
+                pairs.push((name, crate::capture::number(name, x)?));
+            }
+        }
+        for (name, n) in [
+            ("box-mask", self.box_mask),
+            ("sparse-cloud", self.sparse_cloud),
+        ] {
+            if let Some(n) = n {
+                pairs.push((name, json!(n)));
+            }
+        }
+        synth::named::from_pairs(pairs)
     }
 }
 
 /// Generates and writes the sequence.
 pub fn run(args: Args) -> Result<()> {
-    let opts = args.options();
+    let opts = args.options()?;
     // Generating validates the options, before an existing folder is replaced.
     let seq = synth::generate(args.kind, &opts)?;
     synth::write::prepare_folder(&args.sequence, args.force)?;

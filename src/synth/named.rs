@@ -1,0 +1,225 @@
+//! A generated sequence's options by the long names of `drape synth` (with `-` or `_`), one
+//! path for the command line and the Python package: [`from_pairs`] and [`set`].
+//!
+//! Names: `frames`, `seed`, `clean`, `noise-mm`, `sensor` (a noise preset: `standard`, `stereo`,
+//! `light`), `color`, `color-noise`, `color-blur`, `color-gain`, `color-offset`,
+//! `no-background`, the scene's `hand`, `box-mask`, `near-box`, `scene-clouds`,
+//! `sparse-cloud`, and every other field of [`SynthOptions`] by its name (`width`, `fx`, ...,
+//! `sheet-width`, `truth-rows`). A colour option without `color` is an error, not ignored.
+
+use super::color::ColorOptions;
+use super::SynthOptions;
+use crate::error::{DrapeError, Result};
+use serde_json::{Map, Value};
+
+/// Noise levels of the simulated depth and colour sensors (`sensor`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Sensor {
+    /// 1 mm depth noise at 1 m, colour noise 2 levels.
+    #[default]
+    Standard,
+    /// Stereo-like: 3 mm depth noise at 1 m, colour noise 3 levels.
+    Stereo,
+    /// A low-noise ("light") sensor: 0.5 mm at 1 m, colour noise 1 level.
+    Light,
+}
+
+impl Sensor {
+    /// Depth noise at 1 m (mm) and colour noise (8-bit levels).
+    pub fn levels(self) -> (f64, f64) {
+        match self {
+            Sensor::Standard => (1.0, 2.0),
+            Sensor::Stereo => (3.0, 3.0),
+            Sensor::Light => (0.5, 1.0),
+        }
+    }
+
+    /// The preset named `name`.
+    pub fn named(name: &str) -> Option<Sensor> {
+        match name {
+            "standard" => Some(Sensor::Standard),
+            "stereo" => Some(Sensor::Stereo),
+            "light" => Some(Sensor::Light),
+            _ => None,
+        }
+    }
+}
+
+/// Options from `(name, value)` pairs over the defaults (not validated: see
+/// [`SynthOptions::validate`]): `color` first, then `sensor` (so that it sets the colour noise
+/// too), then the others in order, so that `noise-mm` and `color-noise` override the preset
+/// whatever their place.
+pub fn from_pairs<'a>(pairs: impl IntoIterator<Item = (&'a str, Value)>) -> Result<SynthOptions> {
+    let rank = |name: &str| match name.replace('_', "-").as_str() {
+        "color" => 0,
+        "sensor" => 1,
+        _ => 2,
+    };
+    let mut pairs: Vec<(&str, Value)> = pairs.into_iter().collect();
+    pairs.sort_by_key(|(name, _)| rank(name));
+    let mut opts = SynthOptions::default();
+    for (name, value) in pairs {
+        set(&mut opts, name, value)?;
+    }
+    Ok(opts)
+}
+
+/// Sets option `name` (module docs) to `value`. Not validated: see [`SynthOptions::validate`].
+pub fn set(opts: &mut SynthOptions, name: &str, value: Value) -> Result<()> {
+    let cli = name.replace('_', "-");
+    let bad = |message: String| DrapeError::OptionValue {
+        name: cli.clone(),
+        message,
+    };
+    let flag = |value: &Value| {
+        value
+            .as_bool()
+            .ok_or_else(|| bad(format!("expected true or false, got {value}")))
+    };
+    match cli.as_str() {
+        "sensor" => {
+            let sensor = value
+                .as_str()
+                .and_then(Sensor::named)
+                .ok_or_else(|| bad(format!("expected standard, stereo or light, got {value}")))?;
+            let (depth, color) = sensor.levels();
+            opts.depth_noise_mm = depth;
+            if let Some(c) = opts.color.as_mut() {
+                c.noise = color;
+            }
+            return Ok(());
+        }
+        "color" => {
+            opts.color = flag(&value)?.then(|| opts.color.unwrap_or_default());
+            return Ok(());
+        }
+        "clean" => {
+            opts.noise = !flag(&value)?;
+            return Ok(());
+        }
+        "no-background" => {
+            opts.background = !flag(&value)?;
+            return Ok(());
+        }
+        _ => {}
+    }
+    if let Some(field) = cli.strip_prefix("color-") {
+        let Some(color) = opts.color else {
+            return Err(bad("needs colour images: set color too".into()));
+        };
+        let field = match field {
+            "gain" => "gain_amplitude",
+            "offset" => "offset_amplitude",
+            other => other,
+        };
+        let mut m = to_object(&color);
+        if !replace(&mut m, field, &value) {
+            return Err(bad("unknown colour option of a generated sequence".into()));
+        }
+        opts.color = Some(from_object::<ColorOptions>(m).map_err(bad)?);
+        return Ok(());
+    }
+    let field = match cli.as_str() {
+        "noise-mm" => "depth_noise_mm".to_string(),
+        other => other.replace('-', "_"),
+    };
+    let mut m = to_object(opts);
+    let scene = matches!(
+        field.as_str(),
+        "hand" | "box_mask" | "near_box" | "scene_clouds" | "sparse_cloud"
+    );
+    let found = if scene {
+        match m.get_mut("scene") {
+            Some(Value::Object(inner)) => replace(inner, &field, &value),
+            _ => false,
+        }
+    } else {
+        field != "scene" && field != "color" && replace(&mut m, &field, &value)
+    };
+    if !found {
+        return Err(bad("unknown option of a generated sequence".into()));
+    }
+    *opts = from_object(m).map_err(bad)?;
+    Ok(())
+}
+
+fn to_object<T: serde::Serialize>(t: &T) -> Map<String, Value> {
+    match serde_json::to_value(t) {
+        Ok(Value::Object(m)) => m,
+        _ => Map::new(),
+    }
+}
+
+fn from_object<T: serde::de::DeserializeOwned>(
+    m: Map<String, Value>,
+) -> std::result::Result<T, String> {
+    serde_json::from_value(Value::Object(m)).map_err(|e| e.to_string())
+}
+
+/// Replaces `m[key]` by `value` when the key exists.
+fn replace(m: &mut Map<String, Value>, key: &str, value: &Value) -> bool {
+    match m.get_mut(key) {
+        Some(slot) => {
+            *slot = value.clone();
+            true
+        }
+        None => false,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use serde_json::json;
+
+    #[test]
+    fn every_cli_name_sets_its_field() {
+        let o = from_pairs([
+            ("clean", json!(true)),
+            ("seed", json!(9)),
+            ("width", json!(320)),
+            ("fx", json!(262.5)),
+            ("hand", json!(true)),
+            ("box_mask", json!(40)),
+            ("near-box", json!(true)),
+            ("scene_clouds", json!(true)),
+            ("sparse-cloud", json!(1500)),
+            ("sheet_width", json!(0.5)),
+        ])
+        .unwrap();
+        assert!(!o.noise && o.seed == 9 && o.sheet_width == 0.5);
+        assert_eq!((o.camera.width, o.camera.fx), (320, 262.5));
+        assert_eq!(o.camera.height, SynthOptions::default().camera.height);
+        let s = o.scene;
+        assert!(s.hand && s.near_box && s.scene_clouds);
+        assert_eq!((s.box_mask, s.sparse_cloud), (Some(40), Some(1500)));
+    }
+
+    #[test]
+    fn presets_are_overridden_whatever_the_order() {
+        // The sensor preset sets both noises, colour given after it or before.
+        let o = from_pairs([("sensor", json!("stereo")), ("color", json!(true))]).unwrap();
+        assert_eq!((o.depth_noise_mm, o.color.unwrap().noise), (3.0, 3.0));
+        let o = from_pairs([
+            ("noise_mm", json!(2.0)),
+            ("color-noise", json!(0.5)),
+            ("sensor", json!("light")),
+            ("color", json!(true)),
+            ("color_blur", json!(1.5)),
+        ])
+        .unwrap();
+        let c = o.color.unwrap();
+        assert_eq!((o.depth_noise_mm, c.noise, c.blur), (2.0, 0.5, 1.5));
+    }
+
+    #[test]
+    fn bad_names_and_values_name_the_option() {
+        let msg = |pairs: Vec<(&str, Value)>| from_pairs(pairs).unwrap_err().to_string();
+        assert!(msg(vec![("colour", json!(1))]).contains("colour"));
+        assert!(msg(vec![("color-noise", json!(1.0))]).contains("set color too"));
+        assert!(msg(vec![("sensor", json!("kinect"))]).contains("stereo"));
+        assert!(msg(vec![("hand", json!(3))]).contains("hand"));
+        assert!(msg(vec![("scene", json!({}))]).contains("unknown"));
+        assert!(msg(vec![("color", json!(true)), ("color-hue", json!(1))]).contains("hue"));
+    }
+}
