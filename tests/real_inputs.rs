@@ -164,8 +164,8 @@ fn reinitialisation_on_a_bent_sheet_keeps_the_shape() {
         if f.index >= 21 {
             let (rms, c) = (f.rms.unwrap(), f.completeness.unwrap());
             assert!(rms <= 0.0015, "frame {}: RMS {rms} m", f.index);
-            // 98.4%: frames 20-24 of the uninterrupted bend are at 98.5% (README).
-            assert!(c >= 0.984, "frame {}: completeness {c}", f.index);
+            // The 99 % from the second frame after the gap (measured: 99.5 % or more).
+            assert!(c >= 0.99, "frame {}: completeness {c}", f.index);
         }
     }
 }

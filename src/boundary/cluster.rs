@@ -62,6 +62,7 @@ pub fn sheet_cluster(points: &[[f64; 3]], jump_ratio: f64) -> Option<(Vec<bool>,
         foreground: cands[chosen].is_foreground(),
         runner_up: runner.map(|r| sizes[r] as f64 / sizes[chosen] as f64),
         contour: [0; 3],
+        mixed: 0,
     };
     Some((keep, region))
 }

@@ -15,10 +15,21 @@
 //!    than [`GRAZING_DEGREES`] with the pixel's ray, and the pixel is farther than the window's
 //!    centroid (the surface recedes towards the contour). There the surface turns away from the
 //!    sensor and continues behind what is seen.
-//! 3. **Edge** otherwise: beyond it is background (farther, or no measurement) and the surface
+//! 3. **Mixed** (a flying pixel): the pixel lies behind the plane fitted to the other sheet
+//!    pixels of that window, along its ray, and behind the depth extrapolated linearly from the
+//!    two sheet pixels inwards (in a direction whose first neighbour is not sheet), each by
+//!    more than [`OCCLUSION_RATIO`] of its depth and more than [`MIXED_NOISE`] times the
+//!    window's robust spread about the plane (a surface curving away, as a roll's end, is not behind its extrapolation). Range sensors return, at a depth
+//!    edge, pixels whose depth mixes the sheet's and the background's; those within the
+//!    depth-jump ratio join the sheet's component and would pull the grid's border backwards
+//!    (measured: a corner 11 mm behind the sheet on a first frame). Isolated mixed pixels are
+//!    found; a run of them along the edge longer than the window can tilt the window's plane
+//!    towards itself and is then kept as edge.
+//! 4. **Edge** otherwise: beyond it is background (farther, or no measurement) and the surface
 //!    faces the sensor.
 //!
-//! Occlusion and grazing contour points remain data points of the surface (e_g).
+//! Occlusion and grazing contour points remain data points of the surface (e_g); mixed pixels
+//! are neither boundary nor data points.
 
 use crate::geometry::plane::symmetric_eigen3;
 use crate::grid::vec3;
@@ -33,6 +44,13 @@ pub const OCCLUSION_RATIO: f64 = 0.008;
 pub const NORMAL_RADIUS: usize = 2;
 /// A contour pixel whose normal makes more than this angle with its ray is grazing, degrees.
 pub const GRAZING_DEGREES: f64 = 78.0;
+/// A mixed pixel lies behind its window's plane by more than this many times the robust spread
+/// of the window's pixels about the plane (so that noisier sensors are not read as mixed), and
+/// by more than [`OCCLUSION_RATIO`].
+pub const MIXED_NOISE: f64 = 4.0;
+/// Fewest other sheet pixels in the window for the mixed-pixel test (a sheet's corner leaves
+/// about a quarter of the window).
+pub const MIXED_MIN_PIXELS: usize = 6;
 
 /// The class of a contour point.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -43,6 +61,8 @@ pub enum ContourClass {
     Occlusion = 1,
     /// The sheet turns away from the sensor here (roll or fold seen edge-on).
     Grazing = 2,
+    /// A flying pixel between the sheet and what is behind it.
+    Mixed = 3,
 }
 
 /// What the classification looks at. Images are row-major `h` rows of `w` pixels, raw depths.
@@ -109,45 +129,114 @@ impl ContourContext<'_> {
         if self.grazing(u, v) {
             return ContourClass::Grazing;
         }
+        if self.mixed(u, v) {
+            return ContourClass::Mixed;
+        }
         ContourClass::Edge
     }
 
-    fn grazing(&self, u: usize, v: usize) -> bool {
+    /// The sheet pixels of the window around `(u, v)` (module docs), in metres, without the
+    /// centre when `centre` is false; at most (2 [`NORMAL_RADIUS`] + 1)^2.
+    fn window(&self, u: usize, v: usize, centre: bool, pts: &mut Vec<[f64; 3]>) {
         let r = NORMAL_RADIUS;
-        let (mut n, mut sum) = (0usize, [0.0; 3]);
-        let mut pts = [[0.0; 3]; (2 * NORMAL_RADIUS + 1) * (2 * NORMAL_RADIUS + 1)];
+        pts.clear();
         for y in v.saturating_sub(r)..(v + r + 1).min(self.h) {
             for x in u.saturating_sub(r)..(u + r + 1).min(self.w) {
                 let d = self.z[y * self.w + x];
-                if d == 0 || !self.is_surface(x, y) {
+                if d == 0 || !self.is_surface(x, y) || (!centre && (x, y) == (u, v)) {
                     continue;
                 }
-                let p = self
-                    .k
-                    .back_project(x as f64, y as f64, d as f64 / self.scale);
-                pts[n] = p;
-                sum = vec3::add(sum, p);
-                n += 1;
+                pts.push(
+                    self.k
+                        .back_project(x as f64, y as f64, d as f64 / self.scale),
+                );
             }
         }
-        if n < 8 {
+    }
+
+    fn grazing(&self, u: usize, v: usize) -> bool {
+        let mut pts = Vec::with_capacity((2 * NORMAL_RADIUS + 1).pow(2));
+        self.window(u, v, true, &mut pts);
+        let Some((c, normal, _)) = least_squares_plane(&pts, 8) else {
             return false;
-        }
-        let c = vec3::scale(sum, 1.0 / n as f64);
-        let mut m = [[0.0; 3]; 3];
-        for p in &pts[..n] {
-            let d = vec3::sub(*p, c);
-            for i in 0..3 {
-                for j in 0..3 {
-                    m[i][j] += d[i] * d[j];
-                }
-            }
-        }
+        };
         if (self.z[v * self.w + u] as f64 / self.scale) <= c[2] {
             return false;
         }
-        let (_, vecs) = symmetric_eigen3(m);
         let ray = vec3::normalize(self.k.back_project(u as f64, v as f64, 1.0));
-        vec3::dot(vecs[0], ray).abs() < GRAZING_DEGREES.to_radians().cos()
+        vec3::dot(normal, ray).abs() < GRAZING_DEGREES.to_radians().cos()
     }
+
+    fn mixed(&self, u: usize, v: usize) -> bool {
+        let mut pts = Vec::with_capacity((2 * NORMAL_RADIUS + 1).pow(2));
+        self.window(u, v, false, &mut pts);
+        let Some((c, normal, spread)) = fit_plane(&pts, MIXED_MIN_PIXELS) else {
+            return false;
+        };
+        let z = self.z[v * self.w + u] as f64 / self.scale;
+        let limit = (OCCLUSION_RATIO * z).max(MIXED_NOISE * spread);
+        // Behind the window's plane, where the pixel's ray (z = 1 at unit depth) meets it ...
+        let ray = self.k.back_project(u as f64, v as f64, 1.0);
+        let along = vec3::dot(ray, normal);
+        if along.abs() < 1e-9 || z - vec3::dot(c, normal) / along <= limit {
+            return false;
+        }
+        // ... and behind the depth extrapolated from the two sheet pixels inwards, in a direction
+        // where the contour faces out: a surface curving away (a roll's end) is not.
+        let depth = |x: isize, y: isize| {
+            let inside = x >= 0 && y >= 0 && (x as usize) < self.w && (y as usize) < self.h;
+            (inside && self.is_surface(x as usize, y as usize))
+                .then(|| self.z[y as usize * self.w + x as usize] as f64 / self.scale)
+                .filter(|&d| d > 0.0)
+        };
+        let (u, v) = (u as isize, v as isize);
+        [(1isize, 0isize), (-1, 0), (0, 1), (0, -1)]
+            .into_iter()
+            .filter(|&(du, dv)| depth(u + du, v + dv).is_none())
+            .any(
+                |(du, dv)| match (depth(u - du, v - dv), depth(u - 2 * du, v - 2 * dv)) {
+                    (Some(z1), Some(z2)) => z - (2.0 * z1 - z2) > limit,
+                    _ => false,
+                },
+            )
+    }
+}
+
+/// The plane of `pts` (at least `min`), robustly: the least-squares plane, then again without
+/// the points farther from it than 3 times the spread. Returns the centroid, the unit normal
+/// (the covariance's smallest principal direction) and the spread: 1.4826 times the median
+/// absolute distance to the plane (so flying pixels in the window do not inflate it).
+fn fit_plane(pts: &[[f64; 3]], min: usize) -> Option<([f64; 3], [f64; 3], f64)> {
+    let (c, normal, spread) = least_squares_plane(pts, min)?;
+    let kept: Vec<[f64; 3]> = pts
+        .iter()
+        .filter(|p| vec3::dot(vec3::sub(**p, c), normal).abs() <= 3.0 * spread)
+        .copied()
+        .collect();
+    least_squares_plane(&kept, min).or(Some((c, normal, spread)))
+}
+
+fn least_squares_plane(pts: &[[f64; 3]], min: usize) -> Option<([f64; 3], [f64; 3], f64)> {
+    if pts.len() < min {
+        return None;
+    }
+    let n = pts.len() as f64;
+    let c = vec3::scale(pts.iter().fold([0.0; 3], |s, p| vec3::add(s, *p)), 1.0 / n);
+    let mut m = [[0.0; 3]; 3];
+    for p in pts {
+        let d = vec3::sub(*p, c);
+        for i in 0..3 {
+            for j in 0..3 {
+                m[i][j] += d[i] * d[j];
+            }
+        }
+    }
+    let (_, vecs) = symmetric_eigen3(m);
+    let normal = vecs[0];
+    let mut r: Vec<f64> = pts
+        .iter()
+        .map(|p| vec3::dot(vec3::sub(*p, c), normal).abs())
+        .collect();
+    let spread = 1.4826 * crate::stats::median_in_place(&mut r).unwrap_or(0.0);
+    Some((c, normal, spread))
 }

@@ -48,6 +48,8 @@ pub struct RangeSegmentation {
     pub surface_pixels: usize,
     /// The region taken as the sheet, when there were candidates.
     pub region: Option<Region>,
+    /// Contour pixels dropped as mixed (flying) pixels ([`ContourClass::Mixed`]).
+    pub mixed_pixels: usize,
 }
 
 /// Finds the sheet in `depth` and returns its interior and boundary points (rules in the module
@@ -95,6 +97,7 @@ pub fn range_frame(
     let contour = collect_points(&mut out, &classes, &outside, opts.stride.max(1));
     out.region = region.map(|mut r| {
         r.contour = contour;
+        r.mixed = out.mixed_pixels;
         r
     });
     out
@@ -263,6 +266,11 @@ fn collect_points(
         for (u, _) in flags.iter().enumerate().filter(|(_, &f)| f != 0) {
             let point = k.back_project(u as f64, v as f64, zrow[u] as f64 / scale);
             let class = classes.classify(u, v);
+            if class == ContourClass::Mixed {
+                // A flying pixel: neither boundary nor data point.
+                out.mixed_pixels += 1;
+                continue;
+            }
             contour[class as usize] += 1;
             if class == ContourClass::Edge {
                 out.frame.boundary.push(point);
@@ -341,6 +349,7 @@ fn choose_component(
         foreground: cands[ci].is_foreground(),
         runner_up: runner.map(|j| cands[j].size as f64 / cands[ci].size as f64),
         contour: [0; 3],
+        mixed: 0,
     };
     (root, Some(region))
 }
@@ -771,6 +780,51 @@ mod tests {
         let s = scene();
         let seg = range_frame(&s.depth, Some(&s.mask), &camera(), &full());
         check_sheet(&seg);
+    }
+
+    #[test]
+    fn mixed_pixels_within_the_jump_ratio_are_dropped() {
+        // Every third pixel just beyond the left edge is a flying pixel 15 mm behind the sheet:
+        // within the jump ratio (3 %), it joins the sheet at its contour.
+        let mut s = scene();
+        let mut planted = 0;
+        for v in 0..H {
+            for u in 0..W {
+                let (x, y) = local(u as f64, v as f64);
+                if (-91.0..-90.0).contains(&x) && y.abs() < 48.0 && v % 3 == 0 {
+                    s.depth.data[v * W + u] = (sheet_mm(u as f64, v as f64) + 15.0).round() as u16;
+                    planted += 1;
+                }
+            }
+        }
+        let k = camera();
+        let seg = range_frame(&s.depth, Some(&s.mask), &k, &full());
+        assert!(
+            seg.mixed_pixels * 10 >= planted * 9,
+            "{} of {planted} dropped",
+            seg.mixed_pixels
+        );
+        // Those left are the only points, boundary or data, off the sheet's plane.
+        let off = seg
+            .frame
+            .all_points()
+            .filter(|p| {
+                let (u, v) = (k.fx * p[0] / p[2] + k.cx, k.fy * p[1] / p[2] + k.cy);
+                (p[2] - sheet_mm(u.round(), v.round()) / 1000.0).abs() > 1e-3
+            })
+            .count();
+        assert!(
+            off <= planted - seg.mixed_pixels,
+            "{off} points off the sheet"
+        );
+        assert!(
+            seg.frame.boundary.len() > 500,
+            "{}",
+            seg.frame.boundary.len()
+        );
+        // The clean scene has none.
+        let clean = range_frame(&scene().depth, Some(&s.mask), &k, &full());
+        assert_eq!(clean.mixed_pixels, 0);
     }
 
     #[test]

@@ -76,6 +76,9 @@ pub struct Region {
     /// Contour points: physical edge (boundary points E_D), occlusion, grazing or self-occlusion.
     #[serde(default)]
     pub contour: [usize; 3],
+    /// Contour pixels dropped as mixed (flying) pixels between the sheet and the background.
+    #[serde(default)]
+    pub mixed: usize,
 }
 
 impl Region {
@@ -134,6 +137,7 @@ mod tests {
             foreground: true,
             runner_up: Some(0.9),
             contour: [1, 2, 3],
+            mixed: 0,
         };
         assert!(r.warning().unwrap().contains("90%"));
     }
