@@ -94,7 +94,9 @@ class Tracker:
         image registered to the depth, (height, width, 3) uint8 RGB or (height, width) grey,
         for the appearance term (as a sequence's color/ folder). Returns the mesh,
         (rows, cols, 3) float64; NaN before the first fitted frame. A frame that cannot be
-        fitted carries the previous mesh (see :attr:`summary`)."""
+        fitted carries the previous mesh (see :attr:`summary`). C-ordered arrays are read in
+        place while the GIL is released: do not change them from another thread until
+        ``track`` returns."""
     def track_points(
         self,
         points: npt.NDArray[np.float64],

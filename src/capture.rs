@@ -222,8 +222,9 @@ struct SavedState {
     identity: Option<SequenceIdentity>,
 }
 
-/// [`run`] with a tracker already built (its options validated, so that a caller can refuse bad
-/// options before it touches an output folder) and [`RunOptions`]: with a checkpoint, one is written after every frame, and with
+/// [`run`] with a new tracker already built by [`Tracker::new`] (its options validated, so that
+/// a caller can refuse bad options before it touches an output folder; a tracker that has
+/// tracked frames would carry its state into this capture) and [`RunOptions`]: with a checkpoint, one is written after every frame, and with
 /// `resume`, frames already recorded in it are not fitted again: the tracker continues from its
 /// saved state and the result is the same as an uninterrupted run's. Resuming needs the same
 /// sequence (frame list, reading options, camera, and the same files for the frames already

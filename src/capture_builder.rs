@@ -205,6 +205,15 @@ impl Capture {
     /// Runs the capture without writing anything.
     pub fn run_in_memory(mut self) -> Result<Captured> {
         let (seq, tracker, mut sinks) = self.open()?;
+        if let Some(name) = [(self.force, "force"), (self.resume, "resume")]
+            .into_iter()
+            .find_map(|(on, name)| on.then_some(name))
+        {
+            return Err(DrapeError::OptionValue {
+                name: name.into(),
+                message: "needs an output folder (Capture::run)".into(),
+            });
+        }
         let mut none = NoSink;
         let report = self.run_with(&seq, tracker, &mut none, &mut sinks, None)?;
         Ok(Captured {

@@ -38,7 +38,13 @@ fn tracker_from_memory_equals_folder_capture() {
     assert!(e.to_string().contains("--force"), "{e}");
     let replaced = again().force(true).run(&out).unwrap();
     assert_eq!(replaced.statuses(), captured.statuses());
-    assert!(again().force(true).resume(true).run(&out).is_err());
+    let e = again().force(true).resume(true).run(&out).unwrap_err();
+    assert!(
+        matches!(e, DrapeError::OptionValue { ref name, .. } if name == "force"),
+        "{e}"
+    );
+    let e = again().force(true).run_in_memory().unwrap_err();
+    assert!(e.to_string().contains("output folder"), "{e}");
     let in_memory = Capture::new(&seq_dir)
         .grid(9, 12)
         .option("temporal_weight", 0.02)

@@ -64,6 +64,13 @@ fn to_json(name: &str, v: &Bound<'_, PyAny>) -> PyResult<Value> {
         return Ok(Value::from(i));
     }
     if let Ok(f) = v.extract::<f64>() {
+        // JSON has no NaN or infinity (they would read as "not set"): refused, as by the CLI.
+        if !f.is_finite() {
+            return Err(PyValueError::new_err(format!(
+                "invalid option {}: must be a finite number, got {f}",
+                name.replace('_', "-")
+            )));
+        }
         return Ok(Value::from(f));
     }
     if let Ok(s) = v.extract::<String>() {
@@ -110,11 +117,12 @@ fn to_py<'py>(py: Python<'py>, v: &impl serde::Serialize) -> PyResult<Bound<'py,
 }
 
 /// The elements of `a` in row-major order: borrowed when the array is C-contiguous, else
-/// copied.
+/// copied (a Fortran-ordered or strided array is read in its logical order).
 fn contiguous<'a, T: numpy::Element + Copy>(a: &'a PyReadonlyArray2<'_, T>) -> Cow<'a, [T]> {
     match a.as_slice() {
-        Ok(s) => Cow::Borrowed(s),
-        Err(_) => Cow::Owned(a.as_array().iter().copied().collect()),
+        // `as_slice` also takes Fortran order (memory order): borrow C order only.
+        Ok(s) if a.is_c_contiguous() => Cow::Borrowed(s),
+        _ => Cow::Owned(a.as_array().iter().copied().collect()),
     }
 }
 
@@ -361,8 +369,9 @@ impl Tracker {
                 )))
             }
         };
-        // uint8 masks and uint16 depths in C order are borrowed, not copied (the GIL is released
-        // while drape reads them; the read-only borrow keeps numpy from writing to them).
+        // C-ordered uint8 masks and depths are borrowed, not copied, while drape reads them with
+        // the GIL released: the caller must not change them until `track` returns (numpy's
+        // read-only borrow flags guard only against Rust code, not another Python thread).
         let mask_u8 = mask.and_then(|m| m.extract::<PyReadonlyArray2<'py, u8>>().ok());
         let mask: Option<Cow<'_, [u8]>> = match (mask, &mask_u8) {
             (None, _) => None,
@@ -565,7 +574,10 @@ fn synth(
     let pairs = std::iter::once(("frames", Value::from(frames))).chain(named);
     let opts = drape::synth::named::from_pairs(pairs).map_err(py_err)?;
     run(py, move || {
-        // Generating validates the options before an existing folder is replaced.
+        // As `drape synth`: refused before the work, replaced only once generated.
+        if !force {
+            drape::synth::write::prepare_folder(&seq, false)?;
+        }
         let generated = drape::synth::generate(kind, &opts)?;
         drape::synth::write::prepare_folder(&seq, force)?;
         drape::synth::write(&generated, &seq)

@@ -85,6 +85,16 @@ def test_tracker_on_numpy_frames_equals_cli(sequence):
         assert tracker.summary["status"] == "fitted"
     assert tracker.frames == FRAMES
     assert tracker.faces.shape == (2 * 14 * 19, 3)
+    # Fortran-ordered and strided arrays (a transpose, loadmat) are read in their logical order.
+    for i, path in enumerate(depth_files[:3]):
+        depth = drape.read_depth(path)
+        mask = drape.read_mask(seq / "mask" / path.name).astype(np.uint8)
+        c = drape.Tracker(k) if i == 0 else c
+        f = drape.Tracker(k) if i == 0 else f
+        a = c.track(depth, mask)
+        b = f.track(np.asfortranarray(depth), np.asfortranarray(mask))
+        assert np.array_equal(a, b), f"frame {i}"
+        assert np.abs(a - cli_vertices[i]).max() < TOL
 
 
 def test_tracker_dtypes_and_points(sequence):
@@ -129,6 +139,8 @@ def test_errors_match_the_cli(sequence, tmp_path):
         drape.capture(seq, temporal_wieght=0.1)
     with pytest.raises(ValueError, match="stride"):
         drape.capture(seq, stride="two")
+    with pytest.raises(ValueError, match="finite"):
+        drape.capture(seq, temporal_weight=float("nan"))
     # File problems: OSError with the CLI's message.
     missing = tmp_path / "missing"
     run = cli("capture", missing, "-o", tmp_path / "y")

@@ -177,8 +177,11 @@ impl ContourContext<'_> {
         let limit = (OCCLUSION_RATIO * z).max(MIXED_NOISE * spread);
         // Behind the window's plane, where the pixel's ray (z = 1 at unit depth) meets it ...
         let ray = self.k.back_project(u as f64, v as f64, 1.0);
-        let along = vec3::dot(ray, normal);
-        if along.abs() < 1e-9 || z - vec3::dot(c, normal) / along <= limit {
+        if vec3::dot(vec3::normalize(ray), normal).abs() < GRAZING_DEGREES.to_radians().cos() {
+            return false; // the plane nearly contains the ray: no depth to compare with
+        }
+        let plane_depth = vec3::dot(c, normal) / vec3::dot(ray, normal);
+        if plane_depth <= 0.0 || z - plane_depth <= limit {
             return false;
         }
         // ... and behind the depth extrapolated from the two sheet pixels inwards, in a direction
@@ -190,9 +193,12 @@ impl ContourContext<'_> {
                 .filter(|&d| d > 0.0)
         };
         let (u, v) = (u as isize, v as isize);
+        let in_image =
+            |x: isize, y: isize| x >= 0 && y >= 0 && x < self.w as isize && y < self.h as isize;
         [(1isize, 0isize), (-1, 0), (0, 1), (0, -1)]
             .into_iter()
-            .filter(|&(du, dv)| depth(u + du, v + dv).is_none())
+            // Facing out: the first neighbour is in the image and not sheet.
+            .filter(|&(du, dv)| in_image(u + du, v + dv) && depth(u + du, v + dv).is_none())
             .any(
                 |(du, dv)| match (depth(u - du, v - dv), depth(u - 2 * du, v - 2 * dv)) {
                     (Some(z1), Some(z2)) => z - (2.0 * z1 - z2) > limit,

@@ -813,18 +813,19 @@ mod tests {
                 (p[2] - sheet_mm(u.round(), v.round()) / 1000.0).abs() > 1e-3
             })
             .count();
+        assert!(seg.mixed_pixels <= planted, "{} dropped", seg.mixed_pixels);
         assert!(
-            off <= planted - seg.mixed_pixels,
+            off + seg.mixed_pixels <= planted,
             "{off} points off the sheet"
         );
-        assert!(
-            seg.frame.boundary.len() > 500,
-            "{}",
-            seg.frame.boundary.len()
-        );
-        // The clean scene has none.
+        // The clean scene has none, and the same contour but for the planted pixels.
         let clean = range_frame(&scene().depth, Some(&s.mask), &k, &full());
         assert_eq!(clean.mixed_pixels, 0);
+        let (n, n0) = (seg.frame.boundary.len(), clean.frame.boundary.len());
+        assert!(
+            n + planted >= n0 && n <= n0 + planted,
+            "{n} boundary points, clean {n0}"
+        );
     }
 
     #[test]

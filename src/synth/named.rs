@@ -34,14 +34,20 @@ impl Sensor {
         }
     }
 
+    /// The preset's name (`standard`, `stereo`, `light`).
+    pub fn name(self) -> &'static str {
+        match self {
+            Sensor::Standard => "standard",
+            Sensor::Stereo => "stereo",
+            Sensor::Light => "light",
+        }
+    }
+
     /// The preset named `name`.
     pub fn named(name: &str) -> Option<Sensor> {
-        match name {
-            "standard" => Some(Sensor::Standard),
-            "stereo" => Some(Sensor::Stereo),
-            "light" => Some(Sensor::Light),
-            _ => None,
-        }
+        [Sensor::Standard, Sensor::Stereo, Sensor::Light]
+            .into_iter()
+            .find(|s| s.name() == name)
     }
 }
 
@@ -65,6 +71,8 @@ pub fn from_pairs<'a>(pairs: impl IntoIterator<Item = (&'a str, Value)>) -> Resu
 }
 
 /// Sets option `name` (module docs) to `value`. Not validated: see [`SynthOptions::validate`].
+/// Order matters here (`sensor` sets the colour noise only when `color` is already on; `color`
+/// keeps the colour options set before): [`from_pairs`] orders the presets first.
 pub fn set(opts: &mut SynthOptions, name: &str, value: Value) -> Result<()> {
     let cli = name.replace('_', "-");
     let bad = |message: String| DrapeError::OptionValue {

@@ -415,14 +415,15 @@ fn print_region(r: &CaptureReport) {
     by_size.sort_by_key(|g| g.size);
     let m = by_size[by_size.len() / 2];
     println!(
-        "  sheet region {} {} at {:.3}, {:.1}% of the frame; contour {} edge, {} occlusion, {} grazing (median frame)",
+        "  sheet region {} {} at {:.3}, {:.1}% of the frame; contour {} edge, {} occlusion, {} grazing, {} mixed (median frame)",
         m.size,
         if r.layout == "clouds" { "points" } else { "pixels" },
         m.distance,
         100.0 * m.share,
         m.contour[0],
         m.contour[1],
-        m.contour[2]
+        m.contour[2],
+        m.mixed
     );
     let warned: Vec<_> = r
         .frames

@@ -75,15 +75,21 @@ pub enum SensorPreset {
     Light,
 }
 
+impl From<SensorPreset> for synth::named::Sensor {
+    fn from(p: SensorPreset) -> Self {
+        match p {
+            SensorPreset::Standard => synth::named::Sensor::Standard,
+            SensorPreset::Stereo => synth::named::Sensor::Stereo,
+            SensorPreset::Light => synth::named::Sensor::Light,
+        }
+    }
+}
+
 impl Args {
     /// The library's options, built by name as the Python package builds them
     /// (`drape::synth::named`): only the flags given are passed.
     pub fn options(&self) -> drape::Result<SynthOptions> {
-        use clap::ValueEnum;
-        let sensor = self
-            .sensor
-            .to_possible_value()
-            .map(|v| v.get_name().to_string());
+        let sensor = synth::named::Sensor::from(self.sensor).name();
         let mut pairs: Vec<(&str, Value)> = vec![
             ("frames", json!(self.frames)),
             ("seed", json!(self.seed)),
@@ -125,7 +131,11 @@ impl Args {
 /// Generates and writes the sequence.
 pub fn run(args: Args) -> Result<()> {
     let opts = args.options()?;
-    // Generating validates the options, before an existing folder is replaced.
+    // A folder holding a sequence is refused before the work; it is replaced (--force) only
+    // once generating (which validates the options) has succeeded.
+    if !args.force {
+        synth::write::prepare_folder(&args.sequence, false)?;
+    }
     let seq = synth::generate(args.kind, &opts)?;
     synth::write::prepare_folder(&args.sequence, args.force)?;
     synth::write(&seq, &args.sequence)?;
