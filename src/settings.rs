@@ -100,6 +100,7 @@ impl Settings {
                 let material: Material = serde_json::from_value(value.clone())
                     .map_err(|_| bad(format!("expected \"paper\" or \"cloth\", got {value}")))?;
                 (self.fit.weights, self.fit.appearance.weight) = material.weights();
+                self.fit.appearance.footprint_boundary = material.footprint_boundary();
                 return Ok(());
             }
             _ => {}

@@ -71,10 +71,22 @@ pub struct AppearanceOptions {
     /// worse, see the README's Colour section).
     #[serde(default = "default_keyframe_interval")]
     pub keyframe_interval: usize,
+    /// On frames fitted with this term, the boundary attraction's pull across each edge is
+    /// weighted by the square of the edge's pixel footprint's inverse
+    /// (the crate's `cost::footprint` module), so that an edge turning away from the camera, whose
+    /// boundary points then lie inside it by half a growing footprint, does not pull the border
+    /// off the material points this term holds (default true, the `paper` preset; the `cloth`
+    /// preset sets false: a stretching sheet's border is held out to its edge by that pull only).
+    #[serde(default = "default_footprint_boundary")]
+    pub footprint_boundary: bool,
 }
 
 fn default_keyframe_interval() -> usize {
     AppearanceOptions::default().keyframe_interval
+}
+
+fn default_footprint_boundary() -> bool {
+    AppearanceOptions::default().footprint_boundary
 }
 
 impl Default for AppearanceOptions {
@@ -85,6 +97,7 @@ impl Default for AppearanceOptions {
             sample_spacing: 4.0,
             min_gradient: 2.0,
             keyframe_interval: 0,
+            footprint_boundary: true,
         }
     }
 }

@@ -15,6 +15,7 @@ pub mod appearance;
 pub(crate) mod attraction;
 pub(crate) mod bending;
 pub(crate) mod correspondences;
+pub(crate) mod footprint;
 pub(crate) mod inextensibility;
 pub(crate) mod scale;
 pub(crate) mod temporal;

@@ -54,6 +54,13 @@ impl Material {
         }
     }
 
+    /// Whether the preset weights the boundary's pull across an edge by its pixel footprint on
+    /// frames with colour ([`crate::cost::appearance::AppearanceOptions::footprint_boundary`]):
+    /// `paper` yes, `cloth` no.
+    pub fn footprint_boundary(self) -> bool {
+        self == Material::Paper
+    }
+
     /// The preset's weights with every weight of `overrides` that is set put in its place.
     pub fn options(self, overrides: &WeightOverrides) -> (Weights, f64) {
         let (w, c) = self.weights();

@@ -771,6 +771,19 @@ impl Tracker {
             previous,
             Some((&sheet.edges, &sheet.rest)),
         );
+        if appearance.is_some() && self.options.appearance.footprint_boundary {
+            let (rows, cols) = (sheet.disc.rows, sheet.disc.cols);
+            let boundary = crate::cost::footprint::FootprintBoundary::new(
+                &x,
+                rows,
+                cols,
+                self.options.weights.boundary,
+                sheet.disc.border_weights(),
+            );
+            if let Some(t) = cost.terms.iter_mut().find(|t| t.name() == "boundary") {
+                *t = Box::new(boundary);
+            }
+        }
         cost.terms
             .extend(appearance.map(|a| Box::new(a) as Box<dyn crate::cost::Term>));
         let corr = self.correspondences(sheet.spacing);
