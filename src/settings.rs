@@ -358,6 +358,12 @@ mod tests {
         );
         assert_eq!(s.get("solver"), Some(json!("multigrid")));
         assert_eq!(s.get("color-spacing"), Some(json!(3.0)));
+        // The cloth preset uses the plain boundary with colour; the name sets it back.
+        assert!(!s.fit.appearance.footprint_boundary);
+        assert!(Settings::default().fit.appearance.footprint_boundary);
+        let mut f = s;
+        f.set("color-footprint-boundary", json!(true)).unwrap();
+        assert!(f.fit.appearance.footprint_boundary);
         let e = Settings::default()
             .set("material", json!("rubber"))
             .unwrap_err();

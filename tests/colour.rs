@@ -124,6 +124,57 @@ fn isometric_paper_is_not_worse_with_colour() {
 }
 
 #[test]
+fn page_curl_is_not_worse_with_colour_on_its_tightest_frames() {
+    // 30 frames: the curl is tightest (60 degrees) at frames 24-28, where the curled edge is
+    // seen at 65-70 degrees. Measured: with colour 0.35 / 0.44 mm RMS (mean / worst frame),
+    // without 0.37 / 0.47 mm; before the boundary's footprint weighting, 0.38 / 0.60 mm.
+    let dir = tempfile::tempdir().unwrap();
+    let seq = dir.path().join("seq");
+    let o = drape(&[
+        "synth",
+        "curl",
+        seq.to_str().unwrap(),
+        "--frames",
+        "30",
+        "--color",
+    ]);
+    assert!(o.status.success(), "{}", text(&o));
+    let mut worst = Vec::new();
+    for (name, extra) in [("on", None), ("off", Some("--no-color"))] {
+        let out = dir.path().join(name);
+        let mut args = vec![
+            "capture",
+            seq.to_str().unwrap(),
+            "-o",
+            out.to_str().unwrap(),
+        ];
+        args.extend(["-q"].into_iter().chain(extra));
+        let o = drape(&args);
+        assert!(o.status.success(), "{}", text(&o));
+        let r = score(&seq, &out);
+        let f = figures(name, &r);
+        worst.push((f, r.summary.rms_max.unwrap()));
+    }
+    let ((on, on_worst), (off, off_worst)) = (worst[0], worst[1]);
+    assert!(
+        on_worst <= off_worst,
+        "worst frame's RMS with colour {on_worst} m > {off_worst} m without"
+    );
+    assert!(
+        on.0 <= off.0,
+        "RMS with colour {} m > {} m without",
+        on.0,
+        off.0
+    );
+    assert!(
+        on.2 < 0.5 * off.2,
+        "drift {} m not well below {} m",
+        on.2,
+        off.2
+    );
+}
+
+#[test]
 fn blurred_colour_with_gain_changes_still_pins_the_cloth() {
     let (on, off) = with_and_without(
         "blanket",

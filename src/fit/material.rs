@@ -10,10 +10,12 @@ use serde::{Deserialize, Serialize};
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum Material {
-    /// Paper, card, stiff sheets: lambda_x = 10, colour weight [`PAPER_COLOR_WEIGHT`].
+    /// Paper, card, stiff sheets: lambda_x = 10, colour weight [`PAPER_COLOR_WEIGHT`], the
+    /// boundary weighted by the pixel footprint on frames with colour.
     #[default]
     Paper,
-    /// Cloth that stretches: lambda_x = 0.3, colour weight [`CLOTH_COLOR_WEIGHT`].
+    /// Cloth that stretches: lambda_x = 0.3, colour weight [`CLOTH_COLOR_WEIGHT`], the plain
+    /// boundary attraction.
     Cloth,
 }
 
