@@ -75,6 +75,10 @@ pub fn range_image_frame(
         seg.frame.all_points().copied(),
     );
     seg.frame.observed = Some(Arc::new(observed));
+    let mut color = color;
+    if let Some(c) = color.as_mut() {
+        keep_rows(c, color_rows(&seg.frame, k, depth.height));
+    }
     let boundary_seconds = t.elapsed().as_secs_f64();
     let detail = format!(
         "{} candidate pixels, {} surface pixels",
@@ -94,7 +98,9 @@ pub fn range_image_frame(
 }
 
 /// The colour image `image` registered to `depth` (raw units, `opts.depth_scale` per metre),
-/// with that depth in metres: what the appearance term looks the sheet up in.
+/// with that depth in metres: what the appearance term looks the sheet up in. `image` may hold
+/// only the first rows of the camera's image ([`color_rows`]); the depth is then taken for the
+/// same rows.
 pub fn color_frame(
     depth: &DepthImage,
     image: ColorImage,
@@ -102,15 +108,41 @@ pub fn color_frame(
     opts: &ReadOptions,
 ) -> ColorFrame {
     let metres_per_unit = (1.0 / opts.depth_scale) as f32;
+    let pixels = (image.width * image.height).min(depth.data.len());
     ColorFrame {
         image,
-        depth: depth
-            .data
+        depth: depth.data[..pixels]
             .iter()
             .map(|&d| d as f32 * metres_per_unit)
             .collect(),
         intrinsics: *k,
     }
+}
+
+/// Rows of slack kept in a frame's colour image below the lowest pixel of its sheet: more
+/// than the appearance term's window around the mesh (8 pixels plus three smoothing widths, at
+/// most 38) and the mesh's few pixels of offset from the data at the start of a fit.
+pub const COLOR_ROWS_MARGIN: usize = 48;
+
+/// How many rows of a frame's colour image the appearance term can need: those down to the
+/// lowest pixel of the frame's sheet points (`frame`, camera `k`) plus [`COLOR_ROWS_MARGIN`],
+/// at most `height`. The rows below are neither decoded nor kept (a PNG's rows can only be
+/// decoded in order, so those above are).
+pub fn color_rows(frame: &Frame, k: &Intrinsics, height: usize) -> usize {
+    let lowest = frame
+        .all_points()
+        .filter_map(|&p| k.project(p))
+        .map(|q| q[1].ceil())
+        .fold(0.0f64, f64::max);
+    ((lowest.max(0.0) as usize).saturating_add(COLOR_ROWS_MARGIN + 1)).min(height)
+}
+
+/// Keeps the first `rows` rows of `color` (image and depth).
+fn keep_rows(color: &mut ColorFrame, rows: usize) {
+    let w = color.image.width;
+    color.image.height = color.image.height.min(rows);
+    color.image.rgb.truncate(3 * w * color.image.height);
+    color.depth.truncate(w * color.image.height);
 }
 
 /// Splits a cloud into interior and boundary points: points outside `opts`' depth range (or not
@@ -250,22 +282,25 @@ impl Sequence {
             ),
             None => None,
         };
-        let color = match &src.color {
-            Some(p) => {
-                let image = crate::io::color::read_color(p, depth.width, depth.height)
-                    .map_err(|e| with_frame(e, src.index))?;
-                Some(color_frame(&depth, image, k, &self.options))
-            }
-            None => None,
-        };
-        Ok(range_image_frame(
+        let (mut loaded, detail) = range_image_frame(
             &depth,
             mask.as_deref(),
             k,
             &self.options,
             start.elapsed().as_secs_f64(),
-            color,
-        ))
+            None,
+        );
+        // The colour image after the sheet is found: only its rows down to the sheet are
+        // decoded (`color_rows`); the time counts as reading.
+        if let Some(p) = &src.color {
+            let t = Instant::now();
+            let rows = color_rows(&loaded.frame, k, depth.height);
+            let image = crate::io::color::read_color_rows(p, depth.width, depth.height, rows)
+                .map_err(|e| with_frame(e, src.index))?;
+            loaded.color = Some(color_frame(&depth, image, k, &self.options));
+            loaded.read_seconds += t.elapsed().as_secs_f64();
+        }
+        Ok((loaded, detail))
     }
 }
 
@@ -293,5 +328,60 @@ fn with_frame(e: DrapeError, k: usize) -> DrapeError {
             message,
         },
         other => other,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn colour_rows_reach_below_the_sheet_by_the_margin() {
+        let k = Intrinsics {
+            width: 640,
+            height: 480,
+            fx: 500.0,
+            fy: 500.0,
+            cx: 319.5,
+            cy: 239.5,
+        };
+        // The lowest point projects to row 239.5 + 500 * 0.1 / 1 = 289.5: rows 0..=290 and the
+        // margin.
+        let frame = Frame {
+            interior: vec![[0.0, 0.1, 1.0], [0.0, -0.2, 1.0]],
+            boundary: vec![[0.05, 0.05, 2.0]],
+            camera: None,
+            observed: None,
+        };
+        assert_eq!(color_rows(&frame, &k, 480), 290 + COLOR_ROWS_MARGIN + 1);
+        // Never more than the image.
+        let low = Frame {
+            interior: vec![[0.0, 0.4, 1.0]],
+            ..frame.clone()
+        };
+        assert_eq!(color_rows(&low, &k, 480), 480);
+        // A colour frame cut to those rows keeps its image and depth rows together.
+        let depth = DepthImage {
+            width: 4,
+            height: 3,
+            data: (0..12).map(|v| v * 1000).collect(),
+        };
+        let image = ColorImage {
+            width: 4,
+            height: 2,
+            rgb: vec![7; 24],
+        };
+        let mut c = color_frame(&depth, image, &k, &ReadOptions::default());
+        assert_eq!(c.depth.len(), 8, "the depth of the image's two rows");
+        assert!(c
+            .depth
+            .iter()
+            .enumerate()
+            .all(|(i, &d)| (d - i as f32).abs() < 1e-5));
+        keep_rows(&mut c, 1);
+        assert_eq!(
+            (c.image.height, c.image.rgb.len(), c.depth.len()),
+            (1, 12, 4)
+        );
     }
 }

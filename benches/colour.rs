@@ -1,0 +1,248 @@
+//! Colour's cost per frame at 15x20: the same generated `bend` with registered colour images
+//! (640x480, [`FRAMES`] frames), captured with the appearance term and without it (the colour
+//! images not read, as `--no-color`).
+//!
+//! Run with `cargo bench --bench colour`. One criterion group, `colour_15x20`, with the
+//! benchmarks `with_colour` and `without_colour`; an iteration processes one frame as `drape
+//! capture` does (`Sequence::load` with stride 2, colour image included, `Tracker::track_with_color`,
+//! `io::obj::write_grid`), one after the other on one thread (the CLI reads the next frame on a
+//! second thread meanwhile, so its wall time per frame is lower; this is the sum of the stages,
+//! the report's per-frame `total`). Frame 0 (the initialisation, and the reference appearance)
+//! is fitted outside the measurement; at the wrap-around the tracker starts again on frame 0,
+//! also outside it.
+//!
+//! Afterwards [`PASSES`] alternating passes over frames 1..N-1 per mode print a table of the
+//! time per stage: each frame's fastest time over the passes (the same work each time, so the
+//! fastest is the least slowed by other work on the machine), averaged over the frames, with the
+//! ratio with / without and the machine's load average.
+
+use criterion::{Criterion, SamplingMode, Throughput};
+use drape::fit::problem::StageTimes;
+use drape::fit::{CaptureOptions, FrameSummary, Tracker};
+use drape::io::sequence::{ReadOptions, Sequence};
+use drape::synth::color::ColorOptions;
+use drape::synth::{generate, write, SynthKind, SynthOptions};
+use std::path::PathBuf;
+use std::time::{Duration, Instant};
+
+/// Frames of the generated sequence.
+const FRAMES: usize = 20;
+
+/// One sequence, opened twice: reading its colour images and ignoring them.
+struct Fixture {
+    dir: tempfile::TempDir,
+    with: Sequence,
+    without: Sequence,
+}
+
+impl Fixture {
+    fn new() -> Fixture {
+        let dir = tempfile::tempdir().expect("create a temporary folder");
+        let options = SynthOptions {
+            frames: FRAMES,
+            color: Some(ColorOptions::default()),
+            ..SynthOptions::default()
+        };
+        let root = dir.path().join("bend");
+        let seq = generate(SynthKind::Bend, &options).expect("generate the sequence");
+        write(&seq, &root).expect("write the sequence");
+        let open = |use_color| {
+            let read = ReadOptions {
+                stride: 2,
+                use_color,
+                ..ReadOptions::default()
+            };
+            Sequence::open(&root, read).expect("open the sequence")
+        };
+        Fixture {
+            with: open(true),
+            without: open(false),
+            dir,
+        }
+    }
+}
+
+/// A tracker over one sequence, one frame per step, wrapping around at the end.
+struct Runner<'a> {
+    seq: &'a Sequence,
+    tracker: Tracker,
+    out: PathBuf,
+    next: usize,
+}
+
+impl<'a> Runner<'a> {
+    fn new(seq: &'a Sequence, out: PathBuf) -> Runner<'a> {
+        std::fs::create_dir_all(&out).expect("create the OBJ folder");
+        let tracker = Tracker::new(CaptureOptions::default()).expect("valid capture options");
+        let mut runner = Runner {
+            seq,
+            tracker,
+            out,
+            next: 0,
+        };
+        runner.restart();
+        runner
+    }
+
+    fn restart(&mut self) {
+        self.tracker.reset();
+        self.process(0);
+        self.next = 1;
+    }
+
+    /// The next frame of the cycle with its wall-clock time (the restart at the wrap-around
+    /// not included).
+    fn step(&mut self) -> (Duration, FrameSummary) {
+        if self.next >= self.seq.len() {
+            self.restart();
+        }
+        let t = Instant::now();
+        let summary = self.process(self.next);
+        let elapsed = t.elapsed();
+        self.next += 1;
+        (elapsed, summary)
+    }
+
+    /// Frame `k` end to end; `times.total` is its wall-clock time (load, fit, write).
+    fn process(&mut self, k: usize) -> FrameSummary {
+        let start = Instant::now();
+        let name = &self.seq.frames[k].name;
+        let loaded = self
+            .seq
+            .load(k)
+            .unwrap_or_else(|e| panic!("frame {k}: {e}"));
+        assert!(loaded.unusable.is_none(), "frame {k} unusable");
+        let times = StageTimes {
+            read: loaded.read_seconds,
+            boundary: loaded.boundary_seconds,
+            ..StageTimes::default()
+        };
+        let result =
+            self.tracker
+                .track_with_color(k, name, &loaded.frame, loaded.color.as_ref(), times);
+        let t = Instant::now();
+        let grid = result.grid.as_ref().expect("a fitted frame");
+        drape::io::obj::write_grid(&self.out.join(format!("{k:06}.obj")), grid)
+            .expect("write the OBJ");
+        let mut summary = result.summary;
+        summary.times.write = t.elapsed().as_secs_f64();
+        summary.times.total = start.elapsed().as_secs_f64();
+        summary
+    }
+}
+
+fn bench(c: &mut Criterion, fixture: &Fixture) {
+    let mut group = c.benchmark_group("colour_15x20");
+    group
+        .sample_size(10)
+        .warm_up_time(Duration::from_secs(1))
+        .measurement_time(Duration::from_secs(4))
+        .sampling_mode(SamplingMode::Flat)
+        .throughput(Throughput::Elements(1));
+    for (name, seq) in [
+        ("with_colour", &fixture.with),
+        ("without_colour", &fixture.without),
+    ] {
+        let mut runner = Runner::new(seq, fixture.dir.path().join("out").join(name));
+        group.bench_function(name, |b| {
+            b.iter_custom(|iters| {
+                (0..iters)
+                    .map(|_| {
+                        let (elapsed, summary) = runner.step();
+                        std::hint::black_box(&summary);
+                        elapsed
+                    })
+                    .sum()
+            })
+        });
+    }
+    group.finish();
+}
+
+/// Passes over the sequence per mode for the stage table.
+const PASSES: usize = 5;
+
+/// The stages of the table, milliseconds, from a frame's summary.
+const STAGES: [(&str, fn(&StageTimes) -> f64); 9] = [
+    ("read", |t| t.read),
+    ("boundary", |t| t.boundary),
+    ("appearance", |t| t.appearance),
+    ("closest points", |t| t.closest_points),
+    ("assembly", |t| t.assembly),
+    ("factorization", |t| t.factorization),
+    ("quality", |t| t.quality),
+    ("write", |t| t.write),
+    ("total", |t| t.total),
+];
+
+/// One pass over frames 1..N-1: their summaries.
+fn pass(seq: &Sequence, out: PathBuf) -> Vec<FrameSummary> {
+    let mut runner = Runner::new(seq, out);
+    (1..seq.len()).map(|_| runner.step().1).collect()
+}
+
+/// Per stage, the mean over frames of each frame's smallest time over the passes
+/// (milliseconds): the work of a frame is the same in every pass, so the smallest time is the
+/// one least slowed by other work on the machine.
+fn stage_minima(passes: &[Vec<FrameSummary>]) -> Vec<f64> {
+    let frames = passes[0].len();
+    STAGES
+        .iter()
+        .map(|(_, f)| {
+            (0..frames)
+                .map(|k| {
+                    passes
+                        .iter()
+                        .map(|p| 1e3 * f(&p[k].times))
+                        .fold(f64::INFINITY, f64::min)
+                })
+                .sum::<f64>()
+                / frames as f64
+        })
+        .collect()
+}
+
+fn main() {
+    rayon::ThreadPoolBuilder::new()
+        .num_threads(1)
+        .build_global()
+        .expect("a one-thread rayon pool");
+    let fixture = Fixture::new();
+    let mut c = Criterion::default().configure_from_args();
+    bench(&mut c, &fixture);
+    c.final_summary();
+    let load = std::fs::read_to_string("/proc/loadavg").unwrap_or_default();
+    let out = fixture.dir.path().join("table");
+    let (mut with, mut without) = (Vec::new(), Vec::new());
+    for p in 0..PASSES {
+        with.push(pass(&fixture.with, out.join(format!("with{p}"))));
+        without.push(pass(&fixture.without, out.join(format!("without{p}"))));
+    }
+    let steps = |passes: &[Vec<FrameSummary>]| {
+        let f = &passes[0];
+        f.iter().map(|s| s.iterations).sum::<usize>() as f64 / f.len() as f64
+    };
+    println!(
+        "\nms per frame, bend {FRAMES} frames (1..{}), 15x20, each frame's fastest of {PASSES} \
+         alternating passes, mean over frames; load average {}",
+        FRAMES - 1,
+        load.trim()
+    );
+    println!("| stage | with colour | without | ratio |\n|---|---|---|---|");
+    for ((name, _), (a, b)) in STAGES
+        .iter()
+        .zip(stage_minima(&with).into_iter().zip(stage_minima(&without)))
+    {
+        let ratio = if b >= 0.01 {
+            format!("{:.2}", a / b)
+        } else {
+            "-".into()
+        };
+        println!("| {name} | {a:.2} | {b:.2} | {ratio} |");
+    }
+    println!(
+        "| LM steps | {:.2} | {:.2} | |",
+        steps(&with),
+        steps(&without)
+    );
+}
