@@ -160,7 +160,7 @@ fn bench(c: &mut Criterion, fixture: &Fixture) {
 }
 
 /// Passes over the sequence per mode for the stage table.
-const PASSES: usize = 5;
+const PASSES: usize = 15;
 
 /// The stages of the table, milliseconds, from a frame's summary.
 const STAGES: [(&str, fn(&StageTimes) -> f64); 9] = [
@@ -240,6 +240,14 @@ fn main() {
         };
         println!("| {name} | {a:.2} | {b:.2} | {ratio} |");
     }
+    let (a, b) = (stage_minima(&with), stage_minima(&without));
+    let staged = |t: &[f64]| t[..STAGES.len() - 1].iter().sum::<f64>();
+    println!(
+        "| sum of the stages above total | {:.2} | {:.2} | {:.2} |",
+        staged(&a),
+        staged(&b),
+        staged(&a) / staged(&b)
+    );
     println!(
         "| LM steps | {:.2} | {:.2} | |",
         steps(&with),
