@@ -162,8 +162,11 @@ fn bench(c: &mut Criterion, fixture: &Fixture) {
 /// Passes over the sequence per mode for the stage table.
 const PASSES: usize = 15;
 
-/// The stages of the table, milliseconds, from a frame's summary.
-const STAGES: [(&str, fn(&StageTimes) -> f64); 9] = [
+/// A stage's name and its time (seconds) in a frame's summary.
+type Stage = (&'static str, fn(&StageTimes) -> f64);
+
+/// The stages of the table.
+const STAGES: [Stage; 9] = [
     ("read", |t| t.read),
     ("boundary", |t| t.boundary),
     ("appearance", |t| t.appearance),
