@@ -51,7 +51,7 @@ pub struct Args {
     #[arg(long, default_value_t = ReadOptions::default().jump_ratio)]
     pub jump_ratio: f64,
     /// Weight preset: paper (stiff; the default) or cloth (stretches: lower inextensibility,
-    /// stronger colour term). Weights given explicitly override the preset's.
+    /// and with colour the plain boundary term). Weights given explicitly override the preset's.
     #[arg(long, value_enum, default_value_t = MaterialArg::Paper)]
     pub material: MaterialArg,
     /// lambda_b, weight of the boundary attraction [default: 1.5].
@@ -117,9 +117,9 @@ pub struct Args {
 /// `--material` values.
 #[derive(clap::ValueEnum, Debug, Clone, Copy)]
 pub enum MaterialArg {
-    /// Stiff sheets: lambda_x 10.
+    /// Stiff sheets: lambda_x 10; with colour, the boundary weighted by the pixel footprint.
     Paper,
-    /// Stretching cloth: lambda_x 0.3, stronger colour term.
+    /// Stretching cloth: lambda_x 0.3; with colour, the plain boundary term.
     Cloth,
 }
 
