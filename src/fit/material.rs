@@ -1,7 +1,9 @@
 //! Material presets: weights that suit a kind of sheet. `paper` (the default) is nearly
 //! inextensible; `cloth` stretches, so its inextensibility weight is lower and the appearance
-//! term, which is then what holds the mesh to the material, is stronger. Any weight given
-//! explicitly overrides the preset's (see [`Material::options`]).
+//! term (the same weight) is then what holds the mesh to the material. On frames with colour,
+//! `paper` weights the boundary's pull across an edge by the pixel footprint (the crate's
+//! `cost::footprint`), `cloth` keeps the plain boundary term. Any weight given explicitly
+//! overrides the preset's (see [`Material::options`]).
 
 use crate::cost::Weights;
 use serde::{Deserialize, Serialize};
