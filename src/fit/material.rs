@@ -1,7 +1,9 @@
 //! Material presets: weights that suit a kind of sheet. `paper` (the default) is nearly
 //! inextensible; `cloth` stretches, so its inextensibility weight is lower and the appearance
-//! term, which is then what holds the mesh to the material, is stronger. Any weight given
-//! explicitly overrides the preset's (see [`Material::options`]).
+//! term (the same weight) is then what holds the mesh to the material. On frames with colour,
+//! `paper` weights the boundary's pull across an edge by the pixel footprint (the crate's
+//! `cost::footprint`), `cloth` keeps the plain boundary term. Any weight given explicitly
+//! overrides the preset's (see [`Material::options`]).
 
 use crate::cost::Weights;
 use serde::{Deserialize, Serialize};
@@ -10,10 +12,12 @@ use serde::{Deserialize, Serialize};
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum Material {
-    /// Paper, card, stiff sheets: lambda_x = 10, colour weight [`PAPER_COLOR_WEIGHT`].
+    /// Paper, card, stiff sheets: lambda_x = 10, colour weight [`PAPER_COLOR_WEIGHT`], the
+    /// boundary weighted by the pixel footprint on frames with colour.
     #[default]
     Paper,
-    /// Cloth that stretches: lambda_x = 0.3, colour weight [`CLOTH_COLOR_WEIGHT`].
+    /// Cloth that stretches: lambda_x = 0.3, colour weight [`CLOTH_COLOR_WEIGHT`], the plain
+    /// boundary attraction.
     Cloth,
 }
 
@@ -52,6 +56,13 @@ impl Material {
                 CLOTH_COLOR_WEIGHT,
             ),
         }
+    }
+
+    /// Whether the preset weights the boundary's pull across an edge by its pixel footprint on
+    /// frames with colour ([`crate::cost::appearance::AppearanceOptions::footprint_boundary`]):
+    /// `paper` yes, `cloth` no.
+    pub fn footprint_boundary(self) -> bool {
+        self == Material::Paper
     }
 
     /// The preset's weights with every weight of `overrides` that is set put in its place.
