@@ -3,6 +3,7 @@
 
 #[doc(hidden)]
 pub mod bench_support;
+pub mod coarse;
 pub mod density;
 pub mod init;
 pub mod material;

@@ -24,6 +24,9 @@ pub struct CaptureOptions {
     /// The appearance (colour) term, used on frames that have a colour image.
     #[serde(default)]
     pub appearance: crate::cost::appearance::AppearanceOptions,
+    /// Whether dense grids are fitted coarse-to-fine (`fit::coarse`). Default `auto`.
+    #[serde(default)]
+    pub coarse_to_fine: super::coarse::CoarseToFine,
 }
 
 impl Default for CaptureOptions {
@@ -35,6 +38,7 @@ impl Default for CaptureOptions {
             lm: LmOptions::default(),
             x84_floor: 1.0,
             appearance: Default::default(),
+            coarse_to_fine: Default::default(),
         }
     }
 }

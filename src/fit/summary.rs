@@ -42,6 +42,10 @@ pub struct FrameSummary {
     pub iterations: usize,
     /// Numeric Cholesky factorizations, rejected steps included.
     pub factorizations: usize,
+    /// Accepted LM steps on the coarse grids of a coarse-to-fine fit (`fit::coarse`; 0 when
+    /// the grid is fitted alone), not counted in `iterations`.
+    #[serde(default)]
+    pub coarse_iterations: usize,
     /// Cost per term before the fit, in data units squared (in JSON, `[name, value]` pairs).
     pub cost_before: TermCosts,
     /// Cost per term after the fit.

@@ -164,6 +164,7 @@ struct Step {
 struct Work {
     iterations: usize,
     factorizations: usize,
+    coarse_iterations: usize,
 }
 
 /// Fits a grid to a sequence of frames, one at a time.
@@ -172,6 +173,8 @@ pub struct Tracker {
     options: CaptureOptions,
     workspace: Workspace,
     pattern: crate::solver::pattern::Pattern,
+    /// The coarse grid of coarse-to-fine fitting, when used (`super::coarse`).
+    coarse: Option<super::coarse::CoarseLevel>,
     /// Inner vertices M \ E_M and border vertices E_M of the grid.
     inner: Vec<usize>,
     border: Vec<usize>,
@@ -196,14 +199,24 @@ impl Tracker {
     /// Validates the options and does the per-sequence symbolic work.
     pub fn new(options: CaptureOptions) -> Result<Tracker> {
         options.validate()?;
-        let workspace =
+        let mut workspace =
             Workspace::with_solver(options.rows, options.cols, options.lm.linear_solver)?;
         let pattern = workspace.pattern.clone();
         let grid = Grid::zeros(options.rows, options.cols);
+        let coarse = match options.coarse_to_fine {
+            super::coarse::CoarseToFine::Auto => {
+                super::coarse::CoarseLevel::new(options.rows, options.cols, &options.lm)?
+            }
+            super::coarse::CoarseToFine::Off => None,
+        };
+        if coarse.is_some() {
+            workspace.set_cg_tolerance(super::coarse::FINE_CG_TOLERANCE);
+        }
         Ok(Tracker {
             options,
             workspace,
             pattern,
+            coarse,
             inner: grid.inner_vertices(),
             border: grid.border_vertices(),
             sheet: None,
@@ -606,6 +619,7 @@ impl Tracker {
             termination: Some(fit.termination),
             iterations: work.iterations,
             factorizations: work.factorizations,
+            coarse_iterations: work.coarse_iterations,
             cost_before: fit.cost_before,
             cost_after: fit.cost_after,
             inlier_share: corr.global.inlier_share(),
@@ -694,6 +708,7 @@ impl Tracker {
                 termination: None,
                 iterations: 0,
                 factorizations: 0,
+                coarse_iterations: 0,
                 cost_before: TermCosts::default(),
                 cost_after: TermCosts::default(),
                 inlier_share: 0.0,
@@ -775,11 +790,35 @@ impl Tracker {
             .extend(appearance.map(|a| Box::new(a) as Box<dyn crate::cost::Term>));
         let corr = self.correspondences(sheet.spacing);
         let mut problem = FrameProblem::new(cost, data, corr, &self.pattern);
-        problem.evaluate(&x, None);
+        // Coarse-to-fine starts from the fine normal equations at `x` (`super::coarse`).
+        match self.coarse {
+            Some(_) => self.workspace.evaluate(&mut problem, &x),
+            None => problem.evaluate(&x, None),
+        };
         let cost_before = problem.term_costs();
-        let s = self
-            .workspace
-            .minimize(&mut problem, &mut x, &self.options.lm, sheet.spacing);
+        let s = match self.coarse.as_mut() {
+            Some(coarse) => {
+                let (s, w) = coarse.minimize(
+                    &mut self.workspace,
+                    &mut problem,
+                    &mut x,
+                    previous,
+                    sheet.size,
+                    true,
+                    &self.options.weights,
+                    &self.options.lm,
+                    self.options.x84_floor,
+                    sheet.spacing,
+                    data,
+                    times,
+                );
+                work.coarse_iterations += w.iterations;
+                s
+            }
+            None => self
+                .workspace
+                .minimize(&mut problem, &mut x, &self.options.lm, sheet.spacing),
+        };
         problem.evaluate(&x, None);
         work.iterations += s.iterations;
         work.factorizations += s.factorizations;

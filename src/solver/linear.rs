@@ -68,6 +68,13 @@ impl LinearSolver {
         }
     }
 
+    /// Sets the multigrid CG's relative residual tolerance (the Cholesky path is exact).
+    pub fn set_cg_tolerance(&mut self, tolerance: f64) {
+        if let LinearSolver::Multigrid(m) = self {
+            m.set_tolerance(tolerance);
+        }
+    }
+
     /// Solves `A x = rhs` in place (`values`: lower triangle in `pattern` order). Returns
     /// `x . (rhs - A x)`, zero for an exact solve.
     pub fn solve(

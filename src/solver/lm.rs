@@ -165,6 +165,26 @@ impl Workspace {
         })
     }
 
+    /// Sets the relative residual at which the multigrid-preconditioned CG stops (no effect on
+    /// the Cholesky path, which is exact).
+    pub fn set_cg_tolerance(&mut self, tolerance: f64) {
+        self.linear.set_cg_tolerance(tolerance);
+    }
+
+    /// Evaluates `problem` at `x` with its normal equations (into the buffer the next
+    /// [`Workspace::minimize`] starts by overwriting); returns the cost. Their gradient is then
+    /// [`Workspace::gradient`].
+    pub fn evaluate(&mut self, problem: &mut dyn Problem, x: &[[f64; 3]]) -> f64 {
+        self.normal.clear();
+        problem.evaluate(x, Some(&mut self.normal))
+    }
+
+    /// The half-gradient `g` of the normal equations at the last point evaluated by
+    /// [`Workspace::evaluate`] or accepted by [`Workspace::minimize`] (length 3 R C).
+    pub fn gradient(&self) -> &[f64] {
+        &self.normal.g
+    }
+
     /// Minimises `problem` from `x` (updated in place). `length_scale` is a length of the
     /// problem in data units (the capture's reference spacing), used by the stopping rules.
     pub fn minimize(

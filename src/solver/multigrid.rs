@@ -350,6 +350,11 @@ impl Multigrid {
         })
     }
 
+    /// Sets the relative residual at which CG stops ([`MultigridOptions::tolerance`]).
+    pub fn set_tolerance(&mut self, tolerance: f64) {
+        self.options.tolerance = tolerance;
+    }
+
     /// Vertices per level, finest first.
     pub fn level_sizes(&self) -> Vec<usize> {
         self.levels.iter().map(|l| l.a.n).collect()

@@ -108,11 +108,13 @@ fn multigrid_reports_an_indefinite_matrix() {
     assert!(mg.solve(&values, &mut x).is_err());
 }
 
-/// Tracks three frames of a bending sheet at 40x50 with the given solver.
+/// Tracks three frames of a bending sheet at 40x50 with the given solver, every LM step on the
+/// 40x50 grid (no coarse-to-fine, whose fine steps stop CG early).
 fn track(kind: LinearSolverKind) -> Vec<Vec<[f64; 3]>> {
     let mut options = CaptureOptions {
         rows: 40,
         cols: 50,
+        coarse_to_fine: crate::fit::coarse::CoarseToFine::Off,
         ..CaptureOptions::default()
     };
     options.lm.linear_solver = kind;

@@ -87,6 +87,10 @@ pub struct Args {
     /// there on), cholesky (exact, the reference), multigrid (CG with a multigrid V-cycle).
     #[arg(long, value_enum, default_value_t = SolverArg::Auto)]
     pub solver: SolverArg,
+    /// Dense grids (700 vertices or more) first fitted on a coarse grid of the same sheet:
+    /// auto (the default) or off (every LM step on the grid itself). See README, Speed.
+    #[arg(long, value_enum, default_value_t = CoarseToFineArg::Auto)]
+    pub coarse_to_fine: CoarseToFineArg,
     /// No progress bar and no summary (errors are still printed).
     #[arg(short, long)]
     pub quiet: bool,
@@ -132,6 +136,15 @@ pub enum SolverArg {
     Cholesky,
     /// Multigrid-preconditioned CG.
     Multigrid,
+}
+
+/// `--coarse-to-fine` values.
+#[derive(clap::ValueEnum, Debug, Clone, Copy)]
+pub enum CoarseToFineArg {
+    /// Coarse-to-fine from 700 vertices on.
+    Auto,
+    /// Every LM step on the grid itself.
+    Off,
 }
 
 /// `--layout` values.
@@ -198,6 +211,7 @@ impl Args {
             ("no-color", json!(self.no_color)),
             ("max-iterations", json!(self.max_iterations)),
             ("solver", choice(self.solver)),
+            ("coarse-to-fine", choice(self.coarse_to_fine)),
         ];
         let mut weights = Vec::new();
         for (name, weight) in [
