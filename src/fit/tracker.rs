@@ -742,13 +742,18 @@ impl Tracker {
         let cost = build_cost(&disc, &self.options.weights, None, None);
         let corr = self.correspondences(spacing);
         let mut problem = FrameProblem::new(cost, data, corr, &self.pattern);
+        // Fitted on the grid alone, also when dense: a coarse-to-fine start changes the
+        // developed size this fit measures (and on 64x64 `bend` raised the mean drift from 0.92
+        // to 1.06 mm).
         let s = self
             .workspace
             .minimize(&mut problem, &mut x, &self.options.lm, spacing);
         work.iterations += s.iterations;
         work.factorizations += s.factorizations;
         times.factorization += s.factorization_seconds;
-        problem.evaluate(&x, None);
+        if !s.evaluated_at_result {
+            problem.evaluate(&x, None);
+        }
         times.closest_points += problem.closest_seconds;
         times.assembly += problem.assembly_seconds;
         let inlier = problem.correspondences.vertex_inliers(rows * cols);
@@ -819,7 +824,9 @@ impl Tracker {
                 .workspace
                 .minimize(&mut problem, &mut x, &self.options.lm, sheet.spacing),
         };
-        problem.evaluate(&x, None);
+        if !s.evaluated_at_result {
+            problem.evaluate(&x, None);
+        }
         work.iterations += s.iterations;
         work.factorizations += s.factorizations;
         times.factorization += s.factorization_seconds;

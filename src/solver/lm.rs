@@ -123,6 +123,11 @@ pub struct LmSummary {
     pub cost_after: f64,
     /// Seconds in numeric factorization and solve.
     pub factorization_seconds: f64,
+    /// Whether the problem's last evaluation was at the returned point (false when the last
+    /// trial step was rejected): then the problem's state (correspondences, per-term costs) is
+    /// the result's, and need not be evaluated again.
+    #[serde(default)]
+    pub evaluated_at_result: bool,
 }
 
 /// Buffers reused across frames: the pattern, its symbolic factorization and the LM vectors.
@@ -204,6 +209,7 @@ impl Workspace {
             cost_before: cost,
             cost_after: cost,
             factorization_seconds: 0.0,
+            evaluated_at_result: true,
         };
         let mut damping = Damping::new(opts.initial_damping);
         summary.termination = loop {
@@ -254,6 +260,7 @@ impl Workspace {
             let cost = summary.cost_after;
             let new_cost = self.evaluate_trial(problem, x);
             summary.evaluations += 1;
+            summary.evaluated_at_result = false;
             let rho = if predicted > 0.0 {
                 (cost - new_cost) / predicted
             } else {
@@ -265,6 +272,7 @@ impl Workspace {
                 let relative = (cost - new_cost) / cost;
                 summary.cost_after = new_cost;
                 summary.iterations += 1;
+                summary.evaluated_at_result = true;
                 damping.accepted(rho);
                 return (relative < opts.cost_tolerance).then_some(Termination::CostTolerance);
             }
