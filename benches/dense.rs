@@ -7,7 +7,8 @@
 //! exists, and reports:
 //! - frames per second of the whole process (frames / wall-clock seconds, start-up included);
 //! - the report's mean milliseconds per tracked frame by stage (frames 1.., the first frame's
-//!   two-stage initialisation left out), LM steps and linear solves per frame;
+//!   two-stage initialisation left out), LM steps on the grid, on its coarse grids
+//!   (coarse-to-fine, `drape::fit::coarse`) and linear solves on the grid per frame;
 //! - the CPU seconds (user + system) and the peak resident memory.
 //!
 //! It prints a Markdown table, the log-log slope of each stage against the vertex count (least
@@ -48,6 +49,7 @@ struct Row {
     cpu: Option<f64>,
     stage_ms: Vec<f64>,
     steps: f64,
+    coarse_steps: f64,
     solves: f64,
 }
 
@@ -141,6 +143,7 @@ fn main() {
             cpu,
             stage_ms,
             steps: mean(&|v| v["iterations"].as_f64().unwrap_or(0.0)),
+            coarse_steps: mean(&|v| v["coarse_iterations"].as_f64().unwrap_or(0.0)),
             solves: mean(&|v| v["factorizations"].as_f64().unwrap_or(0.0)),
         });
         std::fs::remove_dir_all(&out).ok();
@@ -177,8 +180,8 @@ fn print_table(rows: &[Row]) {
     for (_, name, _) in STAGES {
         print!(" {} ms |", name.to_lowercase());
     }
-    println!(" LM steps | solves |");
-    println!("|{}", "---|".repeat(7 + STAGES.len()));
+    println!(" LM steps | coarse LM steps | solves |");
+    println!("|{}", "---|".repeat(8 + STAGES.len()));
     for row in rows {
         let peak = row.peak_mb.map_or("-".into(), |m| format!("{m:.0}"));
         let cpu = row.cpu.map_or("-".into(), |s| format!("{s:.1}"));
@@ -193,7 +196,10 @@ fn print_table(rows: &[Row]) {
         for ms in &row.stage_ms {
             print!(" {ms:.1} |");
         }
-        println!(" {:.1} | {:.1} |", row.steps, row.solves);
+        println!(
+            " {:.1} | {:.1} | {:.1} |",
+            row.steps, row.coarse_steps, row.solves
+        );
     }
 }
 

@@ -29,12 +29,16 @@
 //! and LM runs on the fine grid with its usual stopping rules (`crate::solver::lm`). A coarse
 //! grid with a coarse grid of its own does the same one level down before its own LM.
 //!
-//! **Inexact fine steps.** On a grid with a coarse level, the multigrid CG of each LM step
-//! stops at a relative residual of [`FINE_CG_TOLERANCE`] instead of 1e-3.
+//! **The fine steps.** On a grid with a coarse level, the multigrid CG of each LM step stops at
+//! a relative residual of [`FINE_CG_TOLERANCE`] instead of 1e-3 (the same accuracy, half the
+//! solve time), and the fine LM at half the cost tolerance ([`FINE_COST_TOLERANCE`]).
 //!
 //! Measured (README, Speed): on 60 `bend` frames at 64x64 the fine LM steps fall from 8.1 to
-//! 4.2 a frame; a plain coarse start (without the linear term) left 5.9; two cycles of coarse
-//! correction and fine steps did not lower the fine steps further.
+//! 6.4 a frame (4.2 at the full cost tolerance, with a larger worst drift), with 8 coarse steps;
+//! a plain coarse start (without the linear term) left 5.9 steps at the full tolerance; two
+//! cycles of coarse correction and fine steps did not lower the fine steps further; a 33x33
+//! coarse grid for 64x64 was slower and less accurate; and a coarse-to-fine start of the first
+//! frame's size-measuring fit raised the mean drift (so that fit stays on the grid alone).
 
 use super::init::regular_rest_lengths;
 use super::problem::{build_cost, FrameProblem, StageTimes};
@@ -59,6 +63,10 @@ pub const MAX_COARSENING: usize = 3;
 /// CG's relative residual (`crate::solver::multigrid`) in the LM steps of a grid that has a
 /// coarse level: the coarse fit has already removed the smooth part of the correction.
 pub const FINE_CG_TOLERANCE: f64 = 3e-2;
+
+/// The fine LM after a coarse correction stops at this fraction of the cost tolerance
+/// (`LmOptions::cost_tolerance`): its steps are cheaper, and the extra ones lower the drift.
+pub const FINE_COST_TOLERANCE: f64 = 0.5;
 
 /// Whether dense grids are fitted coarse-to-fine.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
@@ -252,7 +260,8 @@ impl CoarseLevel {
     /// Minimises the fine `problem` from `x` coarse-to-fine: a coarse correction of `x`
     /// ([`CoarseLevel::fit_from`]) from the fine gradient at `x`, which
     /// [`Workspace::evaluate`] must have just computed, then LM on the fine grid with its usual
-    /// stopping rules. Returns the fine LM's summary and the coarse work.
+    /// stopping rules but [`FINE_COST_TOLERANCE`]. Returns the fine LM's summary and the coarse
+    /// work.
     #[allow(clippy::too_many_arguments)]
     pub(crate) fn minimize(
         &mut self,
@@ -282,7 +291,9 @@ impl CoarseLevel {
             data,
             times,
         );
-        (workspace.minimize(problem, x, lm, spacing), work)
+        let mut fine = *lm;
+        fine.cost_tolerance *= FINE_COST_TOLERANCE;
+        (workspace.minimize(problem, x, &fine, spacing), work)
     }
 
     /// Moves the fine start `x` by the prolongated displacement of a coarse fit (module docs),
