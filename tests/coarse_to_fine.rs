@@ -1,6 +1,7 @@
 //! Coarse-to-fine fitting (`drape::fit::coarse`) finds the same surface as the plain fine fit:
 //! a generated `bend` sequence fitted at 64x64 both ways, vertex by vertex on every frame,
-//! within the sensor noise; and both are as close to the true surface.
+//! within the sensor noise (the first frame, fitted on the grid alone either way, identical);
+//! and both are as close to the true surface.
 
 mod common;
 
@@ -16,8 +17,8 @@ use std::path::Path;
 /// The sensor's depth noise at the sheet's distance (about 1 m): 1 mm standard deviation.
 const SENSOR_NOISE: f64 = 0.001;
 
-/// Frames of the sequence: the first (initialisation), one without and one with prediction.
-const FRAMES: usize = 3;
+/// Frames of the sequence: the first (initialisation), one without and two with prediction.
+const FRAMES: usize = 4;
 
 fn capture(seq: &Path, out: &Path, coarse_to_fine: CoarseToFine) {
     let options = CaptureOptions {
@@ -55,6 +56,9 @@ fn coarse_to_fine_agrees_with_the_fine_fit() {
             rms * 1e3,
             worst * 1e3
         );
+        if k == 0 {
+            assert_eq!(a, b, "the first frame is fitted on the grid alone");
+        }
         assert!(rms < SENSOR_NOISE, "frame {k}: {rms} m RMS apart");
         assert!(
             worst < 3.0 * SENSOR_NOISE,

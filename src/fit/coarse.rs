@@ -270,7 +270,6 @@ impl CoarseLevel {
         x: &mut [[f64; 3]],
         previous: Option<&[[f64; 3]]>,
         size: [f64; 2],
-        inextensible: bool,
         weights: &Weights,
         lm: &LmOptions,
         x84_floor: f64,
@@ -280,26 +279,23 @@ impl CoarseLevel {
     ) -> (LmSummary, CoarseWork) {
         let gradient = workspace.gradient().to_vec();
         let work = self.fit_from(
-            x,
-            &gradient,
-            previous,
-            size,
-            inextensible,
-            weights,
-            lm,
-            x84_floor,
-            data,
-            times,
+            x, &gradient, previous, size, weights, lm, x84_floor, data, times,
         );
         let mut fine = *lm;
         fine.cost_tolerance *= FINE_COST_TOLERANCE;
-        (workspace.minimize(problem, x, &fine, spacing), work)
+        let tolerance = workspace.cg_tolerance();
+        workspace.set_cg_tolerance(FINE_CG_TOLERANCE);
+        let s = workspace.minimize(problem, x, &fine, spacing);
+        if let Some(t) = tolerance {
+            workspace.set_cg_tolerance(t);
+        }
+        (s, work)
     }
 
     /// Moves the fine start `x` by the prolongated displacement of a coarse fit (module docs),
     /// given the fine problem's half-gradient at `x` (length 3 R C). `size` is the sheet's
-    /// developed size; `previous` the fine temporal target, if any; `inextensible` whether the
-    /// cost has the inextensibility term. Stage times are added to `times`.
+    /// developed size; `previous` the fine temporal target, if any. Stage times are added to
+    /// `times`.
     #[allow(clippy::too_many_arguments)]
     fn fit_from(
         &mut self,
@@ -307,7 +303,6 @@ impl CoarseLevel {
         gradient: &[f64],
         previous: Option<&[[f64; 3]]>,
         size: [f64; 2],
-        inextensible: bool,
         weights: &Weights,
         lm: &LmOptions,
         x84_floor: f64,
@@ -323,7 +318,7 @@ impl CoarseLevel {
             &sheet.disc,
             weights,
             previous.as_deref(),
-            inextensible.then_some((sheet.edges.as_slice(), sheet.rest.as_slice())),
+            Some((sheet.edges.as_slice(), sheet.rest.as_slice())),
         );
         let corr =
             Correspondences::new(self.inner.clone(), self.border.clone(), x84_floor * spacing)
@@ -353,7 +348,6 @@ impl CoarseLevel {
                 &restricted,
                 previous.as_deref(),
                 size,
-                inextensible,
                 weights,
                 lm,
                 x84_floor,

@@ -199,7 +199,7 @@ impl Tracker {
     /// Validates the options and does the per-sequence symbolic work.
     pub fn new(options: CaptureOptions) -> Result<Tracker> {
         options.validate()?;
-        let mut workspace =
+        let workspace =
             Workspace::with_solver(options.rows, options.cols, options.lm.linear_solver)?;
         let pattern = workspace.pattern.clone();
         let grid = Grid::zeros(options.rows, options.cols);
@@ -209,9 +209,6 @@ impl Tracker {
             }
             super::coarse::CoarseToFine::Off => None,
         };
-        if coarse.is_some() {
-            workspace.set_cg_tolerance(super::coarse::FINE_CG_TOLERANCE);
-        }
         Ok(Tracker {
             options,
             workspace,
@@ -557,7 +554,12 @@ impl Tracker {
         times: &mut StageTimes,
     ) -> std::result::Result<Step, String> {
         let (x, sheet) = self.initialise(frame, data, work, times)?;
+        // The first frame is fitted on the grid alone (`super::coarse`): it starts from the
+        // converged size-measuring fit, and a coarse correction there moved the mesh along the
+        // sheet (64x64 against 15x20 on one `bend` frame: 0.90 mm RMS apart, against 0.74).
+        let coarse = self.coarse.take();
         let fit = self.fit(x, None, &sheet, data, None, work, times);
+        self.coarse = coarse;
         let (rows, cols) = (self.options.rows, self.options.cols);
         let fitted = Grid {
             rows,
@@ -809,7 +811,6 @@ impl Tracker {
                     &mut x,
                     previous,
                     sheet.size,
-                    true,
                     &self.options.weights,
                     &self.options.lm,
                     self.options.x84_floor,

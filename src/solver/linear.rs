@@ -75,6 +75,14 @@ impl LinearSolver {
         }
     }
 
+    /// The multigrid CG's relative residual tolerance; `None` for Cholesky.
+    pub fn cg_tolerance(&self) -> Option<f64> {
+        match self {
+            LinearSolver::Multigrid(m) => Some(m.tolerance()),
+            LinearSolver::Cholesky(_) => None,
+        }
+    }
+
     /// Solves `A x = rhs` in place (`values`: lower triangle in `pattern` order). Returns
     /// `x . (rhs - A x)`, zero for an exact solve.
     pub fn solve(

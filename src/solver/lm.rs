@@ -176,6 +176,11 @@ impl Workspace {
         self.linear.set_cg_tolerance(tolerance);
     }
 
+    /// The multigrid CG's relative residual tolerance; `None` on the Cholesky path.
+    pub fn cg_tolerance(&self) -> Option<f64> {
+        self.linear.cg_tolerance()
+    }
+
     /// Evaluates `problem` at `x` with its normal equations (into the buffer the next
     /// [`Workspace::minimize`] starts by overwriting); returns the cost. Their gradient is then
     /// [`Workspace::gradient`].

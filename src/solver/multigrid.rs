@@ -355,6 +355,11 @@ impl Multigrid {
         self.options.tolerance = tolerance;
     }
 
+    /// The relative residual at which CG stops.
+    pub fn tolerance(&self) -> f64 {
+        self.options.tolerance
+    }
+
     /// Vertices per level, finest first.
     pub fn level_sizes(&self) -> Vec<usize> {
         self.levels.iter().map(|l| l.a.n).collect()
