@@ -14,7 +14,8 @@
 //! Its cost is the same continuous energy discretised on the coarse grid
 //! (`crate::cost::scale`: the weights are resolution-independent), with the rest lengths of a
 //! regular grid of the sheet's developed size, its own closest points, X84 and hidden vertices,
-//! and the temporal target restricted from the fine one; it has no appearance term.
+//! and the temporal target restricted from the fine one; it has no appearance term of its own
+//! (with colour, that term's gradient reaches the coarse grid through the linear term below).
 //!
 //! **Transfer.** Restriction `R` samples a fine mesh bilinearly (in grid parameters) at the
 //! coarse vertices; prolongation `P` samples a coarse field bilinearly at the fine vertices.
@@ -29,16 +30,19 @@
 //! and LM runs on the fine grid with its usual stopping rules (`crate::solver::lm`). A coarse
 //! grid with a coarse grid of its own does the same one level down before its own LM.
 //!
-//! **The fine steps.** On a grid with a coarse level, the multigrid CG of each LM step stops at
-//! a relative residual of [`FINE_CG_TOLERANCE`] instead of 1e-3 (the same accuracy, half the
-//! solve time), and the fine LM at half the cost tolerance ([`FINE_COST_TOLERANCE`]).
+//! **The fine steps.** After a coarse correction, the multigrid CG of each LM step stops at
+//! a relative residual of [`FINE_CG_TOLERANCE`] instead of 1e-3 (on 60 `bend` frames at 64x64:
+//! the solve stage 99 -> 56 ms a frame, RMS 0.181 -> 0.185 mm, mean drift 0.94 -> 0.92 mm), and
+//! the fine LM at half the cost tolerance ([`FINE_COST_TOLERANCE`]).
 //!
 //! Measured (README, Speed): on 60 `bend` frames at 64x64 the fine LM steps fall from 8.1 to
 //! 6.4 a frame (4.2 at the full cost tolerance, with a larger worst drift), with 8 coarse steps;
 //! a plain coarse start (without the linear term) left 5.9 steps at the full tolerance; two
 //! cycles of coarse correction and fine steps did not lower the fine steps further; a 33x33
-//! coarse grid for 64x64 was slower and less accurate; and a coarse-to-fine start of the first
-//! frame's size-measuring fit raised the mean drift (so that fit stays on the grid alone).
+//! coarse grid for 64x64 was slower and less accurate; and coarse-to-fine on the first frame
+//! moved the mesh along the sheet (its size-measuring fit: mean drift 0.92 -> 1.06 mm at 64x64;
+//! its full fit: 0.74 -> 0.90 mm RMS from the 15x20 fit of `tests/grid_resolution.rs`), so the
+//! tracker fits the first frame on the grid alone.
 
 use super::init::regular_rest_lengths;
 use super::problem::{build_cost, FrameProblem, StageTimes};
