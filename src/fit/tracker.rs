@@ -164,6 +164,7 @@ struct Step {
 struct Work {
     iterations: usize,
     factorizations: usize,
+    coarse_iterations: usize,
 }
 
 /// Fits a grid to a sequence of frames, one at a time.
@@ -172,6 +173,8 @@ pub struct Tracker {
     options: CaptureOptions,
     workspace: Workspace,
     pattern: crate::solver::pattern::Pattern,
+    /// The coarse grid of coarse-to-fine fitting, when used (`super::coarse`).
+    coarse: Option<super::coarse::CoarseLevel>,
     /// Inner vertices M \ E_M and border vertices E_M of the grid.
     inner: Vec<usize>,
     border: Vec<usize>,
@@ -200,10 +203,17 @@ impl Tracker {
             Workspace::with_solver(options.rows, options.cols, options.lm.linear_solver)?;
         let pattern = workspace.pattern.clone();
         let grid = Grid::zeros(options.rows, options.cols);
+        let coarse = match options.coarse_to_fine {
+            super::coarse::CoarseToFine::Auto => {
+                super::coarse::CoarseLevel::new(options.rows, options.cols, &options.lm)?
+            }
+            super::coarse::CoarseToFine::Off => None,
+        };
         Ok(Tracker {
             options,
             workspace,
             pattern,
+            coarse,
             inner: grid.inner_vertices(),
             border: grid.border_vertices(),
             sheet: None,
@@ -544,7 +554,12 @@ impl Tracker {
         times: &mut StageTimes,
     ) -> std::result::Result<Step, String> {
         let (x, sheet) = self.initialise(frame, data, work, times)?;
+        // The first frame is fitted on the grid alone (`super::coarse`): it starts from the
+        // converged size-measuring fit, and a coarse correction there moved the mesh along the
+        // sheet (64x64 against 15x20 on one `bend` frame: 0.90 mm RMS apart, against 0.74).
+        let coarse = self.coarse.take();
         let fit = self.fit(x, None, &sheet, data, None, work, times);
+        self.coarse = coarse;
         let (rows, cols) = (self.options.rows, self.options.cols);
         let fitted = Grid {
             rows,
@@ -606,6 +621,7 @@ impl Tracker {
             termination: Some(fit.termination),
             iterations: work.iterations,
             factorizations: work.factorizations,
+            coarse_iterations: work.coarse_iterations,
             cost_before: fit.cost_before,
             cost_after: fit.cost_after,
             inlier_share: corr.global.inlier_share(),
@@ -714,6 +730,7 @@ impl Tracker {
                 termination: None,
                 iterations: 0,
                 factorizations: 0,
+                coarse_iterations: 0,
                 cost_before: TermCosts::default(),
                 cost_after: TermCosts::default(),
                 inlier_share: 0.0,
@@ -747,13 +764,18 @@ impl Tracker {
         let cost = build_cost(&disc, &self.options.weights, None, None);
         let corr = self.correspondences(spacing);
         let mut problem = FrameProblem::new(cost, data, corr, &self.pattern);
+        // Fitted on the grid alone, also when dense: a coarse-to-fine start changes the
+        // developed size this fit measures (and on 64x64 `bend` raised the mean drift from 0.92
+        // to 1.06 mm).
         let s = self
             .workspace
             .minimize(&mut problem, &mut x, &self.options.lm, spacing);
         work.iterations += s.iterations;
         work.factorizations += s.factorizations;
         times.factorization += s.factorization_seconds;
-        problem.evaluate(&x, None);
+        if !s.evaluated_at_result {
+            problem.evaluate(&x, None);
+        }
         times.closest_points += problem.closest_seconds;
         times.assembly += problem.assembly_seconds;
         let inlier = problem.correspondences.vertex_inliers(rows * cols);
@@ -808,12 +830,37 @@ impl Tracker {
             .extend(appearance.map(|a| Box::new(a) as Box<dyn crate::cost::Term>));
         let corr = self.correspondences(sheet.spacing);
         let mut problem = FrameProblem::new(cost, data, corr, &self.pattern);
-        problem.evaluate(&x, None);
+        // Coarse-to-fine starts from the fine normal equations at `x` (`super::coarse`).
+        match self.coarse {
+            Some(_) => self.workspace.evaluate(&mut problem, &x),
+            None => problem.evaluate(&x, None),
+        };
         let cost_before = problem.term_costs();
-        let s = self
-            .workspace
-            .minimize(&mut problem, &mut x, &self.options.lm, sheet.spacing);
-        problem.evaluate(&x, None);
+        let s = match self.coarse.as_mut() {
+            Some(coarse) => {
+                let (s, w) = coarse.minimize(
+                    &mut self.workspace,
+                    &mut problem,
+                    &mut x,
+                    previous,
+                    sheet.size,
+                    &self.options.weights,
+                    &self.options.lm,
+                    self.options.x84_floor,
+                    sheet.spacing,
+                    data,
+                    times,
+                );
+                work.coarse_iterations += w.iterations;
+                s
+            }
+            None => self
+                .workspace
+                .minimize(&mut problem, &mut x, &self.options.lm, sheet.spacing),
+        };
+        if !s.evaluated_at_result {
+            problem.evaluate(&x, None);
+        }
         work.iterations += s.iterations;
         work.factorizations += s.factorizations;
         times.factorization += s.factorization_seconds;

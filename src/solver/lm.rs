@@ -123,6 +123,11 @@ pub struct LmSummary {
     pub cost_after: f64,
     /// Seconds in numeric factorization and solve.
     pub factorization_seconds: f64,
+    /// Whether the problem's last evaluation was at the returned point (false when the last
+    /// trial step was rejected): then the problem's state (correspondences, per-term costs) is
+    /// the result's, and need not be evaluated again.
+    #[serde(default)]
+    pub evaluated_at_result: bool,
 }
 
 /// Buffers reused across frames: the pattern, its symbolic factorization and the LM vectors.
@@ -165,6 +170,31 @@ impl Workspace {
         })
     }
 
+    /// Sets the relative residual at which the multigrid-preconditioned CG stops (no effect on
+    /// the Cholesky path, which is exact).
+    pub fn set_cg_tolerance(&mut self, tolerance: f64) {
+        self.linear.set_cg_tolerance(tolerance);
+    }
+
+    /// The multigrid CG's relative residual tolerance; `None` on the Cholesky path.
+    pub fn cg_tolerance(&self) -> Option<f64> {
+        self.linear.cg_tolerance()
+    }
+
+    /// Evaluates `problem` at `x` with its normal equations (into the buffer the next
+    /// [`Workspace::minimize`] starts by overwriting); returns the cost. Their gradient is then
+    /// [`Workspace::gradient`].
+    pub fn evaluate(&mut self, problem: &mut dyn Problem, x: &[[f64; 3]]) -> f64 {
+        self.normal.clear();
+        problem.evaluate(x, Some(&mut self.normal))
+    }
+
+    /// The half-gradient `g` of the normal equations at the last point evaluated by
+    /// [`Workspace::evaluate`] or accepted by [`Workspace::minimize`] (length 3 R C).
+    pub fn gradient(&self) -> &[f64] {
+        &self.normal.g
+    }
+
     /// Minimises `problem` from `x` (updated in place). `length_scale` is a length of the
     /// problem in data units (the capture's reference spacing), used by the stopping rules.
     pub fn minimize(
@@ -184,6 +214,7 @@ impl Workspace {
             cost_before: cost,
             cost_after: cost,
             factorization_seconds: 0.0,
+            evaluated_at_result: true,
         };
         let mut damping = Damping::new(opts.initial_damping);
         summary.termination = loop {
@@ -234,6 +265,7 @@ impl Workspace {
             let cost = summary.cost_after;
             let new_cost = self.evaluate_trial(problem, x);
             summary.evaluations += 1;
+            summary.evaluated_at_result = false;
             let rho = if predicted > 0.0 {
                 (cost - new_cost) / predicted
             } else {
@@ -245,6 +277,7 @@ impl Workspace {
                 let relative = (cost - new_cost) / cost;
                 summary.cost_after = new_cost;
                 summary.iterations += 1;
+                summary.evaluated_at_result = true;
                 damping.accepted(rho);
                 return (relative < opts.cost_tolerance).then_some(Termination::CostTolerance);
             }
