@@ -48,6 +48,9 @@ pub const GRAZING_DEGREES: f64 = 78.0;
 /// of the window's pixels about the plane (so that noisier sensors are not read as mixed), and
 /// by more than [`OCCLUSION_RATIO`].
 pub const MIXED_NOISE: f64 = 4.0;
+/// The mixed-pixel test compares depths along the ray only with a plane whose normal is within
+/// this angle of the ray, degrees (beyond it the plane nearly contains the ray).
+pub const RAY_PLANE_DEGREES: f64 = 85.0;
 /// Fewest other sheet pixels in the window for the mixed-pixel test (a sheet's corner leaves
 /// about a quarter of the window).
 pub const MIXED_MIN_PIXELS: usize = 6;
@@ -177,7 +180,7 @@ impl ContourContext<'_> {
         let limit = (OCCLUSION_RATIO * z).max(MIXED_NOISE * spread);
         // Behind the window's plane, where the pixel's ray (z = 1 at unit depth) meets it ...
         let ray = self.k.back_project(u as f64, v as f64, 1.0);
-        if vec3::dot(vec3::normalize(ray), normal).abs() < GRAZING_DEGREES.to_radians().cos() {
+        if vec3::dot(vec3::normalize(ray), normal).abs() < RAY_PLANE_DEGREES.to_radians().cos() {
             return false; // the plane nearly contains the ray: no depth to compare with
         }
         let plane_depth = vec3::dot(c, normal) / vec3::dot(ray, normal);
