@@ -231,21 +231,21 @@ fn capitalise(s: &str) -> String {
     }
 }
 
-fn to_object<T: serde::Serialize>(t: &T) -> Map<String, Value> {
+pub(crate) fn to_object<T: serde::Serialize>(t: &T) -> Map<String, Value> {
     match serde_json::to_value(t) {
         Ok(Value::Object(m)) => m,
         _ => Map::new(),
     }
 }
 
-fn from_object<T: serde::de::DeserializeOwned>(
+pub(crate) fn from_object<T: serde::de::DeserializeOwned>(
     m: Map<String, Value>,
 ) -> std::result::Result<T, String> {
     serde_json::from_value(Value::Object(m)).map_err(|e| e.to_string())
 }
 
 /// Replaces `m[key]` by `value` when the key exists.
-fn replace(m: &mut Map<String, Value>, key: &str, value: &Value) -> bool {
+pub(crate) fn replace(m: &mut Map<String, Value>, key: &str, value: &Value) -> bool {
     match m.get_mut(key) {
         Some(slot) => {
             *slot = value.clone();

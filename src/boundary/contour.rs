@@ -31,7 +31,7 @@
 //! Occlusion and grazing contour points remain data points of the surface (e_g); mixed pixels
 //! are neither boundary nor data points.
 
-use crate::geometry::plane::symmetric_eigen3;
+use crate::geometry::plane::principal_axes;
 use crate::grid::vec3;
 use crate::io::intrinsics::Intrinsics;
 
@@ -229,18 +229,7 @@ fn least_squares_plane(pts: &[[f64; 3]], min: usize) -> Option<([f64; 3], [f64; 
     if pts.len() < min {
         return None;
     }
-    let n = pts.len() as f64;
-    let c = vec3::scale(pts.iter().fold([0.0; 3], |s, p| vec3::add(s, *p)), 1.0 / n);
-    let mut m = [[0.0; 3]; 3];
-    for p in pts {
-        let d = vec3::sub(*p, c);
-        for i in 0..3 {
-            for j in 0..3 {
-                m[i][j] += d[i] * d[j];
-            }
-        }
-    }
-    let (_, vecs) = symmetric_eigen3(m);
+    let (c, _, vecs) = principal_axes(pts.iter())?;
     let normal = vecs[0];
     let mut r: Vec<f64> = pts
         .iter()

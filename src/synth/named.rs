@@ -10,7 +10,8 @@
 use super::color::ColorOptions;
 use super::SynthOptions;
 use crate::error::{DrapeError, Result};
-use serde_json::{Map, Value};
+use crate::settings::{from_object, replace, to_object};
+use serde_json::Value;
 
 /// Noise levels of the simulated depth and colour sensors (`sensor`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -149,30 +150,6 @@ pub fn set(opts: &mut SynthOptions, name: &str, value: Value) -> Result<()> {
     }
     *opts = from_object(m).map_err(bad)?;
     Ok(())
-}
-
-fn to_object<T: serde::Serialize>(t: &T) -> Map<String, Value> {
-    match serde_json::to_value(t) {
-        Ok(Value::Object(m)) => m,
-        _ => Map::new(),
-    }
-}
-
-fn from_object<T: serde::de::DeserializeOwned>(
-    m: Map<String, Value>,
-) -> std::result::Result<T, String> {
-    serde_json::from_value(Value::Object(m)).map_err(|e| e.to_string())
-}
-
-/// Replaces `m[key]` by `value` when the key exists.
-fn replace(m: &mut Map<String, Value>, key: &str, value: &Value) -> bool {
-    match m.get_mut(key) {
-        Some(slot) => {
-            *slot = value.clone();
-            true
-        }
-        None => false,
-    }
 }
 
 #[cfg(test)]
