@@ -250,7 +250,7 @@ impl Sequence {
     ///
     /// A file that cannot be read is a [`DrapeError::Io`] or [`DrapeError::Format`] naming the
     /// file and frame; a frame with fewer than [`MIN_POINTS`] points or no boundary point is read
-    /// all the same, with the reason in [`LoadedFrame::unusable`].
+    /// all the same, with the reason in `LoadedFrame::unusable`.
     pub fn load(&self, k: usize) -> Result<LoadedFrame> {
         let src = self.frames.get(k).ok_or_else(|| DrapeError::Sequence {
             path: self.root.clone(),

@@ -40,7 +40,7 @@ pub struct ColorFrame {
     pub image: ColorImage,
     /// The registered depth, metres, 0 = no measurement; length `width * height` of `image`
     /// (a frame read from a folder keeps only the rows down to its sheet,
-    /// [`crate::input::color_rows`]: `image.height` is then less than the camera's).
+    /// `input::color_rows`: `image.height` is then less than the camera's).
     pub depth: Vec<f32>,
     /// The camera of both images.
     pub intrinsics: crate::io::intrinsics::Intrinsics,
@@ -54,7 +54,7 @@ pub fn decode_color_png(bytes: &[u8]) -> std::result::Result<ColorImage, String>
 /// Decodes the first `rows` rows of a colour PNG held in memory (all of them when it has
 /// fewer) and returns them with the image's full width and height. A PNG's rows can only be
 /// inflated in order, so stopping after the last row needed saves the rest's decoding (the
-/// appearance term needs the rows down to the sheet, [`crate::input::color_rows`]); damage in
+/// appearance term needs the rows down to the sheet, `input::color_rows`); damage in
 /// the rows after them is then not seen.
 ///
 /// 8-bit images (and palette or low-bit grey ones, expanded to 8 bits) that are not interlaced
