@@ -23,13 +23,16 @@
 //! After criterion's runs, one extra pass over every frame of every sequence prints a table of
 //! mean milliseconds per stage and mean LM iterations, labelled with the machine.
 
+#[path = "support/runner.rs"]
+mod runner;
+
 use criterion::{BenchmarkId, Criterion, SamplingMode, Throughput};
 use drape::fit::problem::StageTimes;
-use drape::fit::{CaptureOptions, FrameStatus, FrameSummary, Tracker};
+use drape::fit::{CaptureOptions, FrameStatus, FrameSummary};
 use drape::io::sequence::{ReadOptions, Sequence};
 use drape::synth::{generate, write, SynthKind, SynthOptions};
-use std::path::PathBuf;
-use std::time::{Duration, Instant};
+use runner::Runner;
+use std::time::Duration;
 
 /// Frames per generated sequence.
 const FRAMES: usize = 20;
@@ -76,87 +79,11 @@ impl Fixture {
     }
 }
 
-/// A tracker running over one sequence, one frame per step, wrapping around at the end.
-struct Runner<'a> {
-    seq: &'a Sequence,
-    tracker: Tracker,
-    out: PathBuf,
-    next: usize,
-}
-
-impl<'a> Runner<'a> {
-    /// A runner for `seq` with an `rows x cols` grid, writing OBJs under `out`. Frame 0 is
-    /// fitted (initialisation) before this returns.
-    fn new(seq: &'a Sequence, rows: usize, cols: usize, out: PathBuf) -> Runner<'a> {
-        std::fs::create_dir_all(&out).expect("create the OBJ folder");
-        let options = CaptureOptions {
-            rows,
-            cols,
-            ..CaptureOptions::default()
-        };
-        let tracker = Tracker::new(options).expect("valid capture options");
-        let mut runner = Runner {
-            seq,
-            tracker,
-            out,
-            next: 0,
-        };
-        runner.restart();
-        runner
-    }
-
-    /// Resets the tracker and initialises it on frame 0 again; the next step fits frame 1.
-    fn restart(&mut self) -> FrameSummary {
-        self.tracker.reset();
-        let first = self.process(0);
-        self.next = 1;
-        first
-    }
-
-    /// Processes the next frame of the cycle and returns it with its wall-clock time; the
-    /// re-initialisation at the wrap-around is not part of the returned time.
-    fn step(&mut self) -> (Duration, FrameSummary) {
-        if self.next >= self.seq.len() {
-            self.restart();
-        }
-        let t = Instant::now();
-        let processed = self.process(self.next);
-        let elapsed = t.elapsed();
-        self.next += 1;
-        (elapsed, processed)
-    }
-
-    /// Frame `k` end to end, as `drape::capture::run` does it: a frame that cannot be fitted
-    /// carries the previous mesh. Any other error (a file that cannot be read or written) stops
-    /// the benchmark. The summary has every stage's time filled in, seconds, with `times.total`
-    /// the wall-clock time of the whole frame (load, fit, write).
-    fn process(&mut self, k: usize) -> FrameSummary {
-        let start = Instant::now();
-        let name = &self.seq.frames[k].name;
-        let result = match self.seq.load(k) {
-            Ok(loaded) if loaded.unusable.is_some() => {
-                let reason = loaded.unusable.unwrap_or_default();
-                self.tracker.carry(k, name, reason, StageTimes::default())
-            }
-            Ok(loaded) => {
-                let times = StageTimes {
-                    read: loaded.read_seconds,
-                    boundary: loaded.boundary_seconds,
-                    ..StageTimes::default()
-                };
-                self.tracker.track(k, name, &loaded.frame, times)
-            }
-            Err(e) => panic!("frame {k} of {}: {e}", self.seq.root.display()),
-        };
-        let t = Instant::now();
-        if let Some(grid) = &result.grid {
-            let path = self.out.join(format!("{k:06}.obj"));
-            drape::io::obj::write_grid(&path, grid).expect("write the OBJ");
-        }
-        let mut summary = result.summary;
-        summary.times.write = t.elapsed().as_secs_f64();
-        summary.times.total = start.elapsed().as_secs_f64();
-        summary
+fn options(rows: usize, cols: usize) -> CaptureOptions {
+    CaptureOptions {
+        rows,
+        cols,
+        ..CaptureOptions::default()
     }
 }
 
@@ -181,7 +108,7 @@ fn bench_frames(c: &mut Criterion, fixture: &Fixture) {
                 .path()
                 .join("out")
                 .join(format!("{label}_{kind}"));
-            let mut runner = Runner::new(seq, rows, cols, out);
+            let mut runner = Runner::new(seq, options(rows, cols), out);
             group.bench_function(BenchmarkId::from_parameter(kind), |b| {
                 b.iter_custom(|iters| {
                     let mut total = Duration::ZERO;
@@ -284,7 +211,7 @@ fn stage_table(fixture: &Fixture) {
                 .path()
                 .join("out")
                 .join(format!("table_{label}_{kind}"));
-            let mut runner = Runner::new(seq, rows, cols, out);
+            let mut runner = Runner::new(seq, options(rows, cols), out);
             // Frame 0 again, measured this time, then frames 1..N-1 in order.
             let first = runner.restart();
             let tracked: Vec<FrameSummary> = (1..seq.len()).map(|_| runner.step().1).collect();

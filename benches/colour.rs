@@ -16,14 +16,18 @@
 //! fastest is the least slowed by other work on the machine), averaged over the frames, with the
 //! ratio with / without and the machine's load average.
 
+#[path = "support/runner.rs"]
+mod runner;
+
 use criterion::{Criterion, SamplingMode, Throughput};
 use drape::fit::problem::StageTimes;
-use drape::fit::{CaptureOptions, FrameSummary, Tracker};
+use drape::fit::{CaptureOptions, FrameStatus, FrameSummary};
 use drape::io::sequence::{ReadOptions, Sequence};
 use drape::synth::color::ColorOptions;
 use drape::synth::{generate, write, SynthKind, SynthOptions};
+use runner::Runner;
 use std::path::PathBuf;
-use std::time::{Duration, Instant};
+use std::time::Duration;
 
 /// Frames of the generated sequence.
 const FRAMES: usize = 20;
@@ -62,73 +66,17 @@ impl Fixture {
     }
 }
 
-/// A tracker over one sequence, one frame per step, wrapping around at the end.
-struct Runner<'a> {
-    seq: &'a Sequence,
-    tracker: Tracker,
-    out: PathBuf,
-    next: usize,
-}
-
-impl<'a> Runner<'a> {
-    fn new(seq: &'a Sequence, out: PathBuf) -> Runner<'a> {
-        std::fs::create_dir_all(&out).expect("create the OBJ folder");
-        let tracker = Tracker::new(CaptureOptions::default()).expect("valid capture options");
-        let mut runner = Runner {
-            seq,
-            tracker,
-            out,
-            next: 0,
-        };
-        runner.restart();
-        runner
-    }
-
-    fn restart(&mut self) {
-        self.tracker.reset();
-        self.process(0);
-        self.next = 1;
-    }
-
-    /// The next frame of the cycle with its wall-clock time (the restart at the wrap-around
-    /// not included).
-    fn step(&mut self) -> (Duration, FrameSummary) {
-        if self.next >= self.seq.len() {
-            self.restart();
-        }
-        let t = Instant::now();
-        let summary = self.process(self.next);
-        let elapsed = t.elapsed();
-        self.next += 1;
-        (elapsed, summary)
-    }
-
-    /// Frame `k` end to end; `times.total` is its wall-clock time (load, fit, write).
-    fn process(&mut self, k: usize) -> FrameSummary {
-        let start = Instant::now();
-        let name = &self.seq.frames[k].name;
-        let loaded = self
-            .seq
-            .load(k)
-            .unwrap_or_else(|e| panic!("frame {k}: {e}"));
-        assert!(loaded.unusable.is_none(), "frame {k} unusable");
-        let times = StageTimes {
-            read: loaded.read_seconds,
-            boundary: loaded.boundary_seconds,
-            ..StageTimes::default()
-        };
-        let result =
-            self.tracker
-                .track_with_color(k, name, &loaded.frame, loaded.color.as_ref(), times);
-        let t = Instant::now();
-        let grid = result.grid.as_ref().expect("a fitted frame");
-        drape::io::obj::write_grid(&self.out.join(format!("{k:06}.obj")), grid)
-            .expect("write the OBJ");
-        let mut summary = result.summary;
-        summary.times.write = t.elapsed().as_secs_f64();
-        summary.times.total = start.elapsed().as_secs_f64();
-        summary
-    }
+/// The next frame of `runner`'s cycle, which must be fitted (the generated sequence has no
+/// unusable frame), with its wall-clock time.
+fn fitted_step(runner: &mut Runner<'_>) -> (Duration, FrameSummary) {
+    let (elapsed, summary) = runner.step();
+    assert_eq!(
+        summary.status,
+        FrameStatus::Fitted,
+        "frame {}",
+        summary.index
+    );
+    (elapsed, summary)
 }
 
 fn bench(c: &mut Criterion, fixture: &Fixture) {
@@ -143,12 +91,16 @@ fn bench(c: &mut Criterion, fixture: &Fixture) {
         ("with_colour", &fixture.with),
         ("without_colour", &fixture.without),
     ] {
-        let mut runner = Runner::new(seq, fixture.dir.path().join("out").join(name));
+        let mut runner = Runner::new(
+            seq,
+            CaptureOptions::default(),
+            fixture.dir.path().join("out").join(name),
+        );
         group.bench_function(name, |b| {
             b.iter_custom(|iters| {
                 (0..iters)
                     .map(|_| {
-                        let (elapsed, summary) = runner.step();
+                        let (elapsed, summary) = fitted_step(&mut runner);
                         std::hint::black_box(&summary);
                         elapsed
                     })
@@ -180,8 +132,8 @@ const STAGES: [Stage; 9] = [
 
 /// One pass over frames 1..N-1: their summaries.
 fn pass(seq: &Sequence, out: PathBuf) -> Vec<FrameSummary> {
-    let mut runner = Runner::new(seq, out);
-    (1..seq.len()).map(|_| runner.step().1).collect()
+    let mut runner = Runner::new(seq, CaptureOptions::default(), out);
+    (1..seq.len()).map(|_| fitted_step(&mut runner).1).collect()
 }
 
 /// Per stage, the mean over frames of each frame's smallest time over the passes

@@ -139,28 +139,29 @@ impl ContourContext<'_> {
     }
 
     /// The sheet pixels of the window around `(u, v)` (module docs), in metres, without the
-    /// centre when `centre` is false; at most (2 [`NORMAL_RADIUS`] + 1)^2.
-    fn window(&self, u: usize, v: usize, centre: bool, pts: &mut Vec<[f64; 3]>) {
+    /// centre when `centre` is false, into `pts`; returns how many.
+    fn window(&self, u: usize, v: usize, centre: bool, pts: &mut Window) -> usize {
         let r = NORMAL_RADIUS;
-        pts.clear();
+        let mut n = 0;
         for y in v.saturating_sub(r)..(v + r + 1).min(self.h) {
             for x in u.saturating_sub(r)..(u + r + 1).min(self.w) {
                 let d = self.z[y * self.w + x];
                 if d == 0 || !self.is_surface(x, y) || (!centre && (x, y) == (u, v)) {
                     continue;
                 }
-                pts.push(
-                    self.k
-                        .back_project(x as f64, y as f64, d as f64 / self.scale),
-                );
+                pts[n] = self
+                    .k
+                    .back_project(x as f64, y as f64, d as f64 / self.scale);
+                n += 1;
             }
         }
+        n
     }
 
     fn grazing(&self, u: usize, v: usize) -> bool {
-        let mut pts = Vec::with_capacity((2 * NORMAL_RADIUS + 1).pow(2));
-        self.window(u, v, true, &mut pts);
-        let Some((c, normal, _)) = least_squares_plane(&pts, 8) else {
+        let mut pts = [[0.0; 3]; WINDOW];
+        let n = self.window(u, v, true, &mut pts);
+        let Some((c, normal)) = least_squares_plane(&pts[..n], 8) else {
             return false;
         };
         if (self.z[v * self.w + u] as f64 / self.scale) <= c[2] {
@@ -171,24 +172,36 @@ impl ContourContext<'_> {
     }
 
     fn mixed(&self, u: usize, v: usize) -> bool {
-        let mut pts = Vec::with_capacity((2 * NORMAL_RADIUS + 1).pow(2));
-        self.window(u, v, false, &mut pts);
-        let Some((c, normal, spread)) = fit_plane(&pts, MIXED_MIN_PIXELS) else {
+        let z = self.z[v * self.w + u] as f64 / self.scale;
+        // Behind the depth extrapolated from the two sheet pixels inwards, in a direction where
+        // the contour faces out (a surface curving away, a roll's end, is not): the largest
+        // excess, tested first as it is cheap; the limit is at least OCCLUSION_RATIO * z.
+        let Some(excess) = self.excess_over_inward_extrapolation(u, v, z) else {
             return false;
         };
-        let z = self.z[v * self.w + u] as f64 / self.scale;
+        if excess <= OCCLUSION_RATIO * z {
+            return false;
+        }
+        // ... and behind the window's robust plane, where the pixel's ray (z = 1 at unit depth)
+        // meets it, each by more than the limit.
+        let mut pts = [[0.0; 3]; WINDOW];
+        let n = self.window(u, v, false, &mut pts);
+        let Some((c, normal, spread)) = fit_plane(&pts[..n], MIXED_MIN_PIXELS) else {
+            return false;
+        };
         let limit = (OCCLUSION_RATIO * z).max(MIXED_NOISE * spread);
-        // Behind the window's plane, where the pixel's ray (z = 1 at unit depth) meets it ...
         let ray = self.k.back_project(u as f64, v as f64, 1.0);
         if vec3::dot(vec3::normalize(ray), normal).abs() < RAY_PLANE_DEGREES.to_radians().cos() {
             return false; // the plane nearly contains the ray: no depth to compare with
         }
         let plane_depth = vec3::dot(c, normal) / vec3::dot(ray, normal);
-        if plane_depth <= 0.0 || z - plane_depth <= limit {
-            return false;
-        }
-        // ... and behind the depth extrapolated from the two sheet pixels inwards, in a direction
-        // where the contour faces out: a surface curving away (a roll's end) is not.
+        plane_depth > 0.0 && z - plane_depth > limit && excess > limit
+    }
+
+    /// The largest excess of depth `z` at `(u, v)` over the depth extrapolated linearly from
+    /// the two sheet pixels inwards, over the directions whose first neighbour is in the image
+    /// and not sheet; `None` when there is no such direction with two sheet pixels inwards.
+    fn excess_over_inward_extrapolation(&self, u: usize, v: usize, z: f64) -> Option<f64> {
         let depth = |x: isize, y: isize| {
             let inside = x >= 0 && y >= 0 && (x as usize) < self.w && (y as usize) < self.h;
             (inside && self.is_surface(x as usize, y as usize))
@@ -200,41 +213,58 @@ impl ContourContext<'_> {
             |x: isize, y: isize| x >= 0 && y >= 0 && x < self.w as isize && y < self.h as isize;
         [(1isize, 0isize), (-1, 0), (0, 1), (0, -1)]
             .into_iter()
-            // Facing out: the first neighbour is in the image and not sheet.
             .filter(|&(du, dv)| in_image(u + du, v + dv) && depth(u + du, v + dv).is_none())
-            .any(
+            .filter_map(
                 |(du, dv)| match (depth(u - du, v - dv), depth(u - 2 * du, v - 2 * dv)) {
-                    (Some(z1), Some(z2)) => z - (2.0 * z1 - z2) > limit,
-                    _ => false,
+                    (Some(z1), Some(z2)) => Some(z - (2.0 * z1 - z2)),
+                    _ => None,
                 },
             )
+            .reduce(f64::max)
     }
 }
 
+/// Points of a contour pixel's window, at most (2 [`NORMAL_RADIUS`] + 1)^2.
+const WINDOW: usize = (2 * NORMAL_RADIUS + 1) * (2 * NORMAL_RADIUS + 1);
+type Window = [[f64; 3]; WINDOW];
+
 /// The plane of `pts` (at least `min`), robustly: the least-squares plane, then again without
 /// the points farther from it than 3 times the spread. Returns the centroid, the unit normal
-/// (the covariance's smallest principal direction) and the spread: 1.4826 times the median
-/// absolute distance to the plane (so flying pixels in the window do not inflate it).
+/// (the covariance's smallest principal direction) and the spread of the points it was fitted
+/// to: 1.4826 times their median absolute distance to the plane (so flying pixels in the window
+/// do not inflate it).
 fn fit_plane(pts: &[[f64; 3]], min: usize) -> Option<([f64; 3], [f64; 3], f64)> {
-    let (c, normal, spread) = least_squares_plane(pts, min)?;
-    let kept: Vec<[f64; 3]> = pts
-        .iter()
-        .filter(|p| vec3::dot(vec3::sub(**p, c), normal).abs() <= 3.0 * spread)
-        .copied()
-        .collect();
-    least_squares_plane(&kept, min).or(Some((c, normal, spread)))
+    let (c, normal) = least_squares_plane(pts, min)?;
+    let first = spread(pts, c, normal);
+    let mut kept = [[0.0; 3]; WINDOW];
+    let mut n = 0;
+    for p in pts {
+        if vec3::dot(vec3::sub(*p, c), normal).abs() <= 3.0 * first {
+            kept[n] = *p;
+            n += 1;
+        }
+    }
+    match least_squares_plane(&kept[..n], min) {
+        Some((c, normal)) => Some((c, normal, spread(&kept[..n], c, normal))),
+        None => Some((c, normal, first)),
+    }
 }
 
-fn least_squares_plane(pts: &[[f64; 3]], min: usize) -> Option<([f64; 3], [f64; 3], f64)> {
+/// The least-squares plane of `pts` (at least `min`): centroid and unit normal.
+fn least_squares_plane(pts: &[[f64; 3]], min: usize) -> Option<([f64; 3], [f64; 3])> {
     if pts.len() < min {
         return None;
     }
     let (c, _, vecs) = principal_axes(pts.iter())?;
-    let normal = vecs[0];
-    let mut r: Vec<f64> = pts
-        .iter()
-        .map(|p| vec3::dot(vec3::sub(*p, c), normal).abs())
-        .collect();
-    let spread = 1.4826 * crate::stats::median_in_place(&mut r).unwrap_or(0.0);
-    Some((c, normal, spread))
+    Some((c, vecs[0]))
+}
+
+/// 1.4826 times the median absolute distance of `pts` (at most [`WINDOW`]) to the plane
+/// through `c` with unit normal `normal`.
+fn spread(pts: &[[f64; 3]], c: [f64; 3], normal: [f64; 3]) -> f64 {
+    let mut r = [0.0; WINDOW];
+    for (ri, p) in r.iter_mut().zip(pts) {
+        *ri = vec3::dot(vec3::sub(*p, c), normal).abs();
+    }
+    1.4826 * crate::stats::median_in_place(&mut r[..pts.len()]).unwrap_or(0.0)
 }
