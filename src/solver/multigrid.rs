@@ -411,12 +411,6 @@ impl Multigrid {
             }
         }
         self.last.relative_residual = r_norm / b_norm;
-        if std::env::var_os("DRAPE_DEBUG_CG").is_some() {
-            eprintln!(
-                "CG {} {:.2e}",
-                self.last.iterations, self.last.relative_residual
-            );
-        }
         Ok(dot(rhs, &self.r))
     }
 
