@@ -42,10 +42,14 @@ pub fn decode_mask_png(bytes: &[u8]) -> std::result::Result<(usize, usize, Vec<u
             "mask pixel data does not fill its {width}x{height} size"
         ));
     }
-    let flags = raw
-        .chunks_exact(pixel_bytes)
-        .map(|px| px[..color_bytes].iter().any(|&b| b != 0) as u8)
-        .collect();
+    let flags = match pixel_bytes {
+        // The common 8-bit grey mask: a plain loop over the bytes (it vectorises).
+        1 => raw.iter().map(|&b| (b != 0) as u8).collect(),
+        _ => raw
+            .chunks_exact(pixel_bytes)
+            .map(|px| px[..color_bytes].iter().any(|&b| b != 0) as u8)
+            .collect(),
+    };
     Ok((width, height, flags))
 }
 
