@@ -24,8 +24,11 @@ pub const WINDOWS: [usize; 2] = [3, 8];
 #[derive(Debug, Clone)]
 pub struct ProjectiveMap {
     camera: Intrinsics,
-    /// Per pixel, row-major: index of the point seen there plus one, 0 when none.
+    /// Per pixel of the points' bounding box `[u0, u1] x [v0, v1]`, row-major: index of the
+    /// point seen there plus one, 0 when none (no point is seen outside the box).
     pixel: Vec<u32>,
+    /// The bounding box `[u0, v0, u1, v1]` of the points' pixels (inclusive).
+    bbox: [isize; 4],
     /// `1 / (max(fx, fy) R)`: the bound per pixel of window margin and unit depth.
     bound_scale: f64,
 }
@@ -51,8 +54,11 @@ impl ProjectiveMap {
         {
             return None;
         }
-        let mut pixel = vec![0u32; w * h];
-        for (i, p) in points.iter().enumerate() {
+        // The points' pixels, checked, and their bounding box; then the map over the box only
+        // (a sheet covers a small part of the frame).
+        let mut at = Vec::with_capacity(points.len());
+        let mut bbox = [isize::MAX, isize::MAX, isize::MIN, isize::MIN];
+        for p in points {
             if !(p[2] > 0.0) {
                 return None;
             }
@@ -65,11 +71,27 @@ impl ProjectiveMap {
             if ur < 0.0 || vr < 0.0 || ur >= w as f64 || vr >= h as f64 {
                 return None;
             }
-            let at = vr as usize * w + ur as usize;
-            if pixel[at] != 0 {
+            let (ui, vi) = (ur as isize, vr as isize);
+            bbox = [
+                bbox[0].min(ui),
+                bbox[1].min(vi),
+                bbox[2].max(ui),
+                bbox[3].max(vi),
+            ];
+            at.push((ui, vi));
+        }
+        if points.is_empty() {
+            bbox = [0, 0, -1, -1];
+        }
+        let bw = (bbox[2] - bbox[0] + 1).max(0) as usize;
+        let bh = (bbox[3] - bbox[1] + 1).max(0) as usize;
+        let mut pixel = vec![0u32; bw * bh];
+        for (i, &(u, v)) in at.iter().enumerate() {
+            let k = (v - bbox[1]) as usize * bw + (u - bbox[0]) as usize;
+            if pixel[k] != 0 {
                 return None;
             }
-            pixel[at] = i as u32 + 1;
+            pixel[k] = i as u32 + 1;
         }
         let ex = ((0.0 - camera.cx)
             .abs()
@@ -83,6 +105,7 @@ impl ProjectiveMap {
         Some(ProjectiveMap {
             camera,
             pixel,
+            bbox,
             bound_scale: 1.0 / (camera.fx.max(camera.fy) * radius),
         })
     }
@@ -100,7 +123,8 @@ impl ProjectiveMap {
         if !(u.is_finite() && v.is_finite()) {
             return WindowResult::Unknown;
         }
-        let (w, h) = (c.width as isize, c.height as isize);
+        let [u0, v0, u1, v1] = self.bbox;
+        let bw = (u1 - u0 + 1).max(0) as usize;
         // Queries far outside the image: clamp far enough that no window reaches the image.
         let limit = 1 << 30;
         let (u, v) = (
@@ -112,16 +136,18 @@ impl ProjectiveMap {
         for &radius in &WINDOWS {
             let r = radius as isize;
             // Scan only the pixels not scanned by the smaller window.
-            for row in (v - r).max(0)..=(v + r).min(h - 1) {
+            // Only the box's pixels can hold a point.
+            for row in (v - r).max(v0)..=(v + r).min(v1) {
                 let inner_row = (row - v).abs() <= done && done > 0;
-                let line = &self.pixel[row as usize * c.width..(row as usize + 1) * c.width];
-                let mut col = (u - r).max(0);
-                while col <= (u + r).min(w - 1) {
+                let start = (row - v0) as usize * bw;
+                let line = &self.pixel[start..start + bw];
+                let mut col = (u - r).max(u0);
+                while col <= (u + r).min(u1) {
                     if inner_row && (col - u).abs() <= done {
                         col = u + done + 1;
                         continue;
                     }
-                    let k = line[col as usize];
+                    let k = line[(col - u0) as usize];
                     if k != 0 {
                         let i = (k - 1) as usize;
                         let p = &points[i];
@@ -164,12 +190,17 @@ mod tests {
 
     /// A bent sheet seen by `camera()`: every `stride`-th pixel inside a disc, back-projected.
     fn range_points(stride: usize) -> Vec<[f64; 3]> {
+        disc_points(stride, [70.0, 60.0], 55.0)
+    }
+
+    /// The range image's points inside a disc of pixels (centre, radius).
+    fn disc_points(stride: usize, centre: [f64; 2], radius: f64) -> Vec<[f64; 3]> {
         let c = camera();
         let mut pts = Vec::new();
         for v in (0..c.height).step_by(stride) {
             for u in (0..c.width).step_by(stride) {
-                let (du, dv) = (u as f64 - 70.0, v as f64 - 60.0);
-                if du * du + dv * dv > 55.0 * 55.0 {
+                let (du, dv) = (u as f64 - centre[0], v as f64 - centre[1]);
+                if du * du + dv * dv > radius * radius {
                     continue;
                 }
                 let z = 1.0 + 0.15 * (du / 40.0).sin() + 0.002 * (dv / 3.0).cos();
@@ -185,6 +216,17 @@ mod tests {
 
     #[test]
     fn window_queries_are_exact() {
+        window_queries_on(range_points);
+    }
+
+    /// The map covers only the points' bounding box: queries over, beside and far from a small
+    /// patch near the image's corner are exact too.
+    #[test]
+    fn window_queries_are_exact_beside_a_small_patch() {
+        window_queries_on(|stride| disc_points(stride, [18.0, 100.0], 14.0));
+    }
+
+    fn window_queries_on(points: impl Fn(usize) -> Vec<[f64; 3]>) {
         let mut s = 777u64;
         let mut rnd = || {
             s = s
@@ -193,7 +235,7 @@ mod tests {
             (s >> 11) as f64 / (1u64 << 53) as f64 - 0.5
         };
         for stride in [1, 2, 3] {
-            let pts = range_points(stride);
+            let pts = points(stride);
             let index = PointIndex::with_camera(pts.clone(), Some(camera()));
             assert!(index.is_projective());
             let map = ProjectiveMap::new(camera(), &pts).unwrap();
