@@ -368,6 +368,9 @@ fn build_frame(kind: SynthKind, opts: &SynthOptions, index: usize) -> SynthFrame
 }
 
 #[cfg(test)]
+mod pinned_tests;
+
+#[cfg(test)]
 mod tests {
     use super::*;
 
