@@ -291,6 +291,26 @@ fn material_presets_and_explicit_weights_in_the_report() {
     ]);
     assert_eq!(both["weights"]["inextensibility"], 2.0);
     assert_eq!(both["appearance"]["weight"], 50.0);
+    // The summary's per-frame stage times list the colour term's set-up when it ran.
+    let summary = |extra: &[&str]| -> String {
+        let out = dir.path().join("summary");
+        let mut args = vec![
+            "capture",
+            seq.to_str().unwrap(),
+            "-o",
+            out.to_str().unwrap(),
+        ];
+        args.push("--force");
+        args.extend_from_slice(extra);
+        let o = drape(&args);
+        assert!(o.status.success(), "{}", text(&o));
+        let stdout = String::from_utf8_lossy(&o.stdout).into_owned();
+        let line = stdout.lines().find(|l| l.contains("ms per frame"));
+        line.unwrap_or_else(|| panic!("no stage times in {stdout}"))
+            .to_string()
+    };
+    assert!(summary(&[]).contains("+ appearance "));
+    assert!(!summary(&["--no-color"]).contains("appearance"));
     let o = drape(&[
         "capture",
         seq.to_str().unwrap(),

@@ -801,12 +801,15 @@ impl Tracker {
         work: &mut Work,
         times: &mut StageTimes,
     ) -> Fit {
-        let t = Instant::now();
         let appearance = match (&self.reference, color) {
-            (Some(r), Some(c)) => Appearance::new(r, &x, c, &self.options.appearance),
+            (Some(r), Some(c)) => {
+                let t = Instant::now();
+                let term = Appearance::new(r, &x, c, &self.options.appearance);
+                times.appearance += t.elapsed().as_secs_f64();
+                term
+            }
             _ => None,
         };
-        times.appearance += t.elapsed().as_secs_f64();
         let mut cost = build_cost(
             &sheet.disc,
             &self.options.weights,

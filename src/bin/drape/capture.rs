@@ -399,8 +399,14 @@ fn print_summary(r: &CaptureReport, args: &Args) {
         println!("  {line}");
     }
     let m = &t.mean_times;
+    // The appearance stage (the colour term's per-frame set-up) only when it ran.
+    let appearance = if m.appearance > 0.0 {
+        format!(" + appearance {:.2}", ms(m.appearance))
+    } else {
+        String::new()
+    };
     println!(
-        "  ms per frame {:.2} total = read {:.2} + boundary {:.2} + closest {:.2} + assembly {:.2} + factorization {:.2} + quality {:.2} + write {:.2}",
+        "  ms per frame {:.2} total = read {:.2} + boundary {:.2} + closest {:.2} + assembly {:.2} + factorization {:.2}{appearance} + quality {:.2} + write {:.2}",
         ms(m.total), ms(m.read), ms(m.boundary), ms(m.closest_points), ms(m.assembly), ms(m.factorization), ms(m.quality), ms(m.write)
     );
     println!(
