@@ -128,6 +128,13 @@ pub struct ReadSettings {
     pub jump_ratio: f64,
     /// Farthest depth used, metres.
     pub max_depth: Option<f64>,
+    /// Whether noisy interior depths were averaged (`ReadOptions::depth_smoothing`).
+    #[serde(default = "crate::capture::yes")]
+    pub depth_smoothing: bool,
+}
+
+fn yes() -> bool {
+    true
 }
 
 impl ReadSettings {
@@ -138,6 +145,7 @@ impl ReadSettings {
             use_mask: o.use_mask,
             jump_ratio: o.jump_ratio,
             max_depth: o.max_depth,
+            depth_smoothing: o.depth_smoothing,
         }
     }
 }

@@ -63,6 +63,8 @@ pub fn sheet_cluster(points: &[[f64; 3]], jump_ratio: f64) -> Option<(Vec<bool>,
         runner_up: runner.map(|r| sizes[r] as f64 / sizes[chosen] as f64),
         contour: [0; 3],
         mixed: 0,
+        depth_noise: None,
+        smoothing_radius: 0,
     };
     Some((keep, region))
 }

@@ -2,6 +2,7 @@
 
 pub(crate) mod cluster;
 pub mod contour;
+pub mod depth_noise;
 pub mod range;
 pub mod region;
 pub(crate) mod spacing;

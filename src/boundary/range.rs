@@ -29,6 +29,7 @@
 //! per-pixel allocation, a 640x480 frame takes about 2 ms (`cargo bench --bench boundary`).
 
 use super::contour::{ContourClass, ContourContext};
+use super::depth_noise;
 use super::region::{choose, Candidate, Region};
 use crate::frame::Frame;
 use crate::io::depth::DepthImage;
@@ -94,10 +95,19 @@ pub fn range_frame(
         scale: opts.depth_scale,
         jump: opts.jump_ratio,
     };
-    let contour = collect_points(&mut out, &classes, &outside, opts.stride.max(1));
+    // The sensor's noise, and the averaging of the interior depths it calls for.
+    let noise = depth_noise::noise_estimate(&classes, opts.stride.max(1)) / opts.depth_scale;
+    let radius = if opts.depth_smoothing {
+        depth_noise::smoothing_radius(noise)
+    } else {
+        0
+    };
+    let contour = collect_points(&mut out, &classes, &outside, opts.stride.max(1), radius);
     out.region = region.map(|mut r| {
         r.contour = contour;
         r.mixed = out.mixed_pixels;
+        r.depth_noise = Some(noise);
+        r.smoothing_radius = radius;
         r
     });
     out
@@ -234,12 +244,14 @@ fn outside_region(surface: &[u8], w: usize, h: usize) -> Vec<u8> {
 /// Step 6: the points into `out.frame`. Boundary flags are computed a row at a time
 /// (branch-free), then the rare contour pixels are classified (physical edge, occlusion,
 /// grazing) and collected with the interior pixels on the `stride`; only physical-edge pixels
-/// are boundary points. Returns the contour counts per [`ContourClass`].
+/// are boundary points. The interior points' depths are averaged over `(2 radius + 1)^2`
+/// pixels ([`depth_noise::smoothed_depth`]). Returns the contour counts per [`ContourClass`].
 fn collect_points(
     out: &mut RangeSegmentation,
     classes: &ContourContext<'_>,
     outside: &[u8],
     stride: usize,
+    radius: usize,
 ) -> [usize; 3] {
     let (w, h, k, z) = (classes.w, classes.h, classes.k, classes.z);
     let (pw, scale, surface) = (w + 2, classes.scale, classes.surface);
@@ -285,9 +297,13 @@ fn collect_points(
         }
         for u in (0..w).step_by(stride) {
             if s[u] != 0 && flags[u] == 0 {
+                let z = match radius {
+                    0 => zrow[u] as f64,
+                    r => depth_noise::smoothed_depth(classes, u, v, r),
+                };
                 out.frame
                     .interior
-                    .push(k.back_project(u as f64, v as f64, zrow[u] as f64 / scale));
+                    .push(k.back_project(u as f64, v as f64, z / scale));
             }
         }
     }
@@ -350,6 +366,8 @@ fn choose_component(
         runner_up: runner.map(|j| cands[j].size as f64 / cands[ci].size as f64),
         contour: [0; 3],
         mixed: 0,
+        depth_noise: None,
+        smoothing_radius: 0,
     };
     (root, Some(region))
 }

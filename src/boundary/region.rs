@@ -79,6 +79,14 @@ pub struct Region {
     /// Contour pixels dropped as mixed (flying) pixels between the sheet and the background.
     #[serde(default)]
     pub mixed: usize,
+    /// Range images: the sensor's depth noise measured on the region, metres
+    /// (`boundary::depth_noise`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub depth_noise: Option<f64>,
+    /// Range images: the radius, pixels, of the window the interior points' depths were averaged
+    /// over (0: the raw depths).
+    #[serde(default)]
+    pub smoothing_radius: usize,
 }
 
 impl Region {
@@ -138,6 +146,8 @@ mod tests {
             runner_up: Some(0.9),
             contour: [1, 2, 3],
             mixed: 0,
+            depth_noise: None,
+            smoothing_radius: 0,
         };
         assert!(r.warning().unwrap().contains("90%"));
     }

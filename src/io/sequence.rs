@@ -74,6 +74,11 @@ pub struct ReadOptions {
     /// Use `color/` when it exists (default true).
     #[serde(default = "yes")]
     pub use_color: bool,
+    /// Range images: average the interior points' depths over a few pixels when the measured
+    /// depth noise is above 1.5 mm (`boundary::depth_noise`; default true; false keeps the raw
+    /// depths, as the paper).
+    #[serde(default = "yes")]
+    pub depth_smoothing: bool,
 }
 
 fn yes() -> bool {
@@ -92,6 +97,7 @@ impl Default for ReadOptions {
             roi: None,
             jump_ratio: 0.03,
             use_color: true,
+            depth_smoothing: true,
         }
     }
 }

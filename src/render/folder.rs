@@ -106,6 +106,7 @@ impl CaptureFolder {
             stride: r.stride,
             max_depth: r.max_depth,
             jump_ratio: r.jump_ratio,
+            depth_smoothing: r.depth_smoothing,
             ..ReadOptions::default()
         });
         Ok(CaptureFolder {

@@ -35,6 +35,10 @@ pub struct Args {
     /// Ignore SEQ/mask even when present.
     #[arg(long)]
     pub no_mask: bool,
+    /// Range images: keep the raw depths of the interior points even when the measured depth
+    /// noise is above 1.5 mm (by default they are then averaged over 3x3 or 5x5 pixels).
+    #[arg(long)]
+    pub no_depth_smoothing: bool,
     /// Keep every N-th pixel (in x and y) as a non-boundary data point.
     #[arg(long, default_value_t = ReadOptions::default().stride)]
     pub stride: usize,
@@ -197,6 +201,7 @@ impl Args {
             ("layout", choice(self.layout)),
             ("depth-scale", number("depth-scale", self.depth_scale)?),
             ("no-mask", json!(self.no_mask)),
+            ("depth-smoothing", json!(!self.no_depth_smoothing)),
             ("stride", json!(self.stride)),
             ("max-depth", optional("max-depth", self.max_depth)?),
             ("min-depth", optional("min-depth", self.min_depth)?),
@@ -445,6 +450,22 @@ fn print_region(r: &CaptureReport) {
         m.contour[2],
         m.mixed
     );
+    let mut noise: Vec<f64> = regions.iter().filter_map(|g| g.depth_noise).collect();
+    if !noise.is_empty() {
+        noise.sort_by(f64::total_cmp);
+        let smoothed: Vec<usize> = regions.iter().map(|g| g.smoothing_radius).collect();
+        let averaged = smoothed.iter().filter(|&&s| s > 0).count();
+        let widest = 2 * smoothed.iter().copied().max().unwrap_or(0) + 1;
+        let how = if averaged == 0 {
+            "raw interior depths".to_string()
+        } else {
+            format!("interior depths averaged over up to {widest}x{widest} pixels in {averaged} of {} frames", smoothed.len())
+        };
+        println!(
+            "  depth noise  {:.2} mm (median frame); {how}",
+            1e3 * noise[noise.len() / 2]
+        );
+    }
     let warned: Vec<_> = r
         .frames
         .iter()

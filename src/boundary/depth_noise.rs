@@ -1,0 +1,209 @@
+//! The sensor's depth noise, measured on each range image, and the averaging of the interior
+//! points' depths that keeps it from setting the fit's accuracy (drape's choice; the paper uses
+//! the raw points).
+//!
+//! **Why.** The data term attracts each vertex to its *closest* data point. Inside the band of
+//! noisy points around the true surface, some point lies close to the vertex wherever the vertex
+//! is in the band, so the term barely pulls within it: the fit's error grows with the noise, and
+//! more points (a smaller `--stride`) or a stiffer sheet make it worse, not better. Measured on
+//! `drape synth bend S --frames 30 --noise-mm N` with the raw points (mean / worst frame RMS to
+//! the true surface): 1 mm 0.38 / 0.44 mm, 3 mm 0.95 / 1.42 mm, 5 mm 1.88 / 2.56 mm; at 5 mm,
+//! `--stride 1` 2.18 / 3.60 mm and `--bending-weight 10` 2.21 / 3.12 mm.
+//!
+//! **Noise.** [`noise_estimate`]: over the sheet's pixels on the stride whose 3x3 neighbourhood
+//! is all sheet and depth-continuous, the difference between the pixel's depth and the mean of
+//! its eight neighbours; the noise is `1.4826 * median |difference| / sqrt(9/8)` (the robust
+//! standard deviation of independent pixel noise; a smooth surface's slope cancels in the
+//! difference and its curvature adds a negligible amount at one pixel's distance).
+//!
+//! **Averaging.** [`smoothing_radius`]: the interior points' depths are averaged over
+//! `(2r + 1)^2` pixels, `r` the smallest radius that brings the noise of the mean under
+//! [`TARGET_NOISE`] (at most [`MAX_RADIUS`]); `r = 0` (the raw depths) at this project's default
+//! 1 mm noise. [`smoothed_depth`]: a pixel whose window is not all sheet pixels within the
+//! depth-jump ratio of it (near the border, a fold or a hole) keeps its raw depth, so the mean
+//! never mixes surfaces and is never lopsided. Boundary points keep their raw depths.
+
+use super::contour::ContourContext;
+
+/// The averaging brings the depth noise of the interior points under this, metres.
+pub const TARGET_NOISE: f64 = 1.5e-3;
+
+/// The largest averaging radius, pixels (a 5x5 window: about 9 mm at 1 m with a 525 px focal
+/// length, under a 15x20 grid's spacing on a 0.32 m sheet).
+pub const MAX_RADIUS: usize = 2;
+
+/// The averaging radius for a depth noise of `sigma` metres (module docs).
+pub fn smoothing_radius(sigma: f64) -> usize {
+    (0..MAX_RADIUS)
+        .find(|&r| sigma / (2 * r + 1) as f64 <= TARGET_NOISE)
+        .unwrap_or(MAX_RADIUS)
+}
+
+/// The robust standard deviation of the per-pixel depth noise on the sheet, in raw depth units
+/// (module docs), from every `stride`-th pixel in x and y; 0 when no pixel qualifies.
+pub fn noise_estimate(c: &ContourContext<'_>, stride: usize) -> f64 {
+    let stride = stride.max(1);
+    let mut differences = Vec::new();
+    for v in (1..c.h.saturating_sub(1)).step_by(stride) {
+        for u in (1..c.w.saturating_sub(1)).step_by(stride) {
+            if let Some(sum) = window_sum(c, u, v, 1) {
+                let centre = c.z[v * c.w + u] as f64;
+                differences.push((centre - (sum - centre) / 8.0).abs());
+            }
+        }
+    }
+    if differences.is_empty() {
+        return 0.0;
+    }
+    let m = differences.len() / 2;
+    let (_, median, _) = differences.select_nth_unstable_by(m, f64::total_cmp);
+    1.4826 * *median / (9.0f64 / 8.0).sqrt()
+}
+
+/// The raw depth of sheet pixel `(u, v)` averaged over the `(2r + 1)^2` pixels around it, or its
+/// own depth when that window leaves the sheet, the image or the pixel's depth-jump ratio.
+pub fn smoothed_depth(c: &ContourContext<'_>, u: usize, v: usize, r: usize) -> f64 {
+    let own = c.z[v * c.w + u] as f64;
+    match window_sum(c, u, v, r) {
+        Some(sum) if r > 0 => sum / ((2 * r + 1) * (2 * r + 1)) as f64,
+        _ => own,
+    }
+}
+
+/// The sum of the raw depths of the `(2r + 1)^2` pixels around `(u, v)` when all are sheet
+/// pixels within the depth-jump ratio of `(u, v)`.
+fn window_sum(c: &ContourContext<'_>, u: usize, v: usize, r: usize) -> Option<f64> {
+    if u < r || v < r || u + r >= c.w || v + r >= c.h {
+        return None;
+    }
+    let own = c.z[v * c.w + u] as f64;
+    let pw = c.w + 2;
+    let mut sum = 0.0;
+    for y in v - r..=v + r {
+        for x in u - r..=u + r {
+            let d = c.z[y * c.w + x] as f64;
+            if c.surface[(y + 1) * pw + x + 1] == 0 || (d - own).abs() > c.jump * d.min(own) {
+                return None;
+            }
+            sum += d;
+        }
+    }
+    Some(sum)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::io::intrinsics::Intrinsics;
+
+    /// A tilted plane of raw depths around 1000 with Gaussian noise of standard deviation `a`
+    /// (Box-Muller on a deterministic sequence), every pixel sheet but a hole at (20..24, 20..24).
+    fn plane(a: f64) -> (Vec<u16>, Vec<u8>, usize, usize) {
+        let (w, h) = (60, 50);
+        let mut state = 12345u64;
+        let mut uniform = move || {
+            state = state
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            ((state >> 11) as f64 + 0.5) / (1u64 << 53) as f64
+        };
+        let mut z = vec![0u16; w * h];
+        let mut surface = vec![0u8; (w + 2) * (h + 2)];
+        for v in 0..h {
+            for u in 0..w {
+                let (a1, a2) = (uniform(), uniform());
+                let noise = a * (-2.0 * a1.ln()).sqrt() * (std::f64::consts::TAU * a2).cos();
+                let hole = (20..24).contains(&u) && (20..24).contains(&v);
+                if !hole {
+                    z[v * w + u] = (1000.0 + 2.0 * u as f64 + v as f64 + noise).round() as u16;
+                    surface[(v + 1) * (w + 2) + u + 1] = 1;
+                }
+            }
+        }
+        (z, surface, w, h)
+    }
+
+    fn context<'a>(
+        z: &'a [u16],
+        surface: &'a [u8],
+        w: usize,
+        h: usize,
+        k: &'a Intrinsics,
+    ) -> ContourContext<'a> {
+        ContourContext {
+            valid: z,
+            surface,
+            z,
+            w,
+            h,
+            k,
+            scale: 1000.0,
+            jump: 0.03,
+        }
+    }
+
+    fn camera() -> Intrinsics {
+        Intrinsics {
+            width: 60,
+            height: 50,
+            fx: 50.0,
+            fy: 50.0,
+            cx: 29.5,
+            cy: 24.5,
+        }
+    }
+
+    #[test]
+    fn the_noise_of_a_tilted_plane_is_measured() {
+        let k = camera();
+        // Rounding to whole raw units adds 1/12 to the variance. Tolerance 10 % (about 700
+        // differences on the stride).
+        for a in [3.0, 8.0] {
+            let (z, s, w, h) = plane(a);
+            let sigma = noise_estimate(&context(&z, &s, w, h, &k), 2);
+            let want = (a * a + 1.0 / 12.0).sqrt();
+            assert!(
+                (sigma / want - 1.0).abs() < 0.10,
+                "a {a}: {sigma} vs {want}"
+            );
+        }
+        // No noise: the slope cancels.
+        let (z, s, w, h) = plane(0.0);
+        assert_eq!(noise_estimate(&context(&z, &s, w, h, &k), 1), 0.0);
+    }
+
+    #[test]
+    fn windows_average_inside_the_sheet_only() {
+        let k = camera();
+        let (z, s, w, h) = plane(3.0);
+        let c = context(&z, &s, w, h, &k);
+        let at = |u: usize, v: usize| z[v * w + u] as f64;
+        // A full 3x3 window: its mean.
+        let mean: f64 = (9..12)
+            .flat_map(|v| (29..32).map(move |u| (u, v)))
+            .map(|(u, v)| at(u, v))
+            .sum::<f64>()
+            / 9.0;
+        assert!((smoothed_depth(&c, 30, 10, 1) - mean).abs() < 1e-9);
+        // Beside the hole, at the image's border, and with r = 0: the pixel's own depth.
+        assert_eq!(smoothed_depth(&c, 19, 21, 1), at(19, 21));
+        assert_eq!(smoothed_depth(&c, 0, 10, 1), at(0, 10));
+        assert_eq!(smoothed_depth(&c, 30, 10, 0), at(30, 10));
+        // Across a depth jump (a fold seen in front of the rest): its own depth.
+        let mut folded = z.clone();
+        folded[10 * w + 31] = 1500;
+        let c = context(&folded, &s, w, h, &k);
+        assert_eq!(smoothed_depth(&c, 30, 10, 1), at(30, 10));
+    }
+
+    #[test]
+    fn the_radius_brings_the_noise_under_the_target() {
+        assert_eq!(smoothing_radius(0.0), 0);
+        assert_eq!(smoothing_radius(1.0e-3), 0);
+        assert_eq!(smoothing_radius(TARGET_NOISE), 0);
+        assert_eq!(smoothing_radius(2.0e-3), 1);
+        assert_eq!(smoothing_radius(2.9 * TARGET_NOISE), 1);
+        assert_eq!(smoothing_radius(5.0e-3), 2);
+        assert_eq!(smoothing_radius(1.0), MAX_RADIUS);
+    }
+}

@@ -1,0 +1,101 @@
+//! Noisier sensors than the generated default (1 mm): the depth noise is measured on every range
+//! image and, above 1.5 mm, the interior points' depths are averaged (`boundary::depth_noise`),
+//! which keeps the closest-point data term from leaving the mesh anywhere inside the noise band.
+//! Tolerances are stated per assertion; the figures measured are in the README (Accuracy, Sensor
+//! noise).
+
+mod common;
+
+use common::*;
+use std::path::Path;
+
+/// Captures `seq` into `out` with `extra` flags; returns the report and (rms, completeness,
+/// drift mean, drift max).
+fn capture(seq: &Path, out: &Path, extra: &[&str]) -> (serde_json::Value, (f64, f64, f64, f64)) {
+    let mut args = vec![
+        "capture",
+        seq.to_str().unwrap(),
+        "-o",
+        out.to_str().unwrap(),
+    ];
+    args.push("-q");
+    args.extend_from_slice(extra);
+    let o = drape(&args);
+    assert!(o.status.success(), "{}", text(&o));
+    let name = format!("{} {}", seq.display(), extra.join(" "));
+    (read_report(out), figures(&name, &score(seq, out)))
+}
+
+fn synth(seq: &Path, frames: &str, extra: &[&str]) {
+    let mut args = vec!["synth", "bend", seq.to_str().unwrap(), "--frames", frames];
+    args.extend_from_slice(extra);
+    let o = drape(&args);
+    assert!(o.status.success(), "{}", text(&o));
+}
+
+/// Every fitted frame's region's measured noise and averaging radius.
+fn noise_per_frame(report: &serde_json::Value) -> Vec<(f64, u64)> {
+    report["frames"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|f| {
+            let r = &f["region"];
+            (
+                r["depth_noise"].as_f64().unwrap(),
+                r["smoothing_radius"].as_u64().unwrap(),
+            )
+        })
+        .collect()
+}
+
+#[test]
+fn five_millimetre_noise_is_measured_and_averaged_away() {
+    let dir = tempfile::tempdir().unwrap();
+    let seq = dir.path().join("seq");
+    synth(&seq, "12", &["--noise-mm", "5"]);
+    let (report, (rms, completeness, drift, _)) = capture(&seq, &dir.path().join("on"), &[]);
+    let (raw_report, (raw_rms, raw_completeness, raw_drift, _)) =
+        capture(&seq, &dir.path().join("off"), &["--no-depth-smoothing"]);
+    // The noise is measured within 15 % of the generator's 5 mm, with or without averaging; the
+    // 5x5 window is used only when averaging is on.
+    for (sigma, radius) in noise_per_frame(&report) {
+        assert!((sigma / 5e-3 - 1.0).abs() < 0.15, "noise {sigma}");
+        assert_eq!(radius, 2);
+    }
+    for (sigma, radius) in noise_per_frame(&raw_report) {
+        assert!((sigma / 5e-3 - 1.0).abs() < 0.15, "noise {sigma}");
+        assert_eq!(radius, 0);
+    }
+    assert_eq!(raw_report["read"]["depth_smoothing"], false);
+    // Measured: 1.24 against 2.04 mm RMS, 99.5 against 98.2 % completeness, 1.90 against
+    // 2.70 mm mean drift.
+    assert!(rms < 0.75 * raw_rms, "RMS {rms} against {raw_rms}");
+    assert!(rms < 1.5e-3, "RMS {rms}");
+    assert!(
+        completeness >= raw_completeness,
+        "{completeness} against {raw_completeness}"
+    );
+    assert!(completeness >= 0.99, "completeness {completeness}");
+    assert!(drift < raw_drift, "drift {drift} against {raw_drift}");
+}
+
+#[test]
+fn the_default_one_millimetre_noise_keeps_the_raw_depths() {
+    let dir = tempfile::tempdir().unwrap();
+    let seq = dir.path().join("seq");
+    synth(&seq, "4", &[]);
+    let (report, _) = capture(&seq, &dir.path().join("on"), &[]);
+    for (sigma, radius) in noise_per_frame(&report) {
+        // 1 mm of noise and 1 mm depth units: within 20 %.
+        assert!((sigma / 1e-3 - 1.0).abs() < 0.2, "noise {sigma}");
+        assert_eq!(radius, 0);
+    }
+    capture(&seq, &dir.path().join("off"), &["--no-depth-smoothing"]);
+    for k in 0..4 {
+        let name = format!("frames/{k:06}.obj");
+        let on = std::fs::read(dir.path().join("on").join(&name)).unwrap();
+        let off = std::fs::read(dir.path().join("off").join(&name)).unwrap();
+        assert!(on == off, "{name} differs");
+    }
+}
