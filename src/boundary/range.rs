@@ -94,7 +94,13 @@ pub fn range_frame(
         scale: opts.depth_scale,
         jump: opts.jump_ratio,
     };
-    let contour = collect_points(&mut out, &classes, &outside, opts.stride.max(1));
+    let contour = collect_points(
+        &mut out,
+        &classes,
+        &outside,
+        opts.stride.max(1),
+        view_window(opts, w, h),
+    );
     out.region = region.map(|mut r| {
         r.contour = contour;
         r.mixed = out.mixed_pixels;
@@ -231,16 +237,28 @@ fn outside_region(surface: &[u8], w: usize, h: usize) -> Vec<u8> {
     outside
 }
 
+/// The pixels a frame is read from, `[x0, y0, x1, y1]` (`x0 <= u < x1`, `y0 <= v < y1`): the
+/// region of interest clipped to the `w` x `h` image, or the whole image.
+pub fn view_window(opts: &ReadOptions, w: usize, h: usize) -> [usize; 4] {
+    let [x0, y0, x1, y1] = opts.roi.unwrap_or([0, 0, w, h]);
+    let (x1, y1) = (x1.min(w), y1.min(h));
+    [x0.min(x1), y0.min(y1), x1, y1]
+}
+
 /// Step 6: the points into `out.frame`. Boundary flags are computed a row at a time
 /// (branch-free), then the rare contour pixels are classified (physical edge, occlusion,
 /// grazing) and collected with the interior pixels on the `stride`; only physical-edge pixels
-/// are boundary points. Returns the contour counts per [`ContourClass`].
+/// are boundary points. Surface pixels on the first or last row or column of `view` (the image,
+/// or the region of interest) are not boundary: the sheet may continue beyond the view. Returns
+/// the contour counts per [`ContourClass`].
 fn collect_points(
     out: &mut RangeSegmentation,
     classes: &ContourContext<'_>,
     outside: &[u8],
     stride: usize,
+    view: [usize; 4],
 ) -> [usize; 3] {
+    let [x0, y0, x1, y1] = view;
     let (w, h, k, z) = (classes.w, classes.h, classes.k, classes.z);
     let (pw, scale, surface) = (w + 2, classes.scale, classes.surface);
     out.frame
@@ -261,6 +279,14 @@ fn collect_points(
                 &rows[pw..2 * pw],
                 &rows[2 * pw..],
             );
+            if v == y0 || v + 1 == y1 {
+                flags.fill(0);
+            }
+            for u in [x0, x1.wrapping_sub(1)] {
+                if let Some(f) = flags.get_mut(u) {
+                    *f = 0;
+                }
+            }
         }
         let zrow = &z[v * w..(v + 1) * w];
         for (u, _) in flags.iter().enumerate().filter(|(_, &f)| f != 0) {
@@ -885,6 +911,45 @@ mod tests {
             ..full()
         };
         assert!(range_frame(&depth, None, &k, &none).frame.is_empty());
+    }
+
+    #[test]
+    fn region_of_interest_edges_are_not_the_sheets_edge() {
+        // A sheet at 1 m over columns 10-49 and rows 5-34 of a 60x40 image, wall at 2 m. A
+        // region of interest over columns 20-59 and rows 0-29 cuts it at column 20 and row 29:
+        // the sheet continues beyond the view there, as beyond the image's own border.
+        let mut depth = DepthImage::new(60, 40);
+        for v in 0..40 {
+            for u in 0..60 {
+                let sheet = (10..50).contains(&u) && (5..35).contains(&v);
+                depth.data[v * 60 + u] = if sheet { 1000 } else { 2000 };
+            }
+        }
+        let k = Intrinsics {
+            width: 60,
+            height: 40,
+            fx: 50.0,
+            fy: 50.0,
+            cx: 29.5,
+            cy: 19.5,
+        };
+        let opts = ReadOptions {
+            max_depth: Some(1.5),
+            roi: Some([20, 0, 60, 30]),
+            ..full()
+        };
+        let seg = range_frame(&depth, None, &k, &opts);
+        assert_eq!(seg.candidate_pixels, 30 * 25);
+        assert_eq!(seg.frame.len(), 30 * 25);
+        for px in &seg.boundary_pixels {
+            assert!(
+                px[0] > 20 && px[1] < 29,
+                "pixel on the region's edge flagged: {px:?}"
+            );
+            assert!(px[0] == 49 || px[1] == 5, "{px:?}");
+        }
+        // The top edge (row 5, columns 21-49) and the right edge (column 49, rows 6-28).
+        assert_eq!(seg.boundary_pixels.len(), 29 + 23);
     }
 
     #[test]
