@@ -36,11 +36,16 @@ pub struct ObservedDepth {
     /// Half-width in pixels of the window in which a pixel looks for the sheet's points (the
     /// interior is kept every few pixels; the contour's band may hold pixels that are neither).
     pub reach: usize,
+    /// The pixels the frame's points were taken from, `[x0, y0, x1, y1]` (`x0 <= u < x1`,
+    /// `y0 <= v < y1`): the region of interest, or the whole image. What projects outside is
+    /// out of view.
+    pub view: [usize; 4],
 }
 
 impl ObservedDepth {
     /// The observed depths of `raw` (`scale` raw units per metre) and the depths of `points`
-    /// (back-projected with `camera`) at their pixels.
+    /// (back-projected with `camera`) at their pixels; `view` as [`ObservedDepth::view`].
+    #[allow(clippy::too_many_arguments)]
     pub fn new(
         raw: &[u16],
         width: usize,
@@ -48,6 +53,7 @@ impl ObservedDepth {
         scale: f64,
         camera: &Intrinsics,
         reach: usize,
+        view: [usize; 4],
         points: impl Iterator<Item = [f64; 3]>,
     ) -> ObservedDepth {
         let inv = (1.0 / scale) as f32;
@@ -64,6 +70,7 @@ impl ObservedDepth {
             depth,
             sheet_depth,
             reach,
+            view,
         }
     }
 }
@@ -98,6 +105,7 @@ impl Frame {
                     depth: o.depth.iter().map(|&d| d * s as f32).collect(),
                     sheet_depth: o.sheet_depth.iter().map(|&d| d * s as f32).collect(),
                     reach: o.reach,
+                    view: o.view,
                 })
             }),
         }

@@ -72,6 +72,7 @@ pub fn range_image_frame(
         opts.depth_scale,
         k,
         opts.stride,
+        crate::boundary::range::view_window(opts, depth.width, depth.height),
         seg.frame.all_points().copied(),
     );
     seg.frame.observed = Some(Arc::new(observed));

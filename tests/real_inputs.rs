@@ -100,6 +100,30 @@ fn whole_scene_and_sparse_clouds_without_flags() {
 }
 
 #[test]
+fn a_sheet_cut_by_or_leaving_the_view_keeps_its_size_and_material_points() {
+    // A region of interest that cuts the bent sheet's right third off from frame 0 on: the
+    // region's edge is not the sheet's edge (as the image's own border is not). Measured 0.79
+    // mm RMS, 70.8 % completeness (the third outside is never seen), 3.1 mm drift; with the
+    // region's edge taken as the sheet's, 1.48 mm, 69.6 %, 29.8 mm.
+    let cut = ReadOptions {
+        roi: Some([0, 0, 380, 480]),
+        ..ReadOptions::default()
+    };
+    let f = case(SynthKind::Bend, 30, Scene::default(), cut);
+    check("cut by the view", f, 0.0012, 0.65, 0.006);
+    // The sheet starts 3 px from the region's left and top edges and moves out of it (up to a
+    // third of it outside): the vertices outside the view are out of the data terms. Measured
+    // 3.5 mm RMS (the part outside keeps the shape the regularisers give it), 92.7 %, 4.7 mm
+    // drift; when they were pulled onto the data inside the view, 6.7 mm, 77.4 %, 22.2 mm.
+    let leaving = ReadOptions {
+        roi: Some([259, 197, 639, 480]),
+        ..ReadOptions::default()
+    };
+    let f = case(SynthKind::Bend, 30, Scene::default(), leaving);
+    check("leaving the view", f, 0.005, 0.88, 0.008);
+}
+
+#[test]
 fn depth_range_and_roi_are_checked() {
     let dir = tempfile::tempdir().unwrap();
     let seq = dir.path().join("seq");

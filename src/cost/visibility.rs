@@ -9,7 +9,10 @@
 //! regularisers give it").
 //!
 //! For range images only (a frame with [`ObservedDepth`]); clouds keep the paper's terms. A vertex
-//! at depth `z` that projects into the image is **hidden** when at least [`NEARER_PIXELS`] of the
+//! that projects outside the image or the region of interest (or lies behind the camera) is
+//! **hidden** while most of the
+//! grid's vertices project inside it: the sheet has left the field of view there (when most are
+//! outside, the mesh itself is misplaced and the data terms are kept to pull it back). A vertex at depth `z` that projects into the image is **hidden** when at least [`NEARER_PIXELS`] of the
 //! 3x3 pixels around its projection measured a depth nearer than `z` by more than
 //! [`HIDDEN_RATIO`] of `z` (so a lone flying pixel does not count), and either
 //! - that nearer measurement is not the sheet's (a hand or an object that the mask or the region
@@ -61,9 +64,17 @@ pub fn hidden_vertices(
         .sum();
     let side = if facing >= 0.0 { 1.0 } else { -1.0 };
     let cos_turned = TURNED_DEGREES.to_radians().cos();
+    let seen = x.iter().filter(|p| in_view(p, camera, observed)).count();
+    let mostly_in_view = 2 * seen > n;
     x.iter()
         .zip(&normals)
         .map(|(p, nv)| {
+            if !in_view(p, camera, observed) {
+                // Out of the field of view: the sensor cannot see it, and its closest data point
+                // would be the last one inside the image, which pulls the sheet's part beyond
+                // the image border back into the view.
+                return mostly_in_view;
+            }
             let Some(by_sheet) = nearer_than(p, camera, observed) else {
                 return false;
             };
@@ -78,6 +89,14 @@ pub fn hidden_vertices(
             cos < cos_turned
         })
         .collect()
+}
+
+/// Whether `p` projects into the pixels the frame was read from ([`ObservedDepth::view`]).
+fn in_view(p: &[f64; 3], camera: &Intrinsics, observed: &ObservedDepth) -> bool {
+    let [x0, y0, x1, y1] = observed.view;
+    camera
+        .pixel(*p)
+        .is_some_and(|(u, v)| u >= x0 && u < x1 && v >= y0 && v < y1)
 }
 
 /// Pixels of the 3x3 around a vertex's projection that must be nearer for something to hide it
@@ -173,6 +192,7 @@ mod tests {
                 })
                 .collect(),
             reach: 1,
+            view: [0, 0, k.width, k.height],
         }
     }
 
@@ -218,6 +238,31 @@ mod tests {
         for r in 0..5 {
             assert!(hidden[r * 5 + 4], "row {r}: the turned column is hidden");
             assert!(!hidden[r * 5 + 1], "row {r}: a facing vertex is not hidden");
+        }
+    }
+
+    #[test]
+    fn a_part_beyond_the_image_border_is_hidden() {
+        // The grid's right column projects past the image's right border (column 64 and on),
+        // the rest inside: the sheet left the view there.
+        let mut x = flat_grid(1.0);
+        for r in 0..5 {
+            x[r * 5 + 4][0] = 0.6;
+        }
+        let obs = observed(1.0, |_, _| true);
+        let hidden = hidden_vertices(&x, 5, 5, &camera(), &obs);
+        for (i, &h) in hidden.iter().enumerate() {
+            assert_eq!(h, i % 5 == 4, "vertex {i}");
+        }
+        // A region of interest over columns 0-32 (the grid's columns project to 26, 28-29, 32,
+        // 34-35): column 3 is out of view too.
+        let roi = ObservedDepth {
+            view: [0, 0, 33, 48],
+            ..obs
+        };
+        let hidden = hidden_vertices(&x, 5, 5, &camera(), &roi);
+        for (i, &h) in hidden.iter().enumerate() {
+            assert_eq!(h, i % 5 >= 3, "vertex {i} with the region of interest");
         }
     }
 
