@@ -291,7 +291,7 @@ fn empty_report(seq: &Sequence, options: CaptureOptions) -> CaptureReport {
         read: ReadSettings::from(&seq.options),
         developed_size: None,
         data_density: None,
-        warnings: Vec::new(),
+        warnings: seq.warnings.clone(),
         totals: Totals {
             frames: seq.len(),
             ..Default::default()

@@ -165,6 +165,29 @@ fn runs_that_cannot_go_on_fail_clearly() {
     ]);
     assert!(!o.status.success());
     assert!(text(&o).contains("000002"), "{}", text(&o));
+    // A depth image missing while its mask is there: the run goes on over the depth images,
+    // with a warning naming the mask that matches no frame.
+    let seq = tmp.path().join("seq5");
+    synth_cli(&seq, 3);
+    std::fs::remove_file(seq.join("depth/000001.png")).unwrap();
+    let out5 = tmp.path().join("out5");
+    let o = drape(&[
+        "capture",
+        seq.to_str().unwrap(),
+        "-o",
+        out5.to_str().unwrap(),
+        "-q",
+    ]);
+    assert!(o.status.success(), "{}", text(&o));
+    let warning = "holds 1 file(s) matching no depth image by stem (000001.png)";
+    assert!(text(&o).contains(warning), "{}", text(&o));
+    let report: serde_json::Value = read_report(&out5);
+    assert_eq!(report["frames"].as_array().unwrap().len(), 2);
+    assert!(
+        report["warnings"].to_string().contains(warning),
+        "{}",
+        report["warnings"]
+    );
     // An output folder that cannot be created (a file is in the way).
     let file = tmp.path().join("a-file");
     std::fs::write(&file, b"x").unwrap();

@@ -7,6 +7,10 @@ use crate::error::{DrapeError, Result};
 use serde::{Deserialize, Serialize};
 use std::path::Path;
 
+/// The widest field of view accepted, degrees, horizontally or vertically: a pinhole camera
+/// (undistorted images) stays well under it; focal lengths that give more are not in pixels.
+pub const MAX_FIELD_OF_VIEW: f64 = 170.0;
+
 /// A pinhole camera: image size in pixels, focal lengths and principal point in pixels.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct Intrinsics {
@@ -83,7 +87,49 @@ impl Intrinsics {
                 k.fx, k.fy
             ));
         }
+        let (fov_x, fov_y) = k.field_of_view();
+        if fov_x > MAX_FIELD_OF_VIEW || fov_y > MAX_FIELD_OF_VIEW {
+            return Err(format!(
+                "fx {} and fy {} pixels give a {fov_x:.1} x {fov_y:.1} degree field of view over \
+                 the {}x{} image, beyond any pinhole camera's: the entries must be in pixels \
+                 (normalised intrinsics, divided by the image size, are multiplied by the width \
+                 for fx and cx and by the height for fy and cy)",
+                k.fx, k.fy, k.width, k.height
+            ));
+        }
         Ok(k)
+    }
+
+    /// The horizontal and vertical fields of view, degrees.
+    pub fn field_of_view(&self) -> (f64, f64) {
+        let fov = |size: usize, f: f64| 2.0 * (size as f64 / (2.0 * f)).atan().to_degrees();
+        (fov(self.width, self.fx), fov(self.height, self.fy))
+    }
+
+    /// A doubt about these intrinsics that does not make them unusable, for a warning: a
+    /// principal point at (0, 0) or outside the image (legitimate for a crop, but usually
+    /// entries missing or in the wrong place).
+    pub fn doubt(&self) -> Option<String> {
+        let (w, h) = (self.width as f64, self.height as f64);
+        let outside = self.cx < -0.5 || self.cy < -0.5 || self.cx > w - 0.5 || self.cy > h - 0.5;
+        let corner = self.cx == 0.0 && self.cy == 0.0;
+        (outside || corner).then(|| {
+            format!(
+                "the principal point (cx {}, cy {}) is {} the {}x{} image; usually it is near \
+                 the centre ({:.1}, {:.1}): check cx and cy (entries 6 and 7 of intrinsic_matrix)",
+                self.cx,
+                self.cy,
+                if outside {
+                    "outside"
+                } else {
+                    "at the top-left corner of"
+                },
+                self.width,
+                self.height,
+                (w - 1.0) / 2.0,
+                (h - 1.0) / 2.0
+            )
+        })
     }
 
     /// Open3D JSON for these intrinsics.
@@ -182,5 +228,31 @@ mod tests {
                 && e.contains("[525, 0, 0, 0, 525, 0, 319.5, 239.5, 1]"),
             "{e}"
         );
+    }
+
+    #[test]
+    fn normalised_focal_lengths_are_refused_and_an_odd_principal_point_doubted() {
+        // fx / width and fy / height, as some calibration tools write them.
+        let normalised =
+            r#"{"width":640,"height":480,"intrinsic_matrix":[0.82,0,0,0,1.09,0,0.5,0.5,1]}"#;
+        let e = Intrinsics::parse(normalised).unwrap_err();
+        assert!(e.contains("field of view") && e.contains("pixels"), "{e}");
+        // A wide but real lens (a 120 degree horizontal field of view) is accepted.
+        let wide =
+            r#"{"width":640,"height":480,"intrinsic_matrix":[185,0,0,0,185,0,319.5,239.5,1]}"#;
+        let k = Intrinsics::parse(wide).unwrap();
+        assert!(
+            (k.field_of_view().0 - 119.9).abs() < 0.1,
+            "{:?}",
+            k.field_of_view()
+        );
+        assert_eq!(k.doubt(), None);
+        for (cx, cy) in [(0.0, 0.0), (-300.0, 239.5), (319.5, 900.0)] {
+            let odd = Intrinsics { cx, cy, ..k };
+            let d = odd.doubt().expect("doubted");
+            assert!(d.contains("principal point") && d.contains("cx"), "{d}");
+        }
+        // A crop that keeps the principal point inside the image is not doubted.
+        assert_eq!(Intrinsics { cx: 139.5, ..k }.doubt(), None);
     }
 }

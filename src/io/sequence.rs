@@ -179,6 +179,10 @@ pub struct Sequence {
     pub frames: Vec<FrameSource>,
     /// The options the sequence was opened with.
     pub options: ReadOptions,
+    /// What looked wrong in the folder without stopping the run, for the report's warnings:
+    /// files of `mask/` or `color/` that match no frame (a frame's depth image missing?), a
+    /// doubtful principal point.
+    pub warnings: Vec<String>,
 }
 
 impl Sequence {
@@ -310,12 +314,25 @@ impl Sequence {
                 color,
             });
         }
+        let mut warnings: Vec<String> = intrinsics
+            .as_ref()
+            .filter(|_| kind == LayoutKind::Range)
+            .and_then(Intrinsics::doubt)
+            .map(|d| format!("{}: {d}", intrinsics_path.display()))
+            .into_iter()
+            .collect();
+        for (dir, files) in [(&mask_dir, &masks), (&color_dir, &colors)] {
+            if let Some(w) = files.as_ref().and_then(|f| unmatched(dir, f, &frames)) {
+                warnings.push(w);
+            }
+        }
         Ok(Sequence {
             root: root.to_path_buf(),
             kind,
             intrinsics,
             frames,
             options,
+            warnings,
         })
     }
 
@@ -328,6 +345,39 @@ impl Sequence {
     pub fn is_empty(&self) -> bool {
         self.frames.is_empty()
     }
+}
+
+/// A warning naming the files of `dir` (by stem) that match none of `frames`, when there are any.
+fn unmatched(
+    dir: &Path,
+    by_stem: &BTreeMap<String, PathBuf>,
+    frames: &[FrameSource],
+) -> Option<String> {
+    let names: std::collections::HashSet<&str> = frames.iter().map(|f| f.name.as_str()).collect();
+    let extra: Vec<&PathBuf> = by_stem
+        .iter()
+        .filter(|(s, _)| !names.contains(s.as_str()))
+        .map(|(_, p)| p)
+        .collect();
+    let first = extra.first()?;
+    let listed: Vec<String> = extra
+        .iter()
+        .take(5)
+        .map(|p| {
+            p.file_name()
+                .unwrap_or_default()
+                .to_string_lossy()
+                .into_owned()
+        })
+        .collect();
+    Some(format!(
+        "{} holds {} file(s) matching no depth image by stem ({}{}): is a frame's depth image \
+         missing? They are not used, and output frames are numbered over the depth images only",
+        first.parent().unwrap_or(dir).display(),
+        extra.len(),
+        listed.join(", "),
+        if extra.len() > 5 { ", ..." } else { "" }
+    ))
 }
 
 fn stem(p: &Path) -> String {
