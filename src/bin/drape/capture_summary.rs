@@ -12,6 +12,12 @@ pub const COVERAGE_WARNING: f64 = 0.9;
 /// A re-initialisation that changes the mesh's size by more than this share is warned about.
 pub const SIZE_CHANGE_WARNING: f64 = 0.05;
 
+/// Range images: a sheet whose median distance from the sensor is outside this range, metres,
+/// is warned about. A sheet captured for its shape is within a few metres of a depth camera, so
+/// a distance beyond it most likely comes from a wrong `--depth-scale` (TUM RGB-D's 5000 read as
+/// millimetres puts a sheet at 1 m 5 m away).
+pub const PLAUSIBLE_DISTANCE: [f64; 2] = [0.15, 4.0];
+
 fn fitted(r: &CaptureReport) -> impl Iterator<Item = (usize, &FitQuality)> {
     r.frames
         .iter()
@@ -89,6 +95,15 @@ pub fn warnings(r: &CaptureReport) -> Vec<String> {
             100.0 * q.data_coverage
         ));
     }
+    let distance = median(&all.iter().map(|(_, q)| q.distance).collect::<Vec<_>>());
+    let [near, far] = PLAUSIBLE_DISTANCE;
+    if r.layout == "range" && !all.is_empty() && !(near..=far).contains(&distance) {
+        out.push(format!(
+            "the sheet is {distance:.2} m from the sensor (median), outside the {near}-{far} m a \
+             sheet is usually captured at: check --depth-scale ({} depth units per metre)",
+            r.read.depth_scale
+        ));
+    }
     let mut previous: Option<[f64; 2]> = None;
     for f in r.frames.iter().filter(|f| f.status == FrameStatus::Fitted) {
         let Some(q) = &f.fit_quality else { continue };
@@ -148,6 +163,18 @@ mod tests {
         r.frames[2].reinitialised = Some("tracking lost".into());
         let w = warnings(&r);
         assert_eq!(w.len(), 2, "{w:?}");
+        // A sheet 5 m away (depth in units of 0.2 mm read as millimetres).
+        let mut far = r.clone();
+        for f in &mut far.frames {
+            if let Some(q) = f.fit_quality.as_mut() {
+                q.distance *= 5.0;
+            }
+        }
+        let wf = warnings(&far);
+        assert!(
+            wf.len() == 3 && wf[1].contains("check --depth-scale (1000 depth units"),
+            "{wf:?}"
+        );
         assert!(
             w[0].contains("under 90% in 1 of 3") && w[0].contains("frame 1"),
             "{w:?}"
