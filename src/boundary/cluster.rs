@@ -65,6 +65,7 @@ pub fn sheet_cluster(points: &[[f64; 3]], jump_ratio: f64) -> Option<(Vec<bool>,
         mixed: 0,
         depth_noise: None,
         smoothing_radius: 0,
+        border: cands[chosen].border,
     };
     Some((keep, region))
 }

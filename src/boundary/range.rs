@@ -396,6 +396,7 @@ fn choose_component(
         mixed: 0,
         depth_noise: None,
         smoothing_radius: 0,
+        border: cands[ci].border,
     };
     (root, Some(region))
 }

@@ -87,6 +87,10 @@ pub struct Region {
     /// over (0: the raw depths).
     #[serde(default)]
     pub smoothing_radius: usize,
+    /// Share of the image's border (clouds: of the field of view's rim) the region runs along:
+    /// above 0, the sheet may continue beyond the view.
+    #[serde(default)]
+    pub border: f64,
 }
 
 impl Region {
@@ -148,6 +152,7 @@ mod tests {
             mixed: 0,
             depth_noise: None,
             smoothing_radius: 0,
+            border: 0.0,
         };
         assert!(r.warning().unwrap().contains("90%"));
     }

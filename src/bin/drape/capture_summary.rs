@@ -95,6 +95,17 @@ pub fn warnings(r: &CaptureReport) -> Vec<String> {
             100.0 * q.data_coverage
         ));
     }
+    let first = r
+        .frames
+        .iter()
+        .find(|f| f.status == FrameStatus::Fitted && f.region.is_some());
+    if let Some(f) = first.filter(|f| f.region.as_ref().is_some_and(|g| g.border > 0.0)) {
+        out.push(format!(
+            "the sheet runs along the image's border in frame {} ({}), where the grid was \
+             placed: a sheet that goes on beyond the view is captured to the view's edge only",
+            f.index, f.name
+        ));
+    }
     let distance = median(&all.iter().map(|(_, q)| q.distance).collect::<Vec<_>>());
     let [near, far] = PLAUSIBLE_DISTANCE;
     if r.layout == "range" && !all.is_empty() && !(near..=far).contains(&distance) {
@@ -170,6 +181,20 @@ mod tests {
                 q.distance *= 5.0;
             }
         }
+        // A first frame whose sheet touches the image's border.
+        let mut cut = r.clone();
+        let g = cut.frames[0].region.get_or_insert_with(|| {
+            serde_json::from_str(
+                "{\"size\":1,\"distance\":1.0,\"share\":0.1,\"candidates\":1,\"foreground\":true}",
+            )
+            .unwrap()
+        });
+        g.border = 0.02;
+        let wc = warnings(&cut);
+        assert!(
+            wc.len() == 3 && wc[1].contains("border in frame 0"),
+            "{wc:?}"
+        );
         let wf = warnings(&far);
         assert!(
             wf.len() == 3 && wf[1].contains("check --depth-scale (1000 depth units"),
