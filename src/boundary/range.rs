@@ -897,13 +897,13 @@ mod tests {
         assert!((ratio - 1.0 / 9.0).abs() < 0.02, "{ratio}");
     }
 
-    #[test]
-    fn max_depth_and_image_border() {
-        // A sheet at 1 m covering the left part of the image, wall at 2 m, cut by max_depth.
+    /// A 60x40 image of a sheet at 1 m over `columns` and rows 5-34, a wall at 2 m elsewhere,
+    /// and its camera.
+    fn sheet_on_wall(columns: std::ops::Range<usize>) -> (DepthImage, Intrinsics) {
         let mut depth = DepthImage::new(60, 40);
         for v in 0..40 {
             for u in 0..60 {
-                let sheet = u < 30 && (5..35).contains(&v);
+                let sheet = columns.contains(&u) && (5..35).contains(&v);
                 depth.data[v * 60 + u] = if sheet { 1000 } else { 2000 };
             }
         }
@@ -915,6 +915,13 @@ mod tests {
             cx: 29.5,
             cy: 19.5,
         };
+        (depth, k)
+    }
+
+    #[test]
+    fn max_depth_and_image_border() {
+        // A sheet at 1 m covering the left part of the image, wall at 2 m, cut by max_depth.
+        let (depth, k) = sheet_on_wall(0..30);
         let opts = ReadOptions {
             max_depth: Some(1.5),
             ..full()
@@ -939,21 +946,7 @@ mod tests {
         // A sheet at 1 m over columns 10-49 and rows 5-34 of a 60x40 image, wall at 2 m. A
         // region of interest over columns 20-59 and rows 0-29 cuts it at column 20 and row 29:
         // the sheet continues beyond the view there, as beyond the image's own border.
-        let mut depth = DepthImage::new(60, 40);
-        for v in 0..40 {
-            for u in 0..60 {
-                let sheet = (10..50).contains(&u) && (5..35).contains(&v);
-                depth.data[v * 60 + u] = if sheet { 1000 } else { 2000 };
-            }
-        }
-        let k = Intrinsics {
-            width: 60,
-            height: 40,
-            fx: 50.0,
-            fy: 50.0,
-            cx: 29.5,
-            cy: 19.5,
-        };
+        let (depth, k) = sheet_on_wall(10..50);
         let opts = ReadOptions {
             max_depth: Some(1.5),
             roi: Some([20, 0, 60, 30]),
