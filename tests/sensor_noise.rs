@@ -1,5 +1,6 @@
 //! Noisier sensors than the generated default (1 mm): the depth noise is measured on every range
-//! image and, above 1.5 mm, the interior points' depths are averaged (`boundary::depth_noise`),
+//! image and, above 1.5 mm, the interior points' depths are averaged and the boundary points'
+//! taken from local planes (`boundary::depth_noise`),
 //! which keeps the closest-point data term from leaving the mesh anywhere inside the noise band.
 //! Tolerances are stated per assertion; the figures measured are in the README (Accuracy, Sensor
 //! noise).
@@ -68,15 +69,15 @@ fn five_millimetre_noise_is_measured_and_averaged_away() {
         assert_eq!(radius, 0);
     }
     assert_eq!(raw_report["read"]["depth_smoothing"], false);
-    // Measured: 1.24 against 2.04 mm RMS, 99.5 against 98.2 % completeness, 1.90 against
+    // Measured: 0.57 against 2.04 mm RMS, 99.9 against 98.2 % completeness, 1.47 against
     // 2.70 mm mean drift.
-    assert!(rms < 0.75 * raw_rms, "RMS {rms} against {raw_rms}");
-    assert!(rms < 1.5e-3, "RMS {rms}");
+    assert!(rms < 0.5 * raw_rms, "RMS {rms} against {raw_rms}");
+    assert!(rms < 0.8e-3, "RMS {rms}");
     assert!(
         completeness >= raw_completeness,
         "{completeness} against {raw_completeness}"
     );
-    assert!(completeness >= 0.99, "completeness {completeness}");
+    assert!(completeness >= 0.995, "completeness {completeness}");
     assert!(drift < raw_drift, "drift {drift} against {raw_drift}");
 }
 

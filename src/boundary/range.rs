@@ -261,9 +261,11 @@ pub fn view_window(opts: &ReadOptions, w: usize, h: usize) -> [usize; 4] {
 /// (branch-free), then the rare contour pixels are classified (physical edge, occlusion,
 /// grazing) and collected with the interior pixels on the `stride`; only physical-edge pixels
 /// are boundary points. Surface pixels on the first or last row or column of `view` (the image,
-/// or the region of interest) are not boundary: the sheet may continue beyond the view. The
-/// interior points' depths are averaged over `(2 radius + 1)^2` pixels
-/// ([`depth_noise::smoothed_depth`]). Returns the contour counts per [`ContourClass`].
+/// or the region of interest) are not boundary: the sheet may continue beyond the view. With
+/// `radius > 0` the interior points' depths are averaged over `(2 radius + 1)^2` pixels
+/// ([`depth_noise::smoothed_depth`]) and the contour pixels' taken from a plane fitted to the
+/// sheet pixels around them ([`depth_noise::plane_depth`]). Returns the contour counts per
+/// [`ContourClass`].
 fn collect_points(
     out: &mut RangeSegmentation,
     classes: &ContourContext<'_>,
@@ -304,7 +306,11 @@ fn collect_points(
         }
         let zrow = &z[v * w..(v + 1) * w];
         for (u, _) in flags.iter().enumerate().filter(|(_, &f)| f != 0) {
-            let point = k.back_project(u as f64, v as f64, zrow[u] as f64 / scale);
+            let z = match radius {
+                0 => zrow[u] as f64,
+                r => depth_noise::plane_depth(classes, u, v, r),
+            };
+            let point = k.back_project(u as f64, v as f64, z / scale);
             let class = classes.classify(u, v);
             if class == ContourClass::Mixed {
                 // A flying pixel: neither boundary nor data point.
