@@ -128,13 +128,9 @@ pub struct ReadSettings {
     pub jump_ratio: f64,
     /// Farthest depth used, metres.
     pub max_depth: Option<f64>,
-    /// Whether noisy interior depths were averaged (`ReadOptions::depth_smoothing`).
-    #[serde(default = "crate::capture::yes")]
+    /// Whether noisy depths were averaged (`ReadOptions::depth_smoothing`).
+    #[serde(default = "crate::io::sequence::yes")]
     pub depth_smoothing: bool,
-}
-
-fn yes() -> bool {
-    true
 }
 
 impl ReadSettings {

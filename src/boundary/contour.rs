@@ -89,7 +89,8 @@ pub struct ContourContext<'a> {
 }
 
 impl ContourContext<'_> {
-    fn is_surface(&self, u: usize, v: usize) -> bool {
+    /// Whether pixel `(u, v)` is a sheet pixel.
+    pub(crate) fn is_surface(&self, u: usize, v: usize) -> bool {
         self.surface[(v + 1) * (self.w + 2) + u + 1] != 0
     }
 

@@ -1,6 +1,6 @@
-//! The sensor's depth noise, measured on each range image, and the averaging of the interior
-//! points' depths that keeps it from setting the fit's accuracy (drape's choice; the paper uses
-//! the raw points).
+//! The sensor's depth noise, measured on each range image, and the averaging of the points'
+//! depths that keeps it from setting the fit's accuracy (drape's choice; the paper uses the raw
+//! points).
 //!
 //! **Why.** The data term attracts each vertex to its *closest* data point. Inside the band of
 //! noisy points around the true surface, some point lies close to the vertex wherever the vertex
@@ -29,7 +29,8 @@
 
 use super::contour::ContourContext;
 
-/// The averaging brings the depth noise of the interior points under this, metres.
+/// The averaging brings the depth noise of the interior points under this, metres (the noise
+/// above which depths are averaged at all).
 pub const TARGET_NOISE: f64 = 1.5e-3;
 
 /// The largest averaging radius, pixels (a 5x5 window: about 9 mm at 1 m with a 525 px focal
@@ -80,15 +81,13 @@ pub fn smoothed_depth(c: &ContourContext<'_>, u: usize, v: usize, r: usize) -> f
 /// on a tilted surface); its own depth when fewer than 6 qualify or they are nearly collinear.
 pub fn plane_depth(c: &ContourContext<'_>, u: usize, v: usize, r: usize) -> f64 {
     let own = c.z[v * c.w + u] as f64;
-    let pw = c.w + 2;
     let (mut n, mut su, mut sv, mut suu, mut suv, mut svv) = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0);
     let (mut sz, mut szu, mut szv) = (0.0, 0.0, 0.0);
     for y in v.saturating_sub(r)..=(v + r).min(c.h - 1) {
         for x in u.saturating_sub(r)..=(u + r).min(c.w - 1) {
-            let d = c.z[y * c.w + x] as f64;
-            if c.surface[(y + 1) * pw + x + 1] == 0 || (d - own).abs() > c.jump * d.min(own) {
+            let Some(d) = continuous_depth(c, x, y, own) else {
                 continue;
-            }
+            };
             let (du, dv) = (x as f64 - u as f64, y as f64 - v as f64);
             n += 1.0;
             su += du;
@@ -120,18 +119,20 @@ fn window_sum(c: &ContourContext<'_>, u: usize, v: usize, r: usize) -> Option<f6
         return None;
     }
     let own = c.z[v * c.w + u] as f64;
-    let pw = c.w + 2;
     let mut sum = 0.0;
     for y in v - r..=v + r {
         for x in u - r..=u + r {
-            let d = c.z[y * c.w + x] as f64;
-            if c.surface[(y + 1) * pw + x + 1] == 0 || (d - own).abs() > c.jump * d.min(own) {
-                return None;
-            }
-            sum += d;
+            sum += continuous_depth(c, x, y, own)?;
         }
     }
     Some(sum)
+}
+
+/// The raw depth of pixel `(x, y)` when it is a sheet pixel within the depth-jump ratio of
+/// `own`, the depth of the window's centre.
+fn continuous_depth(c: &ContourContext<'_>, x: usize, y: usize, own: f64) -> Option<f64> {
+    let d = c.z[y * c.w + x] as f64;
+    (c.is_surface(x, y) && (d - own).abs() <= c.jump * d.min(own)).then_some(d)
 }
 
 #[cfg(test)]

@@ -306,11 +306,6 @@ fn collect_points(
         }
         let zrow = &z[v * w..(v + 1) * w];
         for (u, _) in flags.iter().enumerate().filter(|(_, &f)| f != 0) {
-            let z = match radius {
-                0 => zrow[u] as f64,
-                r => depth_noise::plane_depth(classes, u, v, r),
-            };
-            let point = k.back_project(u as f64, v as f64, z / scale);
             let class = classes.classify(u, v);
             if class == ContourClass::Mixed {
                 // A flying pixel: neither boundary nor data point.
@@ -318,10 +313,19 @@ fn collect_points(
                 continue;
             }
             contour[class as usize] += 1;
+            let on_stride = u % stride == 0 && v % stride == 0;
+            if class != ContourClass::Edge && !on_stride {
+                continue;
+            }
+            let z = match radius {
+                0 => zrow[u] as f64,
+                r => depth_noise::plane_depth(classes, u, v, r),
+            };
+            let point = k.back_project(u as f64, v as f64, z / scale);
             if class == ContourClass::Edge {
                 out.frame.boundary.push(point);
                 out.boundary_pixels.push([u as u32, v as u32]);
-            } else if u % stride == 0 && v % stride == 0 {
+            } else {
                 // On the stride: an interior point like its neighbours.
                 out.frame.interior.push(point);
             }

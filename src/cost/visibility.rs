@@ -10,10 +10,10 @@
 //!
 //! For range images only (a frame with [`ObservedDepth`]); clouds keep the paper's terms. A vertex
 //! that projects outside the image or the region of interest (or lies behind the camera) is
-//! **hidden** while most of the
-//! grid's vertices project inside it: the sheet has left the field of view there (when most are
-//! outside, the mesh itself is misplaced and the data terms are kept to pull it back). A vertex at depth `z` that projects into the image is **hidden** when at least [`NEARER_PIXELS`] of the
-//! 3x3 pixels around its projection measured a depth nearer than `z` by more than
+//! **hidden** while most of the grid's vertices project inside it: the sheet has left the field
+//! of view there (when most are outside, the mesh itself is misplaced and the data terms are
+//! kept to pull it back). A vertex at depth `z` that projects into the image is **hidden** when
+//! at least [`NEARER_PIXELS`] of the 3x3 pixels around its projection measured a depth nearer than `z` by more than
 //! [`HIDDEN_RATIO`] of `z` (so a lone flying pixel does not count), and either
 //! - that nearer measurement is not the sheet's (a hand or an object that the mask or the region
 //!   choice left out), or
@@ -64,12 +64,13 @@ pub fn hidden_vertices(
         .sum();
     let side = if facing >= 0.0 { 1.0 } else { -1.0 };
     let cos_turned = TURNED_DEGREES.to_radians().cos();
-    let seen = x.iter().filter(|p| in_view(p, camera, observed)).count();
-    let mostly_in_view = 2 * seen > n;
+    let in_view: Vec<bool> = x.iter().map(|p| is_in_view(p, camera, observed)).collect();
+    let mostly_in_view = 2 * in_view.iter().filter(|&&s| s).count() > n;
     x.iter()
         .zip(&normals)
-        .map(|(p, nv)| {
-            if !in_view(p, camera, observed) {
+        .zip(&in_view)
+        .map(|((p, nv), &seen)| {
+            if !seen {
                 // Out of the field of view: the sensor cannot see it, and its closest data point
                 // would be the last one inside the image, which pulls the sheet's part beyond
                 // the image border back into the view.
@@ -92,7 +93,7 @@ pub fn hidden_vertices(
 }
 
 /// Whether `p` projects into the pixels the frame was read from ([`ObservedDepth::view`]).
-fn in_view(p: &[f64; 3], camera: &Intrinsics, observed: &ObservedDepth) -> bool {
+fn is_in_view(p: &[f64; 3], camera: &Intrinsics, observed: &ObservedDepth) -> bool {
     let [x0, y0, x1, y1] = observed.view;
     camera
         .pixel(*p)

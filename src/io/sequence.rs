@@ -74,14 +74,15 @@ pub struct ReadOptions {
     /// Use `color/` when it exists (default true).
     #[serde(default = "yes")]
     pub use_color: bool,
-    /// Range images: average the interior points' depths over a few pixels when the measured
-    /// depth noise is above 1.5 mm (`boundary::depth_noise`; default true; false keeps the raw
-    /// depths, as the paper).
+    /// Range images: when the measured depth noise is above 1.5 mm, average the interior points'
+    /// depths over a few pixels and take the boundary points' from local planes
+    /// (`boundary::depth_noise`; default true; false keeps the raw depths, as the paper).
     #[serde(default = "yes")]
     pub depth_smoothing: bool,
 }
 
-fn yes() -> bool {
+/// `true`, the serde default of the flags that are on by default.
+pub(crate) fn yes() -> bool {
     true
 }
 

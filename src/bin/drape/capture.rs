@@ -35,8 +35,9 @@ pub struct Args {
     /// Ignore SEQ/mask even when present.
     #[arg(long)]
     pub no_mask: bool,
-    /// Range images: keep the raw depths of the interior points even when the measured depth
-    /// noise is above 1.5 mm (by default they are then averaged over 3x3 or 5x5 pixels).
+    /// Range images: keep the raw depths even when the measured depth noise is above 1.5 mm (by
+    /// default interior depths are then averaged over 3x3 or 5x5 pixels and boundary depths
+    /// taken from local planes).
     #[arg(long)]
     pub no_depth_smoothing: bool,
     /// Keep every N-th pixel (in x and y) as a non-boundary data point.
