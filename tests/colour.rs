@@ -24,23 +24,6 @@ fn synth(kind: &str, dir: &Path, extra: &[&str]) {
     assert!(o.status.success(), "{}", text(&o));
 }
 
-/// Captures `seq` into `out` with `extra` flags; returns (rms, completeness, drift mean, drift
-/// max).
-fn capture(seq: &Path, out: &Path, extra: &[&str]) -> (f64, f64, f64, f64) {
-    let mut args = vec![
-        "capture",
-        seq.to_str().unwrap(),
-        "-o",
-        out.to_str().unwrap(),
-        "-q",
-    ];
-    args.extend_from_slice(extra);
-    let o = drape(&args);
-    assert!(o.status.success(), "{}", text(&o));
-    let name = format!("{} {}", seq.display(), extra.join(" "));
-    figures(&name, &score(seq, out))
-}
-
 /// With and without colour on one sequence, cloth preset.
 fn with_and_without(
     kind: &str,
@@ -50,8 +33,8 @@ fn with_and_without(
     let dir = tempfile::tempdir().unwrap();
     let seq = dir.path().join("seq");
     synth(kind, &seq, synth_flags);
-    let on = capture(&seq, &dir.path().join("on"), &["--material", material]);
-    let off = capture(
+    let on = capture_cli(&seq, &dir.path().join("on"), &["--material", material]);
+    let off = capture_cli(
         &seq,
         &dir.path().join("off"),
         &["--material", material, "--no-color"],

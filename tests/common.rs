@@ -51,6 +51,23 @@ pub fn figures(name: &str, r: &EvalReport) -> (f64, f64, f64, f64) {
     )
 }
 
+/// Runs `drape capture SEQ -o OUT -q` with `extra` flags, checks it succeeded and scores it;
+/// returns [`figures`].
+pub fn capture_cli(seq: &Path, out: &Path, extra: &[&str]) -> (f64, f64, f64, f64) {
+    let mut args = vec![
+        "capture",
+        seq.to_str().unwrap(),
+        "-o",
+        out.to_str().unwrap(),
+    ];
+    args.push("-q");
+    args.extend_from_slice(extra);
+    let o = drape(&args);
+    assert!(o.status.success(), "{}", text(&o));
+    let name = format!("{} {}", seq.display(), extra.join(" "));
+    figures(&name, &score(seq, out))
+}
+
 /// Runs the `drape` binary with `args`.
 pub fn drape(args: &[&str]) -> std::process::Output {
     std::process::Command::new(env!("CARGO_BIN_EXE_drape"))

@@ -10,21 +10,11 @@ mod common;
 use common::*;
 use std::path::Path;
 
-/// Captures `seq` into `out` with `extra` flags; returns the report and (rms, completeness,
-/// drift mean, drift max).
+/// Captures `seq` into `out` with `extra` flags ([`capture_cli`]); returns the report and (rms,
+/// completeness, drift mean, drift max).
 fn capture(seq: &Path, out: &Path, extra: &[&str]) -> (serde_json::Value, (f64, f64, f64, f64)) {
-    let mut args = vec![
-        "capture",
-        seq.to_str().unwrap(),
-        "-o",
-        out.to_str().unwrap(),
-    ];
-    args.push("-q");
-    args.extend_from_slice(extra);
-    let o = drape(&args);
-    assert!(o.status.success(), "{}", text(&o));
-    let name = format!("{} {}", seq.display(), extra.join(" "));
-    (read_report(out), figures(&name, &score(seq, out)))
+    let figures = capture_cli(seq, out, extra);
+    (read_report(out), figures)
 }
 
 fn synth(seq: &Path, frames: &str, extra: &[&str]) {
