@@ -161,11 +161,12 @@ impl SmoothImage {
         let (ww, wh) = (x1.saturating_sub(x0), y1.saturating_sub(y0));
         let rgb = &frame.image.rgb;
         let mut data = vec![0f32; ww * wh];
-        for y in 0..wh {
-            for x in 0..ww {
-                let p = 3 * ((y0 + y) * w + x0 + x);
-                data[y * ww + x] =
-                    0.299 * rgb[p] as f32 + 0.587 * rgb[p + 1] as f32 + 0.114 * rgb[p + 2] as f32;
+        if ww > 0 {
+            for (y, out) in data.chunks_exact_mut(ww).enumerate() {
+                let row = &rgb[3 * ((y0 + y) * w + x0)..][..3 * ww];
+                for (o, p) in out.iter_mut().zip(row.chunks_exact(3)) {
+                    *o = 0.299 * p[0] as f32 + 0.587 * p[1] as f32 + 0.114 * p[2] as f32;
+                }
             }
         }
         if sigma > 0.0 && ww > 0 && wh > 0 {
@@ -190,8 +191,9 @@ impl SmoothImage {
         if !(lx >= 1.0 && ly >= 1.0) {
             return None;
         }
-        let (ix, iy) = (lx.floor() as usize, ly.floor() as usize);
-        if ix + 2 >= self.window[0] || iy + 2 >= self.window[1] {
+        // lx, ly >= 1: truncation is the floor (and no call to libm's floor).
+        let (ix, iy) = (lx as usize, ly as usize);
+        if ix >= self.window[0].saturating_sub(2) || iy >= self.window[1].saturating_sub(2) {
             return None;
         }
         let (wx, dx) = bspline(lx - ix as f64);

@@ -83,16 +83,36 @@ impl NormalSink<'_> {
             .pattern
             .slot(p, q)
             .expect("terms couple only stencil neighbours");
-        let at = |a: usize, b: usize| {
-            let (a, b) = if a >= b { (a, b) } else { (b, a) };
-            m[[0, 3, 5][b] + a - b]
-        };
-        for b in 0..3 {
-            let first = if slot.i == slot.j { b } else { 0 };
-            for a in first..3 {
-                let k = self.pattern.value_index(slot, a, b);
-                self.normal.h[k] += at(a, b);
-            }
+        self.add_symmetric_at(slot, m);
+    }
+
+    /// [`NormalSink::add_symmetric`] at a slot already looked up.
+    #[inline]
+    fn add_symmetric_at(&mut self, slot: crate::solver::pattern::BlockSlot, m: &[f64; 6]) {
+        let h = &mut self.normal.h;
+        let col = |b: usize| self.pattern.value_index(slot, b, b);
+        if slot.i == slot.j {
+            // Column b holds rows b..3 of the lower block, contiguously.
+            let (c0, c1, c2) = (col(0), col(1), col(2));
+            h[c0] += m[0];
+            h[c0 + 1] += m[1];
+            h[c0 + 2] += m[2];
+            h[c1] += m[3];
+            h[c1 + 1] += m[4];
+            h[c2] += m[5];
+        } else {
+            // Column b holds rows 0..3 of the block, contiguously; the block is symmetric.
+            let start = |b: usize| self.pattern.value_index(slot, 0, b);
+            let (c0, c1, c2) = (start(0), start(1), start(2));
+            h[c0] += m[0];
+            h[c0 + 1] += m[1];
+            h[c0 + 2] += m[2];
+            h[c1] += m[1];
+            h[c1 + 1] += m[3];
+            h[c1 + 2] += m[4];
+            h[c2] += m[2];
+            h[c2 + 1] += m[4];
+            h[c2 + 2] += m[5];
         }
     }
 
@@ -168,42 +188,75 @@ impl ResidualSink for NormalSink<'_> {
         grads: &[[f64; 3]],
         r: &[f64],
     ) {
-        // Per residual: the six entries of w g g^T; then per vertex pair (a, b), a >= b, the
-        // sum over residuals of c_a c_b w g g^T, written once.
+        // Per residual: the six entries of g g^T and the ten w c_a c_b of the vertex pairs
+        // (a, b), a >= b; then per pair the sum over residuals of w c_a c_b g g^T, written once.
+        // Residuals go through in chunks of CHUNK, each pair's sum running over them in order.
+        const CHUNK: usize = 8;
         let mut blocks = [[0.0f64; 6]; 10];
         let mut grad = [[0.0f64; 3]; 4];
-        for ((c, g), &ri) in coeffs.iter().zip(grads).zip(r) {
-            self.normal.cost += weight * ri * ri;
-            let o = [
-                g[0] * g[0],
-                g[1] * g[0],
-                g[2] * g[0],
-                g[1] * g[1],
-                g[2] * g[1],
-                g[2] * g[2],
-            ];
-            let mut pair = 0;
-            for a in 0..4 {
-                for k in 0..3 {
-                    grad[a][k] += weight * c[a] * g[k] * ri;
-                }
-                for b in 0..=a {
-                    let s = weight * c[a] * c[b];
-                    for (e, &v) in blocks[pair].iter_mut().zip(&o) {
-                        *e += s * v;
+        let mut outer = [[0.0f64; 6]; CHUNK];
+        let mut scales = [[0.0f64; 10]; CHUNK];
+        let n = r.len().min(coeffs.len()).min(grads.len());
+        for start in (0..n).step_by(CHUNK) {
+            let m = CHUNK.min(n - start);
+            for i in 0..m {
+                let (c, g, ri) = (&coeffs[start + i], &grads[start + i], r[start + i]);
+                self.normal.cost += weight * ri * ri;
+                outer[i] = [
+                    g[0] * g[0],
+                    g[1] * g[0],
+                    g[2] * g[0],
+                    g[1] * g[1],
+                    g[2] * g[1],
+                    g[2] * g[2],
+                ];
+                let wc = [weight * c[0], weight * c[1], weight * c[2], weight * c[3]];
+                scales[i] = [
+                    wc[0] * c[0],
+                    wc[1] * c[0],
+                    wc[1] * c[1],
+                    wc[2] * c[0],
+                    wc[2] * c[1],
+                    wc[2] * c[2],
+                    wc[3] * c[0],
+                    wc[3] * c[1],
+                    wc[3] * c[2],
+                    wc[3] * c[3],
+                ];
+                for a in 0..4 {
+                    for k in 0..3 {
+                        grad[a][k] += wc[a] * g[k] * ri;
                     }
-                    pair += 1;
+                }
+            }
+            for (pair, block) in blocks.iter_mut().enumerate() {
+                for (o, sc) in outer[..m].iter().zip(&scales[..m]) {
+                    let sp = sc[pair];
+                    for (e, &v) in block.iter_mut().zip(o) {
+                        *e += sp * v;
+                    }
                 }
             }
         }
-        let mut pair = 0;
         for a in 0..4 {
             for k in 0..3 {
                 self.normal.g[3 * vertices[a] + k] += grad[a][k];
             }
-            for b in 0..=a {
-                self.add_symmetric(vertices[a], vertices[b], &blocks[pair]);
-                pair += 1;
+        }
+        match self.pattern.cell_slots(vertices) {
+            Some(slots) => {
+                for (pair, slot) in slots.into_iter().enumerate() {
+                    self.add_symmetric_at(slot, &blocks[pair]);
+                }
+            }
+            None => {
+                let mut pair = 0;
+                for a in 0..4 {
+                    for b in 0..=a {
+                        self.add_symmetric(vertices[a], vertices[b], &blocks[pair]);
+                        pair += 1;
+                    }
+                }
             }
         }
     }

@@ -96,6 +96,43 @@ impl Pattern {
         Some(BlockSlot { i, j, pos })
     }
 
+    /// The block slots of the ten vertex pairs of the grid cell whose vertices are
+    /// `[tl, tl + 1, tl + cols, tl + cols + 1]`, in the order (0,0), (1,0), (1,1), (2,0), (2,1),
+    /// (2,2), (3,0), (3,1), (3,2), (3,3) of those four; `None` when they are not a cell's
+    /// (what [`Pattern::slot`] gives for each pair, without its row and column arithmetic).
+    #[inline]
+    pub fn cell_slots(&self, vertices: &[usize; 4]) -> Option<[BlockSlot; 10]> {
+        let [tl, tr, bl, br] = *vertices;
+        let cols = self.cols;
+        if tr != tl + 1
+            || bl != tl + cols
+            || br != bl + 1
+            || tr % cols == 0
+            || br >= self.rows * cols
+        {
+            return None;
+        }
+        let h = HALF_STENCIL.len();
+        // Half-stencil entries: 0 = self, 1 = (0, 1), 3 = (1, -1), 4 = (1, 0), 5 = (1, 1).
+        let at = |i: usize, j: usize, o: usize| BlockSlot {
+            i,
+            j,
+            pos: self.block_pos[j * h + o],
+        };
+        Some([
+            at(tl, tl, 0),
+            at(tr, tl, 1),
+            at(tr, tr, 0),
+            at(bl, tl, 4),
+            at(bl, tr, 3),
+            at(bl, bl, 0),
+            at(br, tl, 5),
+            at(br, tr, 4),
+            at(br, bl, 1),
+            at(br, br, 0),
+        ])
+    }
+
     /// Index into the CSC value array of entry (3i+a, 3j+b) of the block `s`; for a diagonal
     /// block only `a >= b` is stored.
     #[inline]
@@ -148,5 +185,31 @@ mod tests {
         let p = Pattern::new(5, 5);
         let mid = 2 * 5 + 2;
         assert_eq!((0..25).filter(|&q| p.slot(mid, q).is_some()).count(), 13);
+    }
+
+    #[test]
+    fn cell_slots_are_the_slots_of_the_cells_vertex_pairs() {
+        let (rows, cols) = (4, 5);
+        let p = Pattern::new(rows, cols);
+        for tl in 0..rows * cols {
+            let v = [tl, tl + 1, tl + cols, tl + cols + 1];
+            let is_cell = tl % cols + 1 < cols && tl / cols + 1 < rows;
+            match p.cell_slots(&v) {
+                Some(slots) => {
+                    assert!(is_cell, "{tl}");
+                    let mut pair = 0;
+                    for a in 0..4 {
+                        for b in 0..=a {
+                            assert_eq!(Some(slots[pair]), p.slot(v[a], v[b]), "{tl} {a} {b}");
+                            pair += 1;
+                        }
+                    }
+                }
+                None => assert!(!is_cell, "{tl}"),
+            }
+        }
+        // Four vertices that are not a cell's.
+        assert_eq!(p.cell_slots(&[0, 1, 6, 7]), None);
+        assert_eq!(p.cell_slots(&[0, 2, 5, 7]), None);
     }
 }

@@ -151,3 +151,46 @@ fn sparse_and_dense_agree() {
         assert!((a - b).abs() < 1e-9 * scale, "sparse {a} vs dense {b}");
     }
 }
+
+/// `scalars_at_points` of [`NormalSink`] sums a batch's blocks before writing them; at a cell's
+/// four vertices and at four that are not a cell's (its other path), over batches longer than
+/// its chunk, it must give what the residuals give one at a time.
+#[test]
+fn batched_scalars_at_points_match_one_at_a_time() {
+    use crate::cost::ResidualSink;
+    let pattern = Pattern::new(4, 5);
+    let (mut coeffs, mut grads, mut r) = (Vec::new(), Vec::new(), Vec::new());
+    for i in 0..11 {
+        let t = i as f64;
+        let (a, b) = ((0.1 + 0.07 * t) % 1.0, (0.3 + 0.11 * t) % 1.0);
+        coeffs.push([(1.0 - a) * (1.0 - b), a * (1.0 - b), (1.0 - a) * b, a * b]);
+        grads.push([(0.3 * t).sin(), (0.7 * t).cos(), 0.2 - 0.05 * t]);
+        r.push(0.01 * (t - 4.5));
+    }
+    for vertices in [[6, 7, 11, 12], [0, 1, 2, 6]] {
+        let mut batched = NormalEquations::new(&pattern);
+        NormalSink {
+            pattern: &pattern,
+            normal: &mut batched,
+        }
+        .scalars_at_points(2.5, &vertices, &coeffs, &grads, &r);
+        let mut single = NormalEquations::new(&pattern);
+        let mut sink = NormalSink {
+            pattern: &pattern,
+            normal: &mut single,
+        };
+        for ((c, g), &ri) in coeffs.iter().zip(&grads).zip(&r) {
+            sink.scalar_at_point(2.5, &vertices, c, *g, ri);
+        }
+        assert!(single.h.iter().any(|&v| v != 0.0));
+        for (a, b) in batched
+            .h
+            .iter()
+            .zip(&single.h)
+            .chain(batched.g.iter().zip(&single.g))
+        {
+            assert!((a - b).abs() <= 1e-12, "{vertices:?}: {a} against {b}");
+        }
+        assert!((batched.cost - single.cost).abs() <= 1e-12 * single.cost);
+    }
+}
