@@ -14,7 +14,9 @@
 //! Afterwards [`PASSES`] alternating passes over frames 1..N-1 per mode print a table of the
 //! time per stage: each frame's fastest time over the passes (the same work each time, so the
 //! fastest is the least slowed by other work on the machine), averaged over the frames, with the
-//! ratio with / without and the machine's load average.
+//! ratio with / without and the machine's load average; and the same for the fitting thread's
+//! part of a frame (the total without reading and the boundary, which the CLI's reader thread
+//! does meanwhile), the time per frame of `drape capture` while its reader keeps up.
 
 #[path = "support/runner.rs"]
 mod runner;
@@ -140,21 +142,28 @@ fn pass(seq: &Sequence, out: PathBuf) -> Vec<FrameSummary> {
 /// (milliseconds): the work of a frame is the same in every pass, so the smallest time is the
 /// one least slowed by other work on the machine.
 fn stage_minima(passes: &[Vec<FrameSummary>]) -> Vec<f64> {
+    STAGES.iter().map(|(_, f)| minimum(passes, *f)).collect()
+}
+
+/// The mean over frames of each frame's smallest `f` over the passes (milliseconds).
+fn minimum(passes: &[Vec<FrameSummary>], f: fn(&StageTimes) -> f64) -> f64 {
     let frames = passes[0].len();
-    STAGES
-        .iter()
-        .map(|(_, f)| {
-            (0..frames)
-                .map(|k| {
-                    passes
-                        .iter()
-                        .map(|p| 1e3 * f(&p[k].times))
-                        .fold(f64::INFINITY, f64::min)
-                })
-                .sum::<f64>()
-                / frames as f64
+    (0..frames)
+        .map(|k| {
+            passes
+                .iter()
+                .map(|p| 1e3 * f(&p[k].times))
+                .fold(f64::INFINITY, f64::min)
         })
-        .collect()
+        .sum::<f64>()
+        / frames as f64
+}
+
+/// What the capture's fitting thread does per frame (everything but reading and the boundary,
+/// which `drape capture` does on its reader thread meanwhile): its time per frame when the
+/// reader keeps up.
+fn fit_thread(t: &StageTimes) -> f64 {
+    t.total - t.read - t.boundary
 }
 
 fn main() {
@@ -202,6 +211,11 @@ fn main() {
         staged(&a),
         staged(&b),
         staged(&a) / staged(&b)
+    );
+    let (a, b) = (minimum(&with, fit_thread), minimum(&without, fit_thread));
+    println!(
+        "| fit thread (total - read - boundary) | {a:.2} | {b:.2} | {:.2} |",
+        a / b
     );
     println!(
         "| LM steps | {:.2} | {:.2} | |",
