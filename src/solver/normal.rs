@@ -211,21 +211,14 @@ impl ResidualSink for NormalSink<'_> {
                     g[2] * g[2],
                 ];
                 let wc = [weight * c[0], weight * c[1], weight * c[2], weight * c[3]];
-                scales[i] = [
-                    wc[0] * c[0],
-                    wc[1] * c[0],
-                    wc[1] * c[1],
-                    wc[2] * c[0],
-                    wc[2] * c[1],
-                    wc[2] * c[2],
-                    wc[3] * c[0],
-                    wc[3] * c[1],
-                    wc[3] * c[2],
-                    wc[3] * c[3],
-                ];
+                let mut pair = 0;
                 for a in 0..4 {
                     for k in 0..3 {
                         grad[a][k] += wc[a] * g[k] * ri;
+                    }
+                    for b in 0..=a {
+                        scales[i][pair] = wc[a] * c[b];
+                        pair += 1;
                     }
                 }
             }
