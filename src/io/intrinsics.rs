@@ -1,7 +1,11 @@
 //! Pinhole intrinsics in Open3D's `PinholeCameraIntrinsic` JSON format, OpenCV pixel convention.
 //!
 //! `{"width": W, "height": H, "intrinsic_matrix": [fx, 0, 0, 0, fy, 0, cx, cy, 1]}` (column-major).
-//! Pixel centres are at integer coordinates; x right, y down, z forward.
+//! Pixel centres are at integer coordinates; x right, y down, z forward. A matrix whose last
+//! entry is not 1 is divided by it (the same projection); the entries below the diagonal must be
+//! 0; the camera has no skew, so a skew (entry 3) is refused unless it moves pixels by less than
+//! [`MAX_IGNORED_SKEW_SHIFT`] at the image's top and bottom, where it is ignored. `W` and `H` may
+//! be written as whole floats (`640.0`).
 
 use crate::error::{DrapeError, Result};
 use serde::{Deserialize, Serialize};
@@ -28,8 +32,23 @@ pub struct Intrinsics {
     pub cy: f64,
 }
 
-#[derive(Serialize, Deserialize)]
+/// Largest skew (`K[0][1]`, entry 3 of `intrinsic_matrix`) accepted, as the shift it gives a
+/// pixel at the image's top or bottom edge: drape's camera has no skew, so a skew is ignored
+/// only while what it moves stays under half a pixel (a calibration's rounding residue).
+pub const MAX_IGNORED_SKEW_SHIFT: f64 = 0.5;
+
+/// The file as read: the size a number, so that a whole one written as a float (`640.0`, as
+/// some tools write JSON) is a size too.
+#[derive(Deserialize)]
 struct Open3dIntrinsics {
+    width: f64,
+    height: f64,
+    intrinsic_matrix: Vec<f64>,
+}
+
+/// The file as written: the size in integers, as Open3D writes it.
+#[derive(Serialize)]
+struct Open3dIntrinsicsOut {
     width: i64,
     height: i64,
     intrinsic_matrix: Vec<f64>,
@@ -46,7 +65,14 @@ impl Intrinsics {
     pub fn parse(text: &str) -> std::result::Result<Intrinsics, String> {
         let raw: Open3dIntrinsics =
             serde_json::from_str(text).map_err(|e| format!("not Open3D intrinsics JSON: {e}"))?;
-        if raw.width <= 0 || raw.height <= 0 || raw.width > 1 << 16 || raw.height > 1 << 16 {
+        if raw.width.fract() != 0.0 || raw.height.fract() != 0.0 {
+            return Err(format!(
+                "image size {}x{} is not a whole number of pixels",
+                raw.width, raw.height
+            ));
+        }
+        let limit = (1u32 << 16) as f64;
+        if raw.width <= 0.0 || raw.height <= 0.0 || raw.width > limit || raw.height > limit {
             return Err(format!(
                 "image size {}x{} out of range",
                 raw.width, raw.height
@@ -73,9 +99,42 @@ impl Intrinsics {
                 cy = m[5]
             ));
         }
+        // K = [[fx, s, cx], [0, fy, cy], [0, 0, k22]] column-major: entries 1, 2 and 5 are the
+        // zeros under the diagonal.
+        if m[1] != 0.0 || m[2] != 0.0 || m[5] != 0.0 {
+            return Err(format!(
+                "intrinsic_matrix [{}] is not a pinhole camera's: entries 1, 2 and 5 (below the \
+                 diagonal of K, column-major) must be 0",
+                m.iter()
+                    .map(|v| v.to_string())
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            ));
+        }
+        // K is used up to its scale: the projection divides by the third coordinate.
+        if m[8] <= 0.0 {
+            return Err(format!(
+                "intrinsic_matrix entry 8 (K[2][2]) is {}; it must be positive (usually 1)",
+                m[8]
+            ));
+        }
+        let m: Vec<f64> = m.iter().map(|v| v / m[8]).collect();
+        let (width, height) = (raw.width as usize, raw.height as usize);
+        if m[4] > 0.0 {
+            let shift = (m[3] / m[4]).abs() * height as f64 / 2.0;
+            if shift > MAX_IGNORED_SKEW_SHIFT {
+                return Err(format!(
+                    "intrinsic_matrix has a skew of {} (entry 3, K[0][1]), which moves pixels by \
+                     up to {shift:.1} at the image's top and bottom; drape's camera has no skew: \
+                     resample the images to a camera without it, or set it to 0 if it is a \
+                     calibration's residue",
+                    m[3]
+                ));
+            }
+        }
         let k = Intrinsics {
-            width: raw.width as usize,
-            height: raw.height as usize,
+            width,
+            height,
             fx: m[0],
             fy: m[4],
             cx: m[6],
@@ -134,7 +193,7 @@ impl Intrinsics {
 
     /// Open3D JSON for these intrinsics.
     pub fn to_json(&self) -> String {
-        let raw = Open3dIntrinsics {
+        let raw = Open3dIntrinsicsOut {
             width: self.width as i64,
             height: self.height as i64,
             intrinsic_matrix: vec![self.fx, 0.0, 0.0, 0.0, self.fy, 0.0, self.cx, self.cy, 1.0],
@@ -228,6 +287,41 @@ mod tests {
                 && e.contains("[525, 0, 0, 0, 525, 0, 319.5, 239.5, 1]"),
             "{e}"
         );
+    }
+
+    #[test]
+    fn sizes_written_as_floats_a_scaled_matrix_and_skew() {
+        let k = |w: &str, m: &str| {
+            Intrinsics::parse(&format!(
+                r#"{{"width":{w},"height":480,"intrinsic_matrix":[{m}]}}"#
+            ))
+        };
+        let plain = k("640", "525,0,0,0,520,0,319.5,239.5,1").unwrap();
+        assert_eq!(k("640.0", "525,0,0,0,520,0,319.5,239.5,1").unwrap(), plain);
+        let e = k("640.5", "525,0,0,0,520,0,319.5,239.5,1").unwrap_err();
+        assert!(e.contains("whole number"), "{e}");
+        // The same camera with K scaled by 2.
+        let scaled = k("640", "1050,0,0,0,1040,0,639,479,2").unwrap();
+        assert!((scaled.fx - plain.fx).abs() < 1e-12 && (scaled.cy - plain.cy).abs() < 1e-12);
+        for bad in [
+            "525,0,0,0,520,0,319.5,239.5,0",
+            "525,0,0,0,520,0,319.5,239.5,-1",
+        ] {
+            let e = k("640", bad).unwrap_err();
+            assert!(e.contains("entry 8"), "{e}");
+        }
+        // Non-zero entries below the diagonal are not a pinhole camera's.
+        for bad in [
+            "525,3,0,0,520,0,319.5,239.5,1",
+            "525,0,0.1,0,520,0,319.5,0,1",
+        ] {
+            let e = k("640", bad).unwrap_err();
+            assert!(e.contains("not a pinhole"), "{e}");
+        }
+        // A skew's residue (0.2 px at the edges) is ignored; one that moves pixels is refused.
+        assert_eq!(k("640", "525,0,0,0.4,520,0,319.5,239.5,1").unwrap(), plain);
+        let e = k("640", "525,0,0,5,520,0,319.5,239.5,1").unwrap_err();
+        assert!(e.contains("skew") && e.contains("2.3"), "{e}");
     }
 
     #[test]
