@@ -277,6 +277,24 @@ fn a_row_major_intrinsics_matrix_is_refused_by_name() {
 }
 
 #[test]
+fn a_skewed_intrinsics_matrix_is_refused_and_a_float_size_read() {
+    let tmp = tempfile::tempdir().unwrap();
+    let (seq, out) = (tmp.path().join("seq"), tmp.path().join("out"));
+    synth_cli(&seq, 2);
+    let write = |k: &str| std::fs::write(seq.join("intrinsics.json"), k).unwrap();
+    write(r#"{"width":640,"height":480,"intrinsic_matrix":[525,0,0,6,525,0,319.5,239.5,1]}"#);
+    let o = capture(&seq, &out, &["-q"]);
+    assert!(!o.status.success());
+    let t = text(&o);
+    assert!(t.contains("intrinsics.json") && t.contains("skew"), "{t}");
+    assert!(!out.exists(), "a refused run created its output folder");
+    // The synthesised camera with its size written as floats: the same capture.
+    write(r#"{"width":640.0,"height":480.0,"intrinsic_matrix":[525,0,0,0,525,0,319.5,239.5,1]}"#);
+    let o = capture(&seq, &out, &["-q"]);
+    assert!(o.status.success(), "{}", text(&o));
+}
+
+#[test]
 fn fit_quality_is_in_every_fitted_frame() {
     let tmp = tempfile::tempdir().unwrap();
     let (seq, out) = (tmp.path().join("seq"), tmp.path().join("out"));

@@ -124,8 +124,8 @@ impl Intrinsics {
             let shift = (m[3] / m[4]).abs() * height as f64 / 2.0;
             if shift > MAX_IGNORED_SKEW_SHIFT {
                 return Err(format!(
-                    "intrinsic_matrix has a skew of {} (entry 3, K[0][1]), which moves pixels by \
-                     up to {shift:.1} at the image's top and bottom; drape's camera has no skew: \
+                    "intrinsic_matrix has a skew of {} (entry 3, K[0][1]), which shifts pixels by \
+                     up to {shift:.1} px at the image's top and bottom; drape's camera has no skew: \
                      resample the images to a camera without it, or set it to 0 if it is a \
                      calibration's residue",
                     m[3]
