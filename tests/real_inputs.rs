@@ -80,6 +80,32 @@ fn hand_at_a_corner_is_an_occlusion_not_the_edge() {
 }
 
 #[test]
+fn a_hand_inside_a_rough_mask_or_without_one_is_taken_out_of_the_sheet() {
+    // The fingers are 1.2-2.5 cm in front of the sheet, within the 3 % depth-jump ratio, so
+    // without a mask or inside a rough one they join the sheet's component; the attached-occluder
+    // rule (boundary::occluder) takes them out again. The hand targets; measured 0.52 mm,
+    // 99.8 %, 2.15 mm in both cases (before the rule, with the box mask: 2.30 mm, 97.1 %, 3.91 mm:
+    // the hand's outline was taken as the sheet's edge and the mesh pulled onto the fingers).
+    let no_mask = ReadOptions {
+        use_mask: false,
+        ..ReadOptions::default()
+    };
+    let cases = [
+        ("hand, box mask", Some(40), ReadOptions::default()),
+        ("hand, no mask", None, no_mask),
+    ];
+    for (name, box_mask, read) in cases {
+        let scene = Scene {
+            hand: true,
+            box_mask,
+            ..Scene::default()
+        };
+        let f = case(SynthKind::Bend, 12, scene, read);
+        check(name, f, 0.0015, 0.985, 0.0035);
+    }
+}
+
+#[test]
 fn whole_scene_and_sparse_clouds_without_flags() {
     let clouds = ReadOptions {
         layout: Layout::Clouds,

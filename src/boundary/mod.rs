@@ -3,7 +3,9 @@
 pub(crate) mod cluster;
 pub mod contour;
 pub mod depth_noise;
+pub mod occluder;
 pub mod range;
 pub mod region;
+pub(crate) mod runs;
 pub(crate) mod spacing;
 pub mod surface_edge;

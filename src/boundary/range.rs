@@ -12,6 +12,11 @@
 //! 3. **The surface** is, with a mask, the largest component. Without a mask, it is the component
 //!    of smallest median depth among those holding at least 5% of the candidates (the sheet in
 //!    front of a wall), or the largest component when none is that big.
+//!    **Objects held against the sheet** (a hand 1-3 cm in front, within the jump ratio, so in
+//!    the sheet's component when there is no mask or a rough one) are then taken out of it by
+//!    the depth steps around them ([`super::occluder`]); they stay valid pixels, nearer than
+//!    the sheet, so the contour next to them is occlusion (rule 6) and the mesh behind them is
+//!    hidden.
 //! 4. **Speckle removal**: a surface pixel whose 3x3 neighbourhood (itself included) holds fewer
 //!    than 3 surface pixels is dropped (isolated pixels and one-pixel spurs).
 //! 5. **Outer contour only**: the non-surface pixels are flood-filled from the image border
@@ -30,7 +35,9 @@
 
 use super::contour::{ContourClass, ContourContext};
 use super::depth_noise;
+use super::occluder;
 use super::region::{choose, Candidate, Region};
+use super::runs::{skip, Runs};
 use crate::frame::Frame;
 use crate::io::depth::DepthImage;
 use crate::io::intrinsics::Intrinsics;
@@ -80,38 +87,45 @@ pub fn range_frame(
     }
     // 3. The surface component: the largest foreground component.
     let (chosen, region) = choose_component(&z, &valid, w, h, &candidates, &sizes, opts);
-    // 4. and 5. The surface without speckle, and the region outside it.
-    let surface = surface_without_speckle(&candidates, chosen, w, h);
+    // 4. The surface without speckle, and the sensor's noise on it (raw units).
+    let stride = opts.stride.max(1);
+    let images = (&valid[..], &z[..], w, h);
+    let mut surface = surface_without_speckle(&candidates, chosen, w, h);
+    let raw_noise = depth_noise::noise_estimate(&context(images, &surface, k, opts), stride);
+    // 3b. Objects held against the sheet (a hand) leave its region; step 4 again without them.
+    let (candidates, chosen, occluder_pixels) = without_attached_occluders(
+        &z,
+        w,
+        h,
+        (candidates, chosen),
+        opts.jump_ratio as f32,
+        raw_noise,
+    );
+    if occluder_pixels > 0 {
+        // (The noise stays the one measured with the object: a robust figure that it barely
+        // moves, and a second estimate would cost as much as the first.)
+        surface = surface_without_speckle(&candidates, chosen, w, h);
+    }
+    // 5. The region outside the surface.
     let outside = outside_region(&surface, w, h);
     out.surface_pixels = surface.iter().map(|&s| s as usize).sum();
     // 6. Boundary and interior points.
-    let classes = ContourContext {
-        valid: &valid,
-        surface: &surface,
-        z: &z,
-        w,
-        h,
-        k,
-        scale: opts.depth_scale,
-        jump: opts.jump_ratio,
-    };
+    let classes = context(images, &surface, k, opts);
     // The sensor's noise, and the averaging of the interior depths it calls for.
-    let noise = depth_noise::noise_estimate(&classes, opts.stride.max(1)) / opts.depth_scale;
+    let noise = raw_noise / opts.depth_scale;
     let radius = if opts.depth_smoothing {
         depth_noise::smoothing_radius(noise)
     } else {
         0
     };
     let view = view_window(opts, w, h);
-    let contour = collect_points(
-        &mut out,
-        &classes,
-        &outside,
-        opts.stride.max(1),
-        view,
-        radius,
-    );
+    let contour = collect_points(&mut out, &classes, &outside, stride, view, radius);
     out.region = region.map(|mut r| {
+        if occluder_pixels > 0 {
+            r.size = out.surface_pixels;
+            r.share = r.size as f64 / (w * h) as f64;
+        }
+        r.occluder = occluder_pixels;
         r.contour = contour;
         r.mixed = out.mixed_pixels;
         r.depth_noise = Some(noise);
@@ -119,6 +133,26 @@ pub fn range_frame(
         r
     });
     out
+}
+
+/// What the contour rules read: the valid and candidate depths `(valid, z, w, h)` and the
+/// padded `surface`.
+fn context<'a>(
+    (valid, z, w, h): (&'a [u16], &'a [u16], usize, usize),
+    surface: &'a [u8],
+    k: &'a Intrinsics,
+    opts: &ReadOptions,
+) -> ContourContext<'a> {
+    ContourContext {
+        valid,
+        surface,
+        z,
+        w,
+        h,
+        k,
+        scale: opts.depth_scale,
+        jump: opts.jump_ratio,
+    }
 }
 
 /// Step 1: the valid raw depths (in the depth range and the region of interest; 0 = not valid)
@@ -404,11 +438,62 @@ fn choose_component(
         runner_up: runner.map(|j| cands[j].size as f64 / cands[ci].size as f64),
         contour: [0; 3],
         mixed: 0,
+        occluder: 0,
         depth_noise: None,
         smoothing_radius: 0,
         border: cands[ci].border,
     };
     (root, Some(region))
+}
+
+/// Step 3b: the component `chosen` of `runs` without the objects held against it
+/// ([`occluder`]; `z` holds the candidates' raw depths, `noise` the sensor's noise in raw
+/// units): the runs of what is left, the root of
+/// its largest component, and the number of occluder pixels taken out. Unchanged (0) when there
+/// is no such object.
+fn without_attached_occluders(
+    z: &[u16],
+    w: usize,
+    h: usize,
+    (runs, chosen): (Runs, usize),
+    jump: f32,
+    noise: f64,
+) -> (Runs, usize, usize) {
+    // The component's bounding box, as its own image.
+    let spans = || runs.iter().filter(|&(_, r, _)| r == chosen);
+    let (mut x0, mut y0, mut x1, mut y1) = (usize::MAX, usize::MAX, 0, 0);
+    for (v, _, (s, e)) in spans() {
+        (x0, y0, x1, y1) = (x0.min(s), y0.min(v), x1.max(e), y1.max(v + 1));
+    }
+    if x0 >= x1 || y0 >= y1 {
+        return (runs, chosen, 0);
+    }
+    let bw = x1 - x0;
+    let mut crop = vec![0u16; bw * (y1 - y0)];
+    for (v, _, (s, e)) in spans() {
+        let row = (v - y0) * bw;
+        crop[row + s - x0..row + e - x0].copy_from_slice(&z[v * w + s..v * w + e]);
+    }
+    let Some(flags) = occluder::attached_occluders(&crop, bw, y1 - y0, noise) else {
+        return (runs, chosen, 0);
+    };
+    let mut region = vec![0u16; w * h];
+    let mut removed = 0;
+    for (v, (c, f)) in crop
+        .chunks_exact(bw)
+        .zip(flags.chunks_exact(bw))
+        .enumerate()
+    {
+        let dst = &mut region[(y0 + v) * w + x0..(y0 + v) * w + x1];
+        for ((d, &c), &f) in dst.iter_mut().zip(c).zip(f) {
+            *d = if f != 0 { 0 } else { c };
+            removed += (f != 0 && c != 0) as usize;
+        }
+    }
+    let rest = depth_components(&region, w, h, jump);
+    let sizes = rest.root_sizes();
+    let root = (0..sizes.len()).max_by_key(|&r| (sizes[r], std::cmp::Reverse(r)));
+    (rest, root.unwrap_or(0), removed)
 }
 
 /// Label of a pixel outside every component in [`component_labels`].
@@ -524,89 +609,6 @@ fn max_raw_depth(opts: &ReadOptions) -> u16 {
     }
 }
 
-/// Horizontal runs of pixels, row by row, joined into 4-connected components by a union-find
-/// over runs. A run's parent always has a smaller index, so one ordered pass flattens the forest.
-struct Runs {
-    /// Columns `[start, end)` of each run; rows in order.
-    span: Vec<(u32, u32)>,
-    /// Row of each run.
-    row: Vec<u32>,
-    /// Root run of each run's component (after `build`).
-    parent: Vec<u32>,
-}
-
-impl Runs {
-    /// `row_runs(v, spans)` appends the runs of row `v` (ascending, disjoint); `joined(v, x0, x1)`
-    /// says whether rows `v - 1` and `v` connect somewhere in columns `[x0, x1)`, where a run of
-    /// each row overlaps.
-    fn build(
-        rows: usize,
-        mut row_runs: impl FnMut(usize, &mut Vec<(u32, u32)>),
-        joined: impl Fn(usize, usize, usize) -> bool,
-    ) -> Runs {
-        let mut runs = Runs {
-            span: Vec::new(),
-            row: Vec::new(),
-            parent: Vec::new(),
-        };
-        let mut previous = 0..0;
-        for v in 0..rows {
-            let first = runs.span.len();
-            row_runs(v, &mut runs.span);
-            let current = first..runs.span.len();
-            runs.row.resize(current.end, v as u32);
-            runs.parent.extend(current.clone().map(|i| i as u32));
-            let (mut i, mut j) = (previous.start, current.start);
-            while i < previous.end && j < current.end {
-                let ((sa, ea), (sb, eb)) = (runs.span[i], runs.span[j]);
-                let (x0, x1) = (sa.max(sb), ea.min(eb));
-                if x0 < x1 && joined(v, x0 as usize, x1 as usize) {
-                    runs.union(i as u32, j as u32);
-                }
-                if ea <= eb {
-                    i += 1;
-                } else {
-                    j += 1;
-                }
-            }
-            previous = current;
-        }
-        for i in 0..runs.parent.len() {
-            runs.parent[i] = runs.parent[runs.parent[i] as usize];
-        }
-        runs
-    }
-
-    fn find(&mut self, mut a: u32) -> u32 {
-        while self.parent[a as usize] != a {
-            let grand = self.parent[self.parent[a as usize] as usize];
-            self.parent[a as usize] = grand;
-            a = grand;
-        }
-        a
-    }
-
-    fn union(&mut self, a: u32, b: u32) {
-        let (ra, rb) = (self.find(a), self.find(b));
-        self.parent[ra.max(rb) as usize] = ra.min(rb);
-    }
-
-    /// `(row, root, (start, end))` of every run, columns as `usize`.
-    fn iter(&self) -> impl Iterator<Item = (usize, usize, (usize, usize))> + '_ {
-        let rows = self.row.iter().zip(&self.parent).zip(&self.span);
-        rows.map(|((&v, &r), &(s, e))| (v as usize, r as usize, (s as usize, e as usize)))
-    }
-
-    /// Pixels per root run (0 for runs that are not roots).
-    fn root_sizes(&self) -> Vec<usize> {
-        let mut sizes = vec![0usize; self.span.len()];
-        for (_, r, (s, e)) in self.iter() {
-            sizes[r] += e - s;
-        }
-        sizes
-    }
-}
-
 /// Boundary flags of one image row that is neither the first nor the last: `flags[u]` = 1 when
 /// pixel u is a surface pixel, not in the first or last column, with a 4-neighbour in the
 /// outside region. `surface` and `flags` have the row's width w; `above`, `row` and `below` are
@@ -635,23 +637,6 @@ fn run_codes(row: &[u16], code: &mut [u8], jump: f32) {
         let continuous = (a.abs_diff(b) as f32) <= jump * a.min(b) as f32;
         *c = (b != 0) as u8 * (1 + continuous as u8);
     }
-}
-
-/// First index from `u` on where `buf` differs from `byte` (or `buf.len()`), 8 bytes at a time.
-fn skip(buf: &[u8], mut u: usize, byte: u8) -> usize {
-    let word = u64::from_ne_bytes([byte; 8]);
-    while let Some(chunk) = buf.get(u..u + 8) {
-        let mut bytes = [0u8; 8];
-        bytes.copy_from_slice(chunk);
-        if u64::from_ne_bytes(bytes) != word {
-            break;
-        }
-        u += 8;
-    }
-    while buf.get(u) == Some(&byte) {
-        u += 1;
-    }
-    u
 }
 
 /// Exact median raw depth of the component of root run `root` (`size` pixels): a histogram of

@@ -79,6 +79,10 @@ pub struct Region {
     /// Contour pixels dropped as mixed (flying) pixels between the sheet and the background.
     #[serde(default)]
     pub mixed: usize,
+    /// Range images: pixels of objects held against the sheet (a hand) taken out of the region
+    /// (`boundary::occluder`).
+    #[serde(default)]
+    pub occluder: usize,
     /// Range images: the sensor's depth noise measured on the region, metres
     /// (`boundary::depth_noise`).
     #[serde(default, skip_serializing_if = "Option::is_none")]
@@ -150,6 +154,7 @@ mod tests {
             runner_up: Some(0.9),
             contour: [1, 2, 3],
             mixed: 0,
+            occluder: 0,
             depth_noise: None,
             smoothing_radius: 0,
             border: 0.0,

@@ -451,6 +451,18 @@ fn print_region(r: &CaptureReport) {
         m.contour[2],
         m.mixed
     );
+    let held: Vec<usize> = regions
+        .iter()
+        .map(|g| g.occluder)
+        .filter(|&n| n > 0)
+        .collect();
+    if let Some(most) = held.iter().max() {
+        println!(
+            "  held object  taken out of the sheet's region in {} of {} frames (up to {most} pixels: a hand or a tool in front of the sheet)",
+            held.len(),
+            regions.len()
+        );
+    }
     let mut noise: Vec<f64> = regions.iter().filter_map(|g| g.depth_noise).collect();
     if !noise.is_empty() {
         noise.sort_by(f64::total_cmp);
