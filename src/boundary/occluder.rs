@@ -35,7 +35,7 @@
 //! nearer by 0.8 % is 5.7 sigma of a difference at 1 m, 2.8 sigma at 2 m); parts split off by
 //! noise are small and have as many steps behind as in front.
 
-use super::runs::{skip, Runs};
+use super::runs::Runs;
 
 /// A pixel is cut when a pixel within [`STEP_REACH`] is nearer by more than this share of its
 /// depth.
@@ -163,20 +163,7 @@ fn parts(z: &[u16], cut: &[u8], w: usize, h: usize) -> (Vec<u32>, Vec<usize>) {
         .zip(cut)
         .map(|(&d, &c)| ((d != 0) & (c == 0)) as u8)
         .collect();
-    let runs = Runs::build(
-        h,
-        |v, spans| {
-            let row = &core[v * w..(v + 1) * w];
-            let mut u = skip(row, 0, 0);
-            while u < w {
-                let start = u;
-                u = skip(row, u, 1);
-                spans.push((start as u32, u as u32));
-                u = skip(row, u, 0);
-            }
-        },
-        |_, _, _| true,
-    );
+    let runs = Runs::of_byte(&core, w, h, 1);
     let mut label = vec![NO_PART; w * h];
     for (v, r, (s, e)) in runs.iter() {
         label[v * w + s..v * w + e].fill(r as u32);

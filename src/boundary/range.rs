@@ -259,20 +259,7 @@ fn surface_without_speckle(candidates: &Runs, chosen: usize, w: usize, h: usize)
 /// every row through the padding columns).
 fn outside_region(surface: &[u8], w: usize, h: usize) -> Vec<u8> {
     let pw = w + 2;
-    let non_surface = Runs::build(
-        h + 2,
-        |v, spans| {
-            let row = &surface[v * pw..(v + 1) * pw];
-            let mut u = skip(row, 0, 1);
-            while u < pw {
-                let start = u;
-                u = skip(row, u, 0);
-                spans.push((start as u32, u as u32));
-                u = skip(row, u, 1);
-            }
-        },
-        |_, _, _| true,
-    );
+    let non_surface = Runs::of_byte(surface, pw, h + 2, 0);
     let mut outside = vec![0u8; pw * (h + 2)];
     let outside_root = non_surface.iter().next().map(|(_, r, _)| r);
     for (v, r, (s, e)) in non_surface.iter() {

@@ -56,6 +56,27 @@ impl Runs {
         runs
     }
 
+    /// The 4-connected components of the pixels equal to `byte` in `image`, `rows` rows of `w`
+    /// bytes that are each 0 or 1.
+    #[inline]
+    pub(crate) fn of_byte(image: &[u8], w: usize, rows: usize, byte: u8) -> Runs {
+        let other = 1 - byte;
+        Runs::build(
+            rows,
+            |v, spans| {
+                let row = &image[v * w..(v + 1) * w];
+                let mut u = skip(row, 0, other);
+                while u < w {
+                    let start = u;
+                    u = skip(row, u, byte);
+                    spans.push((start as u32, u as u32));
+                    u = skip(row, u, other);
+                }
+            },
+            |_, _, _| true,
+        )
+    }
+
     fn find(&mut self, mut a: u32) -> u32 {
         while self.parent[a as usize] != a {
             let grand = self.parent[self.parent[a as usize] as usize];
