@@ -40,6 +40,10 @@ pub struct ObservedDepth {
     /// `y0 <= v < y1`): the region of interest, or the whole image. What projects outside is
     /// out of view.
     pub view: [usize; 4],
+    /// For a cloud, the camera these depths are an image of (its direction grid seen from the
+    /// origin, `boundary::direction_grid`); `None` for a range image, whose camera is the
+    /// frame's.
+    pub camera: Option<Intrinsics>,
 }
 
 impl ObservedDepth {
@@ -71,6 +75,7 @@ impl ObservedDepth {
             sheet_depth,
             reach,
             view,
+            camera: None,
         }
     }
 }
@@ -106,6 +111,7 @@ impl Frame {
                     sheet_depth: o.sheet_depth.iter().map(|&d| d * s as f32).collect(),
                     reach: o.reach,
                     view: o.view,
+                    camera: o.camera,
                 })
             }),
         }

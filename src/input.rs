@@ -10,6 +10,7 @@
 //! [`Sequence::load`] is defined here, not in `io`: `io` reads and writes formats only, and this
 //! stage, which turns files into frames, owns the boundary detection.
 
+use crate::boundary::cloud_occluder::cloud_occluders;
 use crate::boundary::cluster::sheet_cluster;
 use crate::boundary::range::range_frame;
 use crate::boundary::surface_edge::surface_edges;
@@ -189,16 +190,43 @@ pub fn cloud_frame(
                 }
                 None => kept,
             };
+            // Objects held against the sheet (a hand) leave it; the outline next to them is an
+            // occlusion, not the sheet's edge.
+            let (sheet, near_occluder) = match cloud_occluders(&sheet, opts.jump_ratio) {
+                Some(o) => {
+                    if let Some(r) = region.as_mut() {
+                        r.occluder = o.removed;
+                        r.size -= o.removed;
+                    }
+                    frame.observed = Some(Arc::new(o.observed.clone()));
+                    let kept = |v: &[bool]| -> Vec<bool> {
+                        v.iter()
+                            .zip(&o.keep)
+                            .filter(|(_, &k)| k)
+                            .map(|(&x, _)| x)
+                            .collect()
+                    };
+                    let points = sheet.iter().zip(&o.keep).filter(|(_, &k)| k);
+                    (points.map(|(p, _)| *p).collect(), kept(&o.near_occluder))
+                }
+                None => {
+                    let n = sheet.len();
+                    (sheet, vec![false; n])
+                }
+            };
             let (flags, outline) = surface_edges(&sheet);
-            for ((p, &b), q) in sheet.iter().zip(&flags).zip(&outline) {
-                if b {
+            let mut occlusion = 0;
+            for (((p, &b), q), &near) in sheet.iter().zip(&flags).zip(&outline).zip(&near_occluder)
+            {
+                if b && !near {
                     frame.boundary.push(*q)
                 } else {
+                    occlusion += (b && near) as usize;
                     frame.interior.push(*p)
                 }
             }
             if let Some(r) = region.as_mut() {
-                r.contour = [frame.boundary.len(), 0, 0];
+                r.contour = [frame.boundary.len(), occlusion, 0];
             }
             format!(
                 "{} points read, {} outside the depth range or not on the sheet",

@@ -14,6 +14,7 @@
 //! 3. The sheet is chosen by [`crate::boundary::region::choose`]: the largest foreground
 //!    cluster.
 
+use super::direction_grid::DirectionGrid;
 use super::region::{choose, Candidate, Region, MIN_SHARE};
 use super::spacing::median_spacing_3d;
 use std::collections::HashMap;
@@ -22,8 +23,6 @@ use std::collections::HashMap;
 pub const VOXEL_SPACINGS: f64 = 3.0;
 /// Direction grid cell, in median angular spacings.
 pub const DIRECTION_CELLS: f64 = 1.5;
-/// Largest direction grid, in cells.
-const MAX_CELLS: usize = 1 << 22;
 
 /// The cluster taken as the sheet: one flag per input point (true = kept), and its description.
 /// `None` when there are fewer than 3 points or no spacing can be measured.
@@ -130,37 +129,10 @@ fn front_and_back(
 ) -> (Vec<usize>, Vec<usize>, Vec<f64>) {
     let (mut front, mut back, mut border) =
         (vec![0usize; count], vec![0usize; count], vec![0.0; count]);
-    let dirs: Vec<(usize, [f64; 2])> = points
-        .iter()
-        .enumerate()
-        .filter(|(_, p)| p[2] > 0.0)
-        .map(|(i, p)| (i, [p[0] / p[2], p[1] / p[2]]))
-        .collect();
-    let flat: Vec<[f64; 3]> = dirs.iter().map(|(_, d)| [d[0], d[1], 0.0]).collect();
-    let Some(step) = median_spacing_3d(&flat).map(|s| DIRECTION_CELLS * s) else {
+    let Some(grid) = DirectionGrid::new(points, DIRECTION_CELLS) else {
         return (front, back, border);
     };
-    let (mut lo, mut hi) = ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]);
-    for (_, d) in &dirs {
-        for a in 0..2 {
-            lo[a] = lo[a].min(d[a]);
-            hi[a] = hi[a].max(d[a]);
-        }
-    }
-    let nx = ((hi[0] - lo[0]) / step).floor() as usize + 1;
-    let ny = ((hi[1] - lo[1]) / step).floor() as usize + 1;
-    if nx.saturating_mul(ny) > MAX_CELLS {
-        return (front, back, border);
-    }
-    let mut nearest = vec![usize::MAX; nx * ny];
-    for &(i, d) in &dirs {
-        let cx = ((d[0] - lo[0]) / step) as usize;
-        let cy = ((d[1] - lo[1]) / step) as usize;
-        let c = cy.min(ny - 1) * nx + cx.min(nx - 1);
-        if nearest[c] == usize::MAX || points[i][2] < points[nearest[c]][2] {
-            nearest[c] = i;
-        }
-    }
+    let (nx, ny, nearest) = (grid.nx, grid.ny, &grid.nearest);
     let mut pair = |a: usize, b: usize| {
         let (i, j) = (nearest[a], nearest[b]);
         if i == usize::MAX || j == usize::MAX || labels[i] == labels[j] {

@@ -1,8 +1,10 @@
 //! Boundary points E_D: the outer contour of the surface, from masks, depth discontinuities or clouds.
 
+pub(crate) mod cloud_occluder;
 pub(crate) mod cluster;
 pub mod contour;
 pub mod depth_noise;
+pub(crate) mod direction_grid;
 pub mod occluder;
 pub mod range;
 pub mod region;

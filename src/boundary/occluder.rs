@@ -235,7 +235,13 @@ fn step_sides(
             let rise = zq - z[n] as f64;
             let beyond = at(qu - du.signum(), qv - dv.signum()).map(|b| z[b]);
             let reach = du.abs().max(dv.abs()) as f64;
-            if rise > step.at(zq) {
+            // The part goes on past its nearest pixel, away from q: it is not merely the
+            // sheet's own rim (the last pixels of an edge that curls towards the sensor).
+            let (nu, nv) = (qu + du, qv + dv);
+            let goes_on = (1..=r).all(|j| {
+                at(nu + j * du.signum(), nv + j * dv.signum()).is_some_and(|m| part[m] == part[n])
+            });
+            if rise > step.at(zq) && goes_on {
                 if let Some(zb) = beyond.filter(|&zb| zb != 0) {
                     if 2.0 * (zb as f64 - zq).abs() * reach <= rise {
                         front[part[n] as usize] += 1;

@@ -22,7 +22,8 @@ pub struct DataIndex {
     pub interior: PointIndex,
     /// Boundary points.
     pub boundary: PointIndex,
-    /// For range images, the camera and every measured depth: which vertices are hidden
+    /// For range images (and clouds with an object held in front, seen through their direction
+    /// grid), the camera and every measured depth: which vertices are hidden
     /// ([`super::visibility`]).
     pub observed: Option<(Intrinsics, Arc<ObservedDepth>)>,
 }
@@ -33,7 +34,10 @@ impl DataIndex {
         DataIndex {
             interior: PointIndex::with_camera(frame.interior.clone(), frame.camera),
             boundary: PointIndex::with_camera(frame.boundary.clone(), frame.camera),
-            observed: frame.camera.zip(frame.observed.clone()),
+            observed: frame
+                .observed
+                .clone()
+                .and_then(|o| o.camera.or(frame.camera).map(|c| (c, o))),
         }
     }
 }

@@ -193,6 +193,7 @@ mod tests {
                 })
                 .collect(),
             reach: 1,
+            camera: None,
             view: [0, 0, k.width, k.height],
         }
     }
