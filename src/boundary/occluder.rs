@@ -49,6 +49,10 @@ pub const STEP_NOISE: f64 = 6.0;
 pub const STEP_REACH: usize = 2;
 /// Smallest part taken as an occluder, pixels.
 pub const MIN_OCCLUDER_PIXELS: usize = 20;
+/// An occluder holds at least this many pixels per pixel of its silhouette against the
+/// background (its thickness there: a finger or a palm passes, the one- or two-pixel rim of an
+/// edge that curls towards the sensor does not).
+pub const MIN_THICKNESS: usize = 3;
 /// Fewest front steps along an occluder's border.
 pub const MIN_FRONT_STEPS: usize = 8;
 /// An occluder is in front at least this many times as often as behind.
@@ -95,10 +99,12 @@ fn occluders_in(z: &[u16], w: usize, h: usize, step: Step) -> Option<Vec<u8>> {
         return None;
     }
     let (front, behind) = step_sides(z, &cut, &part, sizes.len(), (w, h), step);
+    let rims = rim_pixels(z, &part, sizes.len(), w, h);
     let occluder: Vec<bool> = (0..sizes.len())
         .map(|i| {
             i != main
                 && sizes[i] >= MIN_OCCLUDER_PIXELS
+                && sizes[i] >= MIN_THICKNESS * rims[i]
                 && front[i] >= MIN_FRONT_STEPS
                 && front[i] >= FRONT_FACTOR * behind[i]
         })
@@ -184,6 +190,18 @@ fn parts(z: &[u16], cut: &[u8], w: usize, h: usize) -> (Vec<u32>, Vec<usize>) {
     (label, runs.root_sizes())
 }
 
+/// Per part, its pixels with a 4-neighbour outside the region (its silhouette against the
+/// background; its border with cut pixels, the sheet's or noise spikes', does not count).
+fn rim_pixels(z: &[u16], part: &[u32], count: usize, w: usize, h: usize) -> Vec<usize> {
+    let mut rims = vec![0usize; count];
+    for p in 0..w * h {
+        if part[p] != NO_PART && neighbours(p, w, h).any(|q| z[q] == 0) {
+            rims[part[p] as usize] += 1;
+        }
+    }
+    rims
+}
+
 /// The 4-neighbours of pixel `i` in a `w` x `h` image.
 fn neighbours(i: usize, w: usize, h: usize) -> impl Iterator<Item = usize> {
     let (u, v) = (i % w, i / w);
@@ -235,13 +253,7 @@ fn step_sides(
             let rise = zq - z[n] as f64;
             let beyond = at(qu - du.signum(), qv - dv.signum()).map(|b| z[b]);
             let reach = du.abs().max(dv.abs()) as f64;
-            // The part goes on past its nearest pixel, away from q: it is not merely the
-            // sheet's own rim (the last pixels of an edge that curls towards the sensor).
-            let (nu, nv) = (qu + du, qv + dv);
-            let goes_on = (1..=r).all(|j| {
-                at(nu + j * du.signum(), nv + j * dv.signum()).is_some_and(|m| part[m] == part[n])
-            });
-            if rise > step.at(zq) && goes_on {
+            if rise > step.at(zq) {
                 if let Some(zb) = beyond.filter(|&zb| zb != 0) {
                     if 2.0 * (zb as f64 - zq).abs() * reach <= rise {
                         front[part[n] as usize] += 1;
