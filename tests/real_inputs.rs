@@ -103,6 +103,19 @@ fn a_hand_inside_a_rough_mask_or_without_one_is_taken_out_of_the_sheet() {
         let f = case(SynthKind::Bend, 12, scene, read);
         check(name, f, 0.0015, 0.985, 0.0035);
     }
+    // The same hand in a whole-scene cloud without flags (boundary::cloud_occluder): measured
+    // 0.45 mm, 100 %, 1.40 mm (before the rule: 1.73 mm, 97.9 %, 3.48 mm).
+    let scene = Scene {
+        hand: true,
+        scene_clouds: true,
+        ..Scene::default()
+    };
+    let clouds = ReadOptions {
+        layout: Layout::Clouds,
+        ..ReadOptions::default()
+    };
+    let f = case(SynthKind::Bend, 12, scene, clouds);
+    check("hand, whole-scene clouds", f, 0.0015, 0.985, 0.0035);
 }
 
 #[test]

@@ -10,7 +10,9 @@
 //!    window) is nearer by more than [`STEP_RATIO`] of its depth (8 mm at 1 m, the ratio of
 //!    the occlusion contours and hidden vertices). The component without its cut pixels falls
 //!    into 4-connected **parts**; the largest is the sheet's.
-//! 2. Another part of at least [`MIN_OCCLUDER_PIXELS`] is an **attached occluder** when it
+//! 2. Another part of at least [`MIN_OCCLUDER_PIXELS`], and at least [`MIN_THICKNESS`] times
+//!    as many pixels as it has on its silhouette against the background (not the one- or
+//!    two-pixel rim of an edge that curls towards the sensor), is an **attached occluder** when it
 //!    cuts at least [`MIN_FRONT_STEPS`] pixels across a discontinuity, and [`FRONT_FACTOR`]
 //!    times as many as it has pixels next to a cut pixel nearer than they are. A cut pixel is
 //!    cut *by* the part of its nearest non-cut pixel within reach, and *across a
@@ -26,7 +28,7 @@
 //! The caller takes the occluders' pixels out of the sheet's region; their depths stay valid
 //! measurements, so the sheet's contour next to them is classified as occlusion
 //! ([`super::contour`]) and the mesh vertices behind them are hidden
-//! ([`crate::cost::visibility`]). Without steps, or without a part that qualifies, the region is
+//! (`cost::visibility`). Without steps, or without a part that qualifies, the region is
 //! left as it was.
 //!
 //! Not handled: a sheet folded over itself (its front flap is in front of the rest along a
@@ -49,6 +51,10 @@ pub const STEP_NOISE: f64 = 6.0;
 pub const STEP_REACH: usize = 2;
 /// Smallest part taken as an occluder, pixels.
 pub const MIN_OCCLUDER_PIXELS: usize = 20;
+/// An occluder holds at least this many pixels per pixel of its silhouette against the
+/// background (its thickness there: a finger or a palm passes, the one- or two-pixel rim of an
+/// edge that curls towards the sensor does not).
+pub const MIN_THICKNESS: usize = 3;
 /// Fewest front steps along an occluder's border.
 pub const MIN_FRONT_STEPS: usize = 8;
 /// An occluder is in front at least this many times as often as behind.
@@ -95,10 +101,12 @@ fn occluders_in(z: &[u16], w: usize, h: usize, step: Step) -> Option<Vec<u8>> {
         return None;
     }
     let (front, behind) = step_sides(z, &cut, &part, sizes.len(), (w, h), step);
+    let rims = rim_pixels(z, &part, sizes.len(), w, h);
     let occluder: Vec<bool> = (0..sizes.len())
         .map(|i| {
             i != main
                 && sizes[i] >= MIN_OCCLUDER_PIXELS
+                && sizes[i] >= MIN_THICKNESS * rims[i]
                 && front[i] >= MIN_FRONT_STEPS
                 && front[i] >= FRONT_FACTOR * behind[i]
         })
@@ -169,6 +177,18 @@ fn parts(z: &[u16], cut: &[u8], w: usize, h: usize) -> (Vec<u32>, Vec<usize>) {
         label[v * w + s..v * w + e].fill(r as u32);
     }
     (label, runs.root_sizes())
+}
+
+/// Per part, its pixels with a 4-neighbour outside the region (its silhouette against the
+/// background; its border with cut pixels, the sheet's or noise spikes', does not count).
+fn rim_pixels(z: &[u16], part: &[u32], count: usize, w: usize, h: usize) -> Vec<usize> {
+    let mut rims = vec![0usize; count];
+    for p in 0..w * h {
+        if part[p] != NO_PART && neighbours(p, w, h).any(|q| z[q] == 0) {
+            rims[part[p] as usize] += 1;
+        }
+    }
+    rims
 }
 
 /// The 4-neighbours of pixel `i` in a `w` x `h` image.
