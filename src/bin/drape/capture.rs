@@ -458,9 +458,10 @@ fn print_region(r: &CaptureReport) {
         .collect();
     if let Some(most) = held.iter().max() {
         println!(
-            "  held object  taken out of the sheet's region in {} of {} frames (up to {most} pixels: a hand or a tool in front of the sheet)",
+            "  held object  taken out of the sheet's region in {} of {} frames (up to {most} {}: a hand or a tool in front of the sheet)",
             held.len(),
-            regions.len()
+            regions.len(),
+            if r.layout == "clouds" { "points" } else { "pixels" }
         );
     }
     let mut noise: Vec<f64> = regions.iter().filter_map(|g| g.depth_noise).collect();
