@@ -131,12 +131,7 @@ fn grid_noise(image: &[u16], nx: usize, ny: usize, jump_ratio: f64) -> f64 {
             }
         }
     }
-    if differences.is_empty() {
-        return 0.0;
-    }
-    let m = differences.len() / 2;
-    let (_, median, _) = differences.select_nth_unstable_by(m, f64::total_cmp);
-    1.4826 * *median / (9.0f64 / 8.0).sqrt()
+    super::depth_noise::noise_of_differences(&mut differences)
 }
 
 /// `flags` (`ny` x `nx`) grown by `r` cells (Chebyshev).

@@ -57,6 +57,12 @@ pub fn noise_estimate(c: &ContourContext<'_>, stride: usize) -> f64 {
             }
         }
     }
+    noise_of_differences(&mut differences)
+}
+
+/// The noise behind `differences`, each `|z - mean of its 8 neighbours|` of independent
+/// noise: `1.4826 * median / sqrt(9/8)`; 0 when there is none. Reorders `differences`.
+pub fn noise_of_differences(differences: &mut [f64]) -> f64 {
     if differences.is_empty() {
         return 0.0;
     }
