@@ -193,12 +193,12 @@ pub fn cloud_frame(
             // Objects held against the sheet (a hand) leave it; the outline next to them is an
             // occlusion, not the sheet's edge.
             let (sheet, near_occluder) = match cloud_occluders(&sheet, opts.jump_ratio) {
-                Some(o) => {
+                Some(mut o) => {
                     if let Some(r) = region.as_mut() {
                         r.occluder = o.removed;
                         r.size -= o.removed;
                     }
-                    frame.observed = Some(Arc::new(o.observed.clone()));
+                    frame.observed = Some(Arc::new(std::mem::take(&mut o.observed)));
                     let kept = |v: &[bool]| -> Vec<bool> {
                         v.iter()
                             .zip(&o.keep)

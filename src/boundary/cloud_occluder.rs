@@ -18,7 +18,7 @@
 
 use super::cluster::DIRECTION_CELLS;
 use super::direction_grid::DirectionGrid;
-use super::occluder::{attached_occluders, min_step};
+use super::occluder::{attached_occluders, min_step, window_min};
 use crate::frame::ObservedDepth;
 
 /// Outline points within this many cells (Chebyshev) of an occluder are occlusion contour (the
@@ -134,24 +134,13 @@ fn grid_noise(image: &[u16], nx: usize, ny: usize, jump_ratio: f64) -> f64 {
     super::depth_noise::noise_of_differences(&mut differences)
 }
 
-/// `flags` (`ny` x `nx`) grown by `r` cells (Chebyshev).
+/// `flags` (`ny` x `nx`) grown by `r` cells (Chebyshev): a window minimum of their complement.
 fn dilate(flags: &[u8], nx: usize, ny: usize, r: usize) -> Vec<u8> {
-    let mut rows = vec![0u8; nx * ny];
-    for y in 0..ny {
-        for x in 0..nx {
-            rows[y * nx + x] = flags[y * nx + x.saturating_sub(r)..y * nx + (x + r + 1).min(nx)]
-                .iter()
-                .any(|&f| f != 0) as u8;
-        }
-    }
-    let mut out = vec![0u8; nx * ny];
-    for y in 0..ny {
-        for x in 0..nx {
-            out[y * nx + x] =
-                (y.saturating_sub(r)..(y + r + 1).min(ny)).any(|b| rows[b * nx + x] != 0) as u8;
-        }
-    }
-    out
+    let free: Vec<u16> = flags.iter().map(|&f| (f == 0) as u16).collect();
+    window_min(&free, nx, ny, r)
+        .iter()
+        .map(|&m| (m == 0) as u8)
+        .collect()
 }
 
 #[cfg(test)]

@@ -67,19 +67,7 @@ pub fn attached_occluders(z: &[u16], w: usize, h: usize, noise: f64) -> Option<V
     if w == 0 || h == 0 || z.len() != w * h {
         return None;
     }
-    occluders_in(z, w, h, Step { noise })
-}
-
-/// The sensor's noise, raw units, for [`min_step`].
-#[derive(Debug, Clone, Copy)]
-struct Step {
-    noise: f64,
-}
-
-impl Step {
-    fn at(self, z: f64) -> f64 {
-        min_step(z, self.noise)
-    }
+    occluders_in(z, w, h, noise)
 }
 
 /// The smallest depth step at depth `z` for a sensor noise `noise` (both in the same units):
@@ -88,9 +76,9 @@ pub fn min_step(z: f64, noise: f64) -> f64 {
     (STEP_RATIO * z).max(STEP_NOISE * noise)
 }
 
-/// [`attached_occluders`] with its step.
-fn occluders_in(z: &[u16], w: usize, h: usize, step: Step) -> Option<Vec<u8>> {
-    let cut = cut_pixels(z, w, h, step);
+/// [`attached_occluders`] past the argument checks.
+fn occluders_in(z: &[u16], w: usize, h: usize, noise: f64) -> Option<Vec<u8>> {
+    let cut = cut_pixels(z, w, h, noise);
     if !cut.iter().any(|&c| c != 0) {
         return None;
     }
@@ -100,7 +88,7 @@ fn occluders_in(z: &[u16], w: usize, h: usize, step: Step) -> Option<Vec<u8>> {
         // One part only (the cut pixels are the rings around noise spikes): nothing in front.
         return None;
     }
-    let (front, behind) = step_sides(z, &cut, &part, sizes.len(), (w, h), step);
+    let (front, behind) = step_sides(z, &cut, &part, sizes.len(), (w, h), noise);
     let rims = rim_pixels(z, &part, sizes.len(), w, h);
     let occluder: Vec<bool> = (0..sizes.len())
         .map(|i| {
@@ -118,7 +106,7 @@ fn occluders_in(z: &[u16], w: usize, h: usize, step: Step) -> Option<Vec<u8>> {
         .iter()
         .map(|&p| (p != NO_PART && occluder[p as usize]) as u8)
         .collect();
-    grow_into_flanks(z, (&part, &sizes, main), &mut flags, (w, h), step);
+    grow_into_flanks(z, (&part, &sizes, main), &mut flags, (w, h), noise);
     Some(flags)
 }
 
@@ -126,17 +114,26 @@ fn occluders_in(z: &[u16], w: usize, h: usize, step: Step) -> Option<Vec<u8>> {
 const NO_PART: u32 = u32::MAX;
 
 /// Step 1: 1 for the region's pixels with a pixel of the region within [`STEP_REACH`] nearer by
-/// more than the step (a separable 5x5 minimum, each pass over plain slices so that it
-/// vectorises).
-fn cut_pixels(z: &[u16], w: usize, h: usize, step: Step) -> Vec<u8> {
-    let r = STEP_REACH;
-    // Row minima over 2r + 1 columns, the row padded with "nothing" (u16::MAX) on both sides.
+/// more than the step.
+fn cut_pixels(z: &[u16], w: usize, h: usize, noise: f64) -> Vec<u8> {
+    let far: Vec<u16> = z
+        .iter()
+        .map(|&d| if d == 0 { u16::MAX } else { d })
+        .collect();
+    let nearest = window_min(&far, w, h, STEP_REACH);
+    z.iter()
+        .zip(&nearest)
+        .map(|(&d, &n)| (d != 0 && (d - n.min(d)) as f64 > min_step(d as f64, noise)) as u8)
+        .collect()
+}
+
+/// The minimum of `values` (`h` x `w`) over the `(2r + 1)^2` window around each pixel, clipped
+/// to the image: rows, then columns, each pass over plain slices so that it vectorises.
+pub(crate) fn window_min(values: &[u16], w: usize, h: usize, r: usize) -> Vec<u16> {
     let mut rows = vec![u16::MAX; w * h];
     let mut padded = vec![u16::MAX; w + 2 * r];
     for v in 0..h {
-        for (p, &d) in padded[r..r + w].iter_mut().zip(&z[v * w..(v + 1) * w]) {
-            *p = if d == 0 { u16::MAX } else { d };
-        }
+        padded[r..r + w].copy_from_slice(&values[v * w..(v + 1) * w]);
         let dst = &mut rows[v * w..(v + 1) * w];
         dst.copy_from_slice(&padded[..w]);
         for shift in 1..=2 * r {
@@ -145,21 +142,21 @@ fn cut_pixels(z: &[u16], w: usize, h: usize, step: Step) -> Vec<u8> {
             }
         }
     }
-    let mut nearest = vec![u16::MAX; w];
-    let mut cut = vec![0u8; w * h];
+    let mut out = vec![u16::MAX; w * h];
     for v in 0..h {
-        nearest.fill(u16::MAX);
+        let dst = &mut out[v * w..(v + 1) * w];
         for y in v.saturating_sub(r)..(v + r + 1).min(h) {
-            for (n, &x) in nearest.iter_mut().zip(&rows[y * w..(y + 1) * w]) {
+            for (n, &x) in dst.iter_mut().zip(&rows[y * w..(y + 1) * w]) {
                 *n = (*n).min(x);
             }
         }
-        let (src, dst) = (&z[v * w..(v + 1) * w], &mut cut[v * w..(v + 1) * w]);
-        for ((c, &d), &n) in dst.iter_mut().zip(src).zip(&nearest) {
-            *c = (d != 0 && (d - n.min(d)) as f64 > step.at(d as f64)) as u8;
-        }
     }
-    cut
+    out
+}
+
+/// The index of pixel `(u, v)` of a `w` x `h` image, or `None` outside it.
+fn pixel_index(u: isize, v: isize, w: usize, h: usize) -> Option<usize> {
+    (u >= 0 && v >= 0 && (u as usize) < w && (v as usize) < h).then(|| v as usize * w + u as usize)
 }
 
 /// The 4-connected parts of the region's pixels that are not cut: a label per pixel (the
@@ -215,14 +212,11 @@ fn step_sides(
     part: &[u32],
     count: usize,
     (w, h): (usize, usize),
-    step: Step,
+    noise: f64,
 ) -> (Vec<usize>, Vec<usize>) {
     let (mut front, mut behind) = (vec![0usize; count], vec![0usize; count]);
     let r = STEP_REACH as isize;
-    let at = |u: isize, v: isize| {
-        (u >= 0 && v >= 0 && (u as usize) < w && (v as usize) < h)
-            .then(|| v as usize * w + u as usize)
-    };
+    let at = |u: isize, v: isize| pixel_index(u, v, w, h);
     for q in (0..w * h).filter(|&q| cut[q] != 0) {
         let (qu, qv) = ((q % w) as isize, (q / w) as isize);
         let zq = z[q] as f64;
@@ -242,7 +236,7 @@ fn step_sides(
             let rise = zq - z[n] as f64;
             let beyond = at(qu - du.signum(), qv - dv.signum()).map(|b| z[b]);
             let reach = du.abs().max(dv.abs()) as f64;
-            if rise > step.at(zq) {
+            if rise > min_step(zq, noise) {
                 if let Some(zb) = beyond.filter(|&zb| zb != 0) {
                     if 2.0 * (zb as f64 - zq).abs() * reach <= rise {
                         front[part[n] as usize] += 1;
@@ -251,7 +245,7 @@ fn step_sides(
             }
         }
         for p in neighbours(q, w, h) {
-            if part[p] != NO_PART && z[p] as f64 - zq > 0.5 * step.at(z[p] as f64) {
+            if part[p] != NO_PART && z[p] as f64 - zq > 0.5 * min_step(z[p] as f64, noise) {
                 behind[part[p] as usize] += 1;
             }
         }
@@ -269,7 +263,7 @@ fn grow_into_flanks(
     (part, sizes, main): (&[u32], &[usize], usize),
     flags: &mut [u8],
     (w, h): (usize, usize),
-    step: Step,
+    noise: f64,
 ) {
     let r = STEP_REACH as isize + 1;
     let continues_sheet = |j: usize| {
@@ -277,12 +271,9 @@ fn grow_into_flanks(
         let zj = z[j] as f64;
         (-r..=r).any(|dv| {
             (-r..=r).any(|du| {
-                let (x, y) = (u + du, v + dv);
-                if x < 0 || y < 0 || x as usize >= w || y as usize >= h {
-                    return false;
-                }
-                let m = y as usize * w + x as usize;
-                part[m] == main as u32 && (z[m] as f64 - zj).abs() <= step.at(zj)
+                pixel_index(u + du, v + dv, w, h).is_some_and(|m| {
+                    part[m] == main as u32 && (z[m] as f64 - zj).abs() <= min_step(zj, noise)
+                })
             })
         })
     };
