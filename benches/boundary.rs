@@ -7,13 +7,20 @@
 //! - `mask`: the generated mask (the sequence as `drape capture` reads it by default);
 //! - `no_mask`: the same frame with `--no-mask` (the region is chosen among all components);
 //! - `near_box_no_mask`: a box nearer than the sheet, no mask (`drape synth --near-box`).
+//!
+//! And the same stage for point clouds, `Sequence::load` of one whole-scene PLY cloud
+//! (`drape synth bend --scene-clouds`, every valid pixel of the 640x480 frame, about 300k
+//! points; read with `--layout clouds`), which also parses the file: the sheet's cluster, the
+//! direction grid, held objects and the outline on the surface:
+//! - `scene_clouds`: the sheet in front of the wall;
+//! - `scene_clouds_hand`: with a hand at a corner (`--hand`).
 
 use criterion::{Criterion, Throughput};
 use drape::boundary::range::range_frame;
 use drape::io::depth::DepthImage;
 use drape::io::intrinsics::Intrinsics;
 use drape::io::mask::decode_mask_png;
-use drape::io::sequence::ReadOptions;
+use drape::io::sequence::{Layout, ReadOptions, Sequence};
 use drape::synth::{generate, write, SynthKind, SynthOptions};
 use std::path::Path;
 use std::time::Duration;
@@ -43,6 +50,25 @@ fn main() {
     near.scene.near_box = true;
     let (depth, mask, k) = frame(&dir.path().join("bend"), &plain);
     let (near_depth, _, _) = frame(&dir.path().join("near"), &near);
+    let mut scene = plain.clone();
+    scene.scene.scene_clouds = true;
+    let mut scene_hand = scene.clone();
+    scene_hand.scene.hand = true;
+    let clouds = ReadOptions {
+        layout: Layout::Clouds,
+        ..ReadOptions::default()
+    };
+    let cloud_sequence = |name: &str, options: &SynthOptions| {
+        let path = dir.path().join(name);
+        write(
+            &generate(SynthKind::Bend, options).expect("generate"),
+            &path,
+        )
+        .expect("write");
+        Sequence::open(&path, clouds.clone()).expect("open the clouds")
+    };
+    let scene_seq = cloud_sequence("scene", &scene);
+    let hand_seq = cloud_sequence("scene_hand", &scene_hand);
     let opts = ReadOptions::default();
     let mut c = Criterion::default()
         .measurement_time(Duration::from_secs(4))
@@ -58,6 +84,16 @@ fn main() {
     });
     group.bench_function("near_box_no_mask", |b| {
         b.iter(|| range_frame(&near_depth, None, &k, &opts))
+    });
+    group.finish();
+    let mut group = c.benchmark_group("cloud_frame_640x480");
+    group.throughput(Throughput::Elements(1));
+    group.sample_size(20);
+    group.bench_function("scene_clouds", |b| {
+        b.iter(|| scene_seq.load(FRAME).expect("load"))
+    });
+    group.bench_function("scene_clouds_hand", |b| {
+        b.iter(|| hand_seq.load(FRAME).expect("load"))
     });
     group.finish();
     c.final_summary();

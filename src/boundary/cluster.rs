@@ -17,7 +17,7 @@
 use super::direction_grid::DirectionGrid;
 use super::region::{choose, Candidate, Region, MIN_SHARE};
 use super::spacing::median_spacing_3d;
-use std::collections::HashMap;
+use crate::geometry::cells::Cells;
 
 /// Voxel edge, in median point spacings.
 pub const VOXEL_SPACINGS: f64 = 3.0;
@@ -27,14 +27,18 @@ pub const DIRECTION_CELLS: f64 = 1.5;
 /// The cluster taken as the sheet: one flag per input point (true = kept), and its description.
 /// `None` when there are fewer than 3 points or no spacing can be measured.
 pub fn sheet_cluster(points: &[[f64; 3]], jump_ratio: f64) -> Option<(Vec<bool>, Region)> {
-    let spacing = median_spacing_3d(points)?;
-    let labels = voxel_clusters(points, VOXEL_SPACINGS * spacing);
+    // The clusters and the grid of directions each pass over every point: one on each core.
+    let (labels, grid) = rayon::join(
+        || median_spacing_3d(points).map(|s| voxel_clusters(points, VOXEL_SPACINGS * s)),
+        || DirectionGrid::new(points, DIRECTION_CELLS),
+    );
+    let labels = labels?;
     let count = labels.iter().copied().max().map_or(0, |m| m + 1);
     let mut sizes = vec![0usize; count];
     for &l in &labels {
         sizes[l] += 1;
     }
-    let (front, back, border) = front_and_back(points, &labels, count, jump_ratio);
+    let (front, back, border) = front_and_back(points, grid.as_ref(), &labels, count, jump_ratio);
     let cands: Vec<Candidate> = (0..count)
         .map(|c| Candidate {
             size: sizes[c],
@@ -72,20 +76,8 @@ pub fn sheet_cluster(points: &[[f64; 3]], jump_ratio: f64) -> Option<(Vec<bool>,
 
 /// Cluster label per point (from 0, in order of first appearance) by voxel connectivity.
 fn voxel_clusters(points: &[[f64; 3]], voxel: f64) -> Vec<usize> {
-    let key = |p: &[f64; 3]| p.map(|c| (c / voxel).floor() as i64);
-    let mut ids: HashMap<[i64; 3], usize> = HashMap::new();
-    let mut keys = Vec::new();
-    let point_voxel: Vec<usize> = points
-        .iter()
-        .map(|p| {
-            let k = key(p);
-            *ids.entry(k).or_insert_with(|| {
-                keys.push(k);
-                keys.len() - 1
-            })
-        })
-        .collect();
-    let mut parent: Vec<usize> = (0..keys.len()).collect();
+    let cells = Cells::keys_only(points, voxel);
+    let mut parent: Vec<usize> = (0..cells.keys.len()).collect();
     fn find(parent: &mut [usize], mut a: usize) -> usize {
         while parent[a] != a {
             parent[a] = parent[parent[a]];
@@ -93,21 +85,23 @@ fn voxel_clusters(points: &[[f64; 3]], voxel: f64) -> Vec<usize> {
         }
         a
     }
-    for (a, k) in keys.iter().enumerate() {
-        for dx in -1..=1i64 {
-            for dy in -1..=1i64 {
-                for dz in -1..=1i64 {
-                    if let Some(&b) = ids.get(&[k[0] + dx, k[1] + dy, k[2] + dz]) {
-                        let (ra, rb) = (find(&mut parent, a), find(&mut parent, b));
-                        parent[ra.max(rb)] = ra.min(rb);
-                    }
-                }
+    // Each pair of touching voxels once: the 13 neighbours after a voxel in (x, y, z) order.
+    let after = (-1..=1i64)
+        .flat_map(|dx| (-1..=1i64).flat_map(move |dy| (-1..=1i64).map(move |dz| [dx, dy, dz])))
+        .filter(|d| *d > [0, 0, 0]);
+    let after: Vec<[i64; 3]> = after.collect();
+    for (a, k) in cells.keys.iter().enumerate() {
+        for d in &after {
+            if let Some(b) = cells.id_of(&[k[0] + d[0], k[1] + d[1], k[2] + d[2]]) {
+                let (ra, rb) = (find(&mut parent, a), find(&mut parent, b));
+                parent[ra.max(rb)] = ra.min(rb);
             }
         }
     }
-    let mut label_of_root = vec![usize::MAX; keys.len()];
+    let mut label_of_root = vec![usize::MAX; cells.keys.len()];
     let mut next = 0;
-    point_voxel
+    cells
+        .cell_of_point
         .iter()
         .map(|&v| {
             let r = find(&mut parent, v);
@@ -123,13 +117,14 @@ fn voxel_clusters(points: &[[f64; 3]], voxel: f64) -> Vec<usize> {
 /// Contour steps in front and behind, and the share of the direction grid's rim, per cluster.
 fn front_and_back(
     points: &[[f64; 3]],
+    grid: Option<&DirectionGrid>,
     labels: &[usize],
     count: usize,
     jump_ratio: f64,
 ) -> (Vec<usize>, Vec<usize>, Vec<f64>) {
     let (mut front, mut back, mut border) =
         (vec![0usize; count], vec![0usize; count], vec![0.0; count]);
-    let Some(grid) = DirectionGrid::new(points, DIRECTION_CELLS) else {
+    let Some(grid) = grid else {
         return (front, back, border);
     };
     let (nx, ny, nearest) = (grid.nx, grid.ny, &grid.nearest);

@@ -20,12 +20,16 @@ use super::spacing::median_spacing_3d;
 use crate::geometry::plane::symmetric_eigen3;
 use crate::grid::vec3;
 use kiddo::{ImmutableKdTree, SquaredEuclidean};
+use rayon::prelude::*;
 use std::num::NonZeroUsize;
 
 /// Neighbours of a point that decide whether it is on the boundary.
 pub const NEIGHBOURS: usize = 20;
 /// Largest angular gap between neighbours of an inside point, degrees.
 pub const GAP_DEGREES: f64 = 130.0;
+/// The neighbour search is first bounded to this many spacings (the same neighbours, found
+/// sooner; a point with fewer within it searches the whole tree).
+const SEARCH_SPACINGS: f64 = 4.0;
 /// Boundary candidates closer than this many spacings are one chain.
 pub const LINK_SPACINGS: f64 = 3.0;
 /// Chains with fewer points than this share of the largest chain are dropped.
@@ -55,64 +59,33 @@ pub fn surface_edges(points: &[[f64; 3]]) -> (Vec<bool>, Vec<[f64; 3]>) {
     let Ok(tree) = ImmutableKdTree::<f64, 3>::new_from_slice(points) else {
         return (flags, outline);
     };
+    let k = NonZeroUsize::new(NEIGHBOURS + 1).expect("positive");
+    let nearest = median_spacing_3d(points);
+    // On an evenly sampled surface the 21 nearest lie within 2.3 spacings.
+    let reach = nearest.map_or(f64::INFINITY, |s| (SEARCH_SPACINGS * s).powi(2));
+    // One point's neighbourhood at a time, independent of the others: on the rayon pool.
+    let per_point: Vec<Option<PointEdge>> = points
+        .par_iter()
+        .enumerate()
+        .map_init(
+            || Vec::with_capacity(NEIGHBOURS),
+            |angles, (i, p)| point_edge(&tree, points, i, p, k, reach, angles),
+        )
+        .collect();
     let mut outward = vec![[0.0; 3]; n];
     let mut area_spacing = Vec::with_capacity(n);
-    let k = NonZeroUsize::new(NEIGHBOURS + 1).expect("positive");
-    let gap_limit = GAP_DEGREES.to_radians();
-    let mut angles = Vec::with_capacity(NEIGHBOURS);
-    for (i, p) in points.iter().enumerate() {
-        let near = tree
-            .query(p)
-            .nearest_n::<SquaredEuclidean<f64>>(k)
-            .execute();
-        let nb: Vec<[f64; 3]> = near
-            .iter()
-            .filter(|r| r.item as usize != i && r.distance > 0.0)
-            .map(|r| points[r.item as usize])
-            .collect();
-        if nb.len() < 4 {
-            continue;
+    for (i, e) in per_point.into_iter().enumerate() {
+        if let Some(e) = e {
+            area_spacing.extend(e.area_spacing);
+            flags[i] = e.boundary;
+            outward[i] = e.outward;
         }
-        // The k-th neighbour's distance gives the area per point: pi r^2 / k.
-        if let Some(far) = near.last() {
-            area_spacing.push((std::f64::consts::PI * far.distance / NEIGHBOURS as f64).sqrt());
-        }
-        let c = vec3::scale(
-            nb.iter().fold([0.0; 3], |s, q| vec3::add(s, *q)),
-            1.0 / nb.len() as f64,
-        );
-        let mut m = [[0.0; 3]; 3];
-        for q in &nb {
-            let d = vec3::sub(*q, c);
-            for a in 0..3 {
-                for b in 0..3 {
-                    m[a][b] += d[a] * d[b];
-                }
-            }
-        }
-        let (_, vecs) = symmetric_eigen3(m);
-        let (e1, e2) = (vecs[2], vecs[1]);
-        angles.clear();
-        for q in &nb {
-            let d = vec3::sub(*q, *p);
-            angles.push(vec3::dot(d, e2).atan2(vec3::dot(d, e1)));
-        }
-        angles.sort_by(f64::total_cmp);
-        let mut gap = angles[0] + std::f64::consts::TAU - angles[angles.len() - 1];
-        let mut middle = angles[angles.len() - 1] + 0.5 * gap;
-        for w in angles.windows(2) {
-            if w[1] - w[0] > gap {
-                gap = w[1] - w[0];
-                middle = 0.5 * (w[0] + w[1]);
-            }
-        }
-        flags[i] = gap > gap_limit;
-        let (sm, cm) = middle.sin_cos();
-        outward[i] = vec3::add(vec3::scale(e1, cm), vec3::scale(e2, sm));
     }
-    keep_long_chains(points, &mut flags);
+    if let Some(spacing) = nearest {
+        keep_long_chains(points, &mut flags, spacing);
+    }
     let mean_spacing = crate::stats::median_in_place(&mut area_spacing);
-    if let (Some(mean), Some(nearest)) = (mean_spacing, median_spacing_3d(points)) {
+    if let (Some(mean), Some(nearest)) = (mean_spacing, nearest) {
         let spacing = (mean - nearest).max(0.0);
         for i in (0..n).filter(|&i| flags[i]) {
             outline[i] = vec3::add(points[i], vec3::scale(outward[i], spacing));
@@ -121,15 +94,97 @@ pub fn surface_edges(points: &[[f64; 3]]) -> (Vec<bool>, Vec<[f64; 3]>) {
     (flags, outline)
 }
 
+/// One point's boundary test.
+struct PointEdge {
+    /// The largest angular gap between its neighbours exceeds [`GAP_DEGREES`].
+    boundary: bool,
+    /// Unit direction, in the neighbours' plane, of the middle of that gap.
+    outward: [f64; 3],
+    /// The spacing `sqrt(pi r^2 / k)` from the k-th neighbour's distance `r`.
+    area_spacing: Option<f64>,
+}
+
+/// The boundary test of point `i` at `p` from its `k` nearest points in `tree` (`None` when
+/// fewer than 4 of them are at a positive distance); `reach` is a squared distance within
+/// which they are likely to lie (a bound on the search, not on the answer); `angles` is
+/// scratch space.
+fn point_edge(
+    tree: &ImmutableKdTree<f64, 3>,
+    points: &[[f64; 3]],
+    i: usize,
+    p: &[f64; 3],
+    k: NonZeroUsize,
+    reach: f64,
+    angles: &mut Vec<f64>,
+) -> Option<PointEdge> {
+    // The k nearest within `reach` (squared) are the k nearest; fewer, and the whole tree is
+    // searched.
+    let mut near = tree
+        .query(p)
+        .nearest_n::<SquaredEuclidean<f64>>(k)
+        .within(reach)
+        .execute();
+    if near.len() < k.get() {
+        near = tree
+            .query(p)
+            .nearest_n::<SquaredEuclidean<f64>>(k)
+            .execute();
+    }
+    let nb: Vec<[f64; 3]> = near
+        .iter()
+        .filter(|r| r.item as usize != i && r.distance > 0.0)
+        .map(|r| points[r.item as usize])
+        .collect();
+    if nb.len() < 4 {
+        return None;
+    }
+    // The k-th neighbour's distance gives the area per point: pi r^2 / k.
+    let area_spacing = near
+        .last()
+        .map(|far| (std::f64::consts::PI * far.distance / NEIGHBOURS as f64).sqrt());
+    let c = vec3::scale(
+        nb.iter().fold([0.0; 3], |s, q| vec3::add(s, *q)),
+        1.0 / nb.len() as f64,
+    );
+    let mut m = [[0.0; 3]; 3];
+    for q in &nb {
+        let d = vec3::sub(*q, c);
+        for a in 0..3 {
+            for b in 0..3 {
+                m[a][b] += d[a] * d[b];
+            }
+        }
+    }
+    let (_, vecs) = symmetric_eigen3(m);
+    let (e1, e2) = (vecs[2], vecs[1]);
+    angles.clear();
+    for q in &nb {
+        let d = vec3::sub(*q, *p);
+        angles.push(vec3::dot(d, e2).atan2(vec3::dot(d, e1)));
+    }
+    angles.sort_by(f64::total_cmp);
+    let mut gap = angles[0] + std::f64::consts::TAU - angles[angles.len() - 1];
+    let mut middle = angles[angles.len() - 1] + 0.5 * gap;
+    for w in angles.windows(2) {
+        if w[1] - w[0] > gap {
+            gap = w[1] - w[0];
+            middle = 0.5 * (w[0] + w[1]);
+        }
+    }
+    let (sm, cm) = middle.sin_cos();
+    Some(PointEdge {
+        boundary: gap > GAP_DEGREES.to_radians(),
+        outward: vec3::add(vec3::scale(e1, cm), vec3::scale(e2, sm)),
+        area_spacing,
+    })
+}
+
 /// Drops chains of boundary candidates shorter than [`MIN_CHAIN_SHARE`] of the longest.
-fn keep_long_chains(points: &[[f64; 3]], flags: &mut [bool]) {
+fn keep_long_chains(points: &[[f64; 3]], flags: &mut [bool], spacing: f64) {
     let idx: Vec<usize> = (0..points.len()).filter(|&i| flags[i]).collect();
     if idx.len() < 2 {
         return;
     }
-    let Some(spacing) = median_spacing_3d(points) else {
-        return;
-    };
     let cand: Vec<[f64; 3]> = idx.iter().map(|&i| points[i]).collect();
     let Ok(tree) = ImmutableKdTree::<f64, 3>::new_from_slice(&cand) else {
         return;

@@ -1,5 +1,6 @@
 //! Geometric building blocks: robust plane fit, minimum-area rectangle, closest points, triangles.
 
+pub mod cells;
 pub mod closest;
 pub mod plane;
 pub mod projective;
