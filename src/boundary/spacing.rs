@@ -9,7 +9,9 @@ use std::num::NonZeroUsize;
 const SPACING_SAMPLES: usize = 2000;
 
 /// Median distance from a sample of up to 2000 of `points` (shape (n, 3)) to their nearest
-/// other point; `None` when no sampled point has a neighbour at a positive distance.
+/// point at a positive distance (a sample with three or more copies of itself counts none, as
+/// among a k-d tree's four nearest); `None` when no sample has one. The neighbours are found in
+/// hashed cells over all points, exactly; the k-d tree answers when the points crowd a cell.
 pub fn median_spacing_3d(points: &[[f64; 3]]) -> Option<f64> {
     if points.len() < 2 {
         return None;
