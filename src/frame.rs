@@ -19,6 +19,10 @@ pub struct Frame {
     /// so that the fit can tell which vertices something nearer hides
     /// (see `cost::visibility`); `None` for point clouds.
     pub observed: Option<Arc<ObservedDepth>>,
+    /// True when `boundary` holds the points a cloud's `boundary` property flagged rather than
+    /// an outline drape found: such flags follow every outline of the data, the rims of holes
+    /// included, which the tracked mesh tells from the sheet's edge (`fit::inner_outline`).
+    pub flagged_boundary: bool,
 }
 
 /// A range image's depths in metres, mask not applied, and where the sheet's points are.
@@ -103,6 +107,7 @@ impl Frame {
             interior: self.interior.iter().map(f).collect(),
             boundary: self.boundary.iter().map(f).collect(),
             camera: self.camera,
+            flagged_boundary: self.flagged_boundary,
             observed: self.observed.as_ref().map(|o| {
                 Arc::new(ObservedDepth {
                     width: o.width,

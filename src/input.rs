@@ -175,6 +175,7 @@ pub fn cloud_frame(
                     frame.interior.push(*p)
                 }
             }
+            frame.flagged_boundary = true;
             format!("{} points, boundary from the file", points.len())
         }
         None => {
@@ -377,6 +378,7 @@ mod tests {
         // The lowest point projects to row 239.5 + 500 * 0.1 / 1 = 289.5: rows 0..=290 and the
         // margin.
         let frame = Frame {
+            flagged_boundary: false,
             interior: vec![[0.0, 0.1, 1.0], [0.0, -0.2, 1.0]],
             boundary: vec![[0.05, 0.05, 2.0]],
             camera: None,

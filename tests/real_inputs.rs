@@ -13,6 +13,8 @@ use drape::synth::{self, scene::Scene, SynthKind, SynthOptions};
 fn case(kind: SynthKind, frames: usize, scene: Scene, read: ReadOptions) -> (f64, f64, f64, f64) {
     let dir = tempfile::tempdir().unwrap();
     let (seq, out) = (dir.path().join("seq"), dir.path().join("out"));
+    // Flagged clouds are taken as the sheet's points: no region is chosen.
+    let chosen = read.layout != Layout::Clouds || !scene.cloud_flags();
     let opts = SynthOptions {
         frames,
         scene,
@@ -25,7 +27,7 @@ fn case(kind: SynthKind, frames: usize, scene: Scene, read: ReadOptions) -> (f64
         .frames
         .iter()
         .all(|f| f.status == FrameStatus::Fitted));
-    assert!(report.frames.iter().all(|f| f.region.is_some()));
+    assert!(report.frames.iter().all(|f| f.region.is_some() == chosen));
     let s = score(&seq, &out);
     assert_eq!(s.summary.lost_frames, 0);
     let name = format!("{kind} {:?}", opts.scene);
@@ -77,6 +79,20 @@ fn hand_at_a_corner_is_an_occlusion_not_the_edge() {
     // (0.46 mm, 99.7 %, 1.68 mm over 60 frames); before the hidden vertices were taken out of the
     // data terms, 1.5 mm and 97 %.
     check("hand", f, 0.0015, 0.985, 0.0035);
+    // The same frames read as clouds: the masked points, whose `boundary` flags follow the
+    // mask's whole outline, the notch the hand cuts at the corner included; the tracked mesh
+    // tells the notch's rim from the edge (fit::inner_outline). Measured 0.83 mm, 99.4 %,
+    // 2.25 mm (before: 1.77 mm, 98.1 %, 2.85 mm).
+    let scene = Scene {
+        hand: true,
+        ..Scene::default()
+    };
+    let clouds = ReadOptions {
+        layout: Layout::Clouds,
+        ..ReadOptions::default()
+    };
+    let f = case(SynthKind::Bend, 12, scene, clouds);
+    check("hand, flagged clouds", f, 0.0015, 0.985, 0.0035);
 }
 
 #[test]

@@ -2,8 +2,8 @@
 //! on the surface) measure their radii in.
 
 use crate::geometry::cells::{CellKey, Cells};
-use kiddo::{ImmutableKdTree, SquaredEuclidean};
-use std::num::NonZeroUsize;
+use crate::geometry::closest::nearest_positive_squared;
+use kiddo::ImmutableKdTree;
 
 /// Points sampled to estimate the spacing.
 const SPACING_SAMPLES: usize = 2000;
@@ -24,15 +24,8 @@ pub fn median_spacing_3d(points: &[[f64; 3]]) -> Option<f64> {
             .collect(),
         None => {
             let tree: ImmutableKdTree<f64, 3> = ImmutableKdTree::new_from_slice(points).ok()?;
-            let four = NonZeroUsize::new(4)?;
             samples
-                .filter_map(|q| {
-                    let near = tree
-                        .query(q)
-                        .nearest_n::<SquaredEuclidean<f64>>(four)
-                        .execute();
-                    near.iter().map(|r| r.distance).find(|&d| d > 0.0)
-                })
+                .filter_map(|q| nearest_positive_squared(&tree, q))
                 .collect()
         }
     };

@@ -764,6 +764,7 @@ mod tests {
         }
         let term = Appearance::new(&reference, &x, &f, &options()).unwrap();
         let data = DataIndex::new(&crate::Frame {
+            flagged_boundary: false,
             interior: vec![[0.0, 0.0, 1.0]; 4],
             boundary: vec![[0.0, 0.0, 1.0]; 4],
             camera: None,

@@ -8,6 +8,7 @@ use super::visibility::hidden_vertices;
 use super::x84::x84_threshold_of;
 use crate::frame::{Frame, ObservedDepth};
 use crate::geometry::closest::PointIndex;
+use crate::grid::vec3;
 use crate::io::intrinsics::Intrinsics;
 use rayon::prelude::*;
 use std::sync::Arc;
@@ -26,6 +27,25 @@ pub struct DataIndex {
     /// grid), the camera and every measured depth: which vertices are hidden
     /// ([`super::visibility`]).
     pub observed: Option<(Intrinsics, Arc<ObservedDepth>)>,
+    /// For a cloud whose outline includes a hole's rim (`fit::inner_outline`): the rim's
+    /// points, data points of the global term besides `interior`, and which vertices are over
+    /// the hole ([`Hole`]).
+    pub hole: Option<Hole>,
+}
+
+/// A hole in a cloud and the rule that hides the vertices over it. A vertex whose closest data
+/// point lies more than `reach` away along the mesh's tangent plane has no data under it; when a
+/// point of the hole's rim is about as near (within `reach` more), it is over the hole (what was
+/// in front of the sheet there was cut out of the cloud), and pulling it to the data folds the
+/// mesh into the hole. It is hidden, as range images hide what a hand covers
+/// ([`super::visibility`]). A border vertex is over it also when no edge point is under it.
+#[derive(Debug)]
+pub struct Hole {
+    /// The rim's points: outline points taken as data points, not as the sheet's edge.
+    pub rim: PointIndex,
+    /// Tangential distance to the nearest data point beyond which a vertex has no data under
+    /// it, data units.
+    pub reach: f64,
 }
 
 impl DataIndex {
@@ -38,7 +58,57 @@ impl DataIndex {
                 .observed
                 .clone()
                 .and_then(|o| o.camera.or(frame.camera).map(|c| (c, o))),
+            hole: None,
         }
+    }
+
+    /// The closest point to `q` of the global term's data (the interior points and a hole's
+    /// rim): `(point, squared distance)`.
+    fn nearest_data(&self, q: &[f64; 3]) -> Option<([f64; 3], f64)> {
+        nearest_of(&self.interior, self.hole.as_ref().map(|h| &h.rim), q)
+    }
+}
+
+/// The closest point to `q` in `points` and, when given, `rim`: `(point, squared distance)`.
+fn nearest_of(
+    points: &PointIndex,
+    rim: Option<&PointIndex>,
+    q: &[f64; 3],
+) -> Option<([f64; 3], f64)> {
+    let at = |p: &PointIndex| p.nearest(q).map(|(i, d2)| (p.points()[i], d2));
+    match (at(points), rim.and_then(at)) {
+        (Some(a), Some(b)) => Some(if b.1 < a.1 { b } else { a }),
+        (a, b) => a.or(b),
+    }
+}
+
+impl Hole {
+    /// Whether vertex `i` of the `rows x cols` grid at `x` is over the hole ([`Hole`]), given
+    /// its closest data point `data` and, for a border vertex, its closest edge point `edge`
+    /// (squared distances).
+    fn covers(
+        &self,
+        x: &[[f64; 3]],
+        rows: usize,
+        cols: usize,
+        i: usize,
+        data: Option<([f64; 3], f64)>,
+        edge: Option<([f64; 3], f64)>,
+    ) -> bool {
+        // The distance to `near` when it lies beyond the reach along the tangent plane.
+        let n = vec3::normalize(super::visibility::grid_normal(x, rows, cols, i));
+        let beyond = |near: Option<([f64; 3], f64)>| -> Option<f64> {
+            let (p, d2) = near?;
+            let along = vec3::dot(vec3::sub(p, x[i]), n);
+            (d2 - along * along > self.reach * self.reach).then(|| d2.sqrt())
+        };
+        let Some(gap) = beyond(data).or_else(|| beyond(edge)) else {
+            return false;
+        };
+        let reach = gap + self.reach;
+        self.rim
+            .nearest(&x[i])
+            .is_some_and(|(_, h2)| h2 <= reach * reach)
     }
 }
 
@@ -74,13 +144,14 @@ impl Matches {
         }
     }
 
-    fn refresh(
+    /// Closest points of the vertices not `hidden` (per grid vertex; empty: none), in
+    /// `points` and, when given, the hole's rim.
+    fn query(
         &mut self,
         x: &[[f64; 3]],
         points: &PointIndex,
+        rim: Option<&PointIndex>,
         hidden: &[bool],
-        floor: f64,
-        scratch: &mut Vec<f64>,
     ) {
         for (flag, v) in self.hidden.iter_mut().zip(&self.vertices) {
             *flag = hidden.get(*v).copied().unwrap_or(false);
@@ -91,9 +162,9 @@ impl Matches {
                     *distance = f64::INFINITY;
                     return;
                 }
-                match points.nearest(&x[*v]) {
-                    Some((i, d2)) => {
-                        *target = points.points()[i];
+                match nearest_of(points, rim, &x[*v]) {
+                    Some((p, d2)) => {
+                        *target = p;
                         *distance = d2.sqrt();
                     }
                     None => *distance = f64::INFINITY,
@@ -113,13 +184,23 @@ impl Matches {
                 .with_min_len(256)
                 .for_each(query);
         }
+    }
+
+    /// Takes vertex `k` of this term out (hidden after its query).
+    fn hide(&mut self, k: usize) {
+        self.hidden[k] = true;
+        self.distance[k] = f64::INFINITY;
+    }
+
+    /// The X84 outcome of the vertices queried (`empty`: no data point at all).
+    fn classify(&mut self, empty: bool, floor: f64, scratch: &mut Vec<f64>) {
         let seen = self
             .distance
             .iter()
             .zip(&self.hidden)
             .filter(|(_, &h)| !h)
             .map(|(&d, _)| d);
-        self.threshold = if points.is_empty() {
+        self.threshold = if empty {
             0.0
         } else {
             x84_threshold_of(seen, floor, scratch)
@@ -185,20 +266,70 @@ impl Correspondences {
             }
             _ => Vec::new(),
         };
-        self.global.refresh(
-            x,
-            &data.interior,
-            &self.hidden,
-            self.floor,
-            &mut self.scratch,
-        );
-        self.boundary.refresh(
-            x,
-            &data.boundary,
-            &self.hidden,
-            self.floor,
-            &mut self.scratch,
-        );
+        let rim = data.hole.as_ref().map(|h| &h.rim);
+        self.global.query(x, &data.interior, rim, &self.hidden);
+        self.boundary.query(x, &data.boundary, None, &self.hidden);
+        if let (Some(hole), Some((rows, cols))) = (&data.hole, self.layout) {
+            self.hide_over_hole(x, rows, cols, data, hole);
+        }
+        let no_data = data.interior.is_empty() && rim.is_none_or(|r| r.is_empty());
+        self.global.classify(no_data, self.floor, &mut self.scratch);
+        self.boundary
+            .classify(data.boundary.is_empty(), self.floor, &mut self.scratch);
+    }
+
+    /// Hides the vertices over `hole` ([`Hole`]), from the closest points just found.
+    fn hide_over_hole(
+        &mut self,
+        x: &[[f64; 3]],
+        rows: usize,
+        cols: usize,
+        data: &DataIndex,
+        hole: &Hole,
+    ) {
+        if self.hidden.len() != x.len() {
+            self.hidden = vec![false; x.len()];
+        }
+        let found = |m: &Matches, k: usize| {
+            m.distance[k]
+                .is_finite()
+                .then(|| (m.target[k], m.distance[k] * m.distance[k]))
+        };
+        let inner: Vec<usize> = (0..self.global.vertices.len())
+            .filter(|&k| {
+                !self.global.hidden[k]
+                    && hole.covers(
+                        x,
+                        rows,
+                        cols,
+                        self.global.vertices[k],
+                        found(&self.global, k),
+                        None,
+                    )
+            })
+            .collect();
+        let border: Vec<usize> = (0..self.boundary.vertices.len())
+            .filter(|&k| {
+                let v = self.boundary.vertices[k];
+                !self.boundary.hidden[k]
+                    && hole.covers(
+                        x,
+                        rows,
+                        cols,
+                        v,
+                        data.nearest_data(&x[v]),
+                        found(&self.boundary, k),
+                    )
+            })
+            .collect();
+        for k in inner {
+            self.hidden[self.global.vertices[k]] = true;
+            self.global.hide(k);
+        }
+        for k in border {
+            self.hidden[self.boundary.vertices[k]] = true;
+            self.boundary.hide(k);
+        }
     }
 
     /// Per-vertex outcome over the whole grid: `true` when the vertex (inner or border) has a

@@ -181,6 +181,7 @@ mod tests {
             })
             .collect();
         let data = DataIndex::new(&Frame {
+            flagged_boundary: false,
             interior: g.inner_vertices().iter().map(|&v| g.positions[v]).collect(),
             boundary,
             camera: None,
@@ -214,6 +215,7 @@ mod tests {
             .map(|&v| crate::grid::vec3::add(g.positions[v], [0.003, -0.002, 0.001]))
             .collect();
         let data = DataIndex::new(&Frame {
+            flagged_boundary: false,
             interior: vec![[0.0, 0.0, 100.0]],
             boundary,
             camera: None,

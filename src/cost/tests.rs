@@ -34,6 +34,7 @@ fn setup(grid: &Grid) -> (Correspondences, DataIndex) {
     }
     let boundary: Vec<[f64; 3]> = (0..60).map(|k| [k as f64 * 0.01, -0.07, 1.02]).collect();
     let data = DataIndex::new(&Frame {
+        flagged_boundary: false,
         interior,
         boundary,
         camera: None,
@@ -171,6 +172,7 @@ fn data_terms_are_zero_on_the_data() {
     let inner = g.inner_vertices();
     let border = g.border_vertices();
     let frame = Frame {
+        flagged_boundary: false,
         interior: inner.iter().map(|&v| g.positions[v]).collect(),
         boundary: border.iter().map(|&v| g.positions[v]).collect(),
         camera: None,
@@ -214,6 +216,7 @@ fn x84_rejects_vertices_over_planted_outliers() {
         g.positions[v][2] += 0.05;
     }
     let frame = Frame {
+        flagged_boundary: false,
         interior,
         boundary: vec![[0.0, 0.0, 1.0]],
         camera: None,

@@ -141,7 +141,7 @@ fn nearer_than(p: &[f64; 3], camera: &Intrinsics, observed: &ObservedDepth) -> O
 
 /// The grid's normal at vertex `i`: cross product of its row and column directions (central
 /// differences inside, one-sided on the border), `(c+1 - c) x (r+1 - r)` as the grid's own normal.
-fn grid_normal(x: &[[f64; 3]], rows: usize, cols: usize, i: usize) -> [f64; 3] {
+pub(crate) fn grid_normal(x: &[[f64; 3]], rows: usize, cols: usize, i: usize) -> [f64; 3] {
     let (r, c) = (i / cols, i % cols);
     let at = |r: usize, c: usize| x[r * cols + c];
     let (c0, c1) = (c.saturating_sub(1), (c + 1).min(cols - 1));

@@ -6,6 +6,7 @@ pub mod bench_support;
 pub mod coarse;
 pub mod density;
 pub mod init;
+pub(crate) mod inner_outline;
 pub mod material;
 pub mod options;
 pub(crate) mod prealign;

@@ -30,10 +30,12 @@ use super::problem::{build_cost, FrameProblem, StageTimes};
 use super::summary::{FrameStatus, FrameSummary};
 use super::term_costs::TermCosts;
 use crate::cost::appearance::{Appearance, AppearanceReference};
+use crate::cost::correspondences::Hole;
 use crate::cost::scale::Discretisation;
 use crate::cost::{Correspondences, DataIndex};
 use crate::error::{DrapeError, Result};
 use crate::frame::Frame;
+use crate::geometry::closest::PointIndex;
 use crate::grid::Grid;
 use crate::io::color::ColorFrame;
 use crate::solver::lm::{Problem, Termination, Workspace};
@@ -66,6 +68,10 @@ pub const RESIDUAL_HISTORY: usize = 20;
 
 /// The residual rule ([`LOST_RESIDUAL_RATIO`]) applies once this many good frames are known.
 pub const MIN_RESIDUAL_HISTORY: usize = 3;
+
+/// A vertex nearest to a hole's outline point is over the hole when that point is farther than
+/// this many data spacings along the mesh's tangent plane (`cost::correspondences::HoleRule`).
+const HOLE_REACH_SPACINGS: f64 = 2.0;
 
 /// A rigid pre-alignment moving some vertex farther than this many reference spacings (of a
 /// 15x20 grid on the sheet, whatever the grid) is a jump.
@@ -426,12 +432,12 @@ impl Tracker {
         };
         enough_points(frame).map_err(unusable)?;
         let t = Instant::now();
-        let data = DataIndex::new(frame);
+        let mut data = DataIndex::new(frame);
         times.closest_points += t.elapsed().as_secs_f64();
         let mut work = Work::default();
         let step = match (self.sheet.clone(), self.current.clone()) {
             (Some(sheet), Some(grid)) if self.missed < MAX_MISSED => {
-                self.follow(frame, &data, sheet, &grid, color, &mut work, &mut times)
+                self.follow(frame, &mut data, sheet, &grid, color, &mut work, &mut times)
             }
             (Some(sheet), current) => self
                 .place_after_gap(frame, &data, sheet, current, &mut work, &mut times)
@@ -456,7 +462,7 @@ impl Tracker {
     fn follow(
         &mut self,
         frame: &Frame,
-        data: &DataIndex,
+        data: &mut DataIndex,
         sheet: Sheet,
         grid: &Grid,
         color: Option<&ColorFrame>,
@@ -479,6 +485,9 @@ impl Tracker {
             self.options.weights.boundary,
             sheet.spacing,
         );
+        times.closest_points += t.elapsed().as_secs_f64();
+        let t = Instant::now();
+        self.split_holes(frame, &x, &sheet, data);
         times.closest_points += t.elapsed().as_secs_f64();
         // A jump: the temporal term would hold the mesh back towards where the sheet
         // was, so this frame is fitted without it, from the rigidly moved mesh.
@@ -933,6 +942,35 @@ impl Tracker {
             self.options.weights.boundary,
             spacing,
         )
+    }
+
+    /// For a cloud with flagged boundary points (no camera, no observed depths): the flagged
+    /// points that the starting mesh `x` places inside the sheet leave `data`'s boundary points
+    /// for a hole's rim ([`super::inner_outline`]).
+    fn split_holes(&self, frame: &Frame, x: &[[f64; 3]], sheet: &Sheet, data: &mut DataIndex) {
+        if !frame.flagged_boundary || frame.camera.is_some() || frame.observed.is_some() {
+            return;
+        }
+        let Some(spacing) = data.interior.spacing() else {
+            return;
+        };
+        let mesh = Grid {
+            rows: self.options.rows,
+            cols: self.options.cols,
+            positions: x.to_vec(),
+        };
+        let steps = [sheet.disc.row_step, sheet.disc.col_step];
+        let link = HOLE_REACH_SPACINGS * spacing;
+        let Some(outline) =
+            super::inner_outline::split_inner_outline(&mesh, steps, sheet.spacing, link, frame)
+        else {
+            return;
+        };
+        data.boundary = PointIndex::new(outline.edge);
+        data.hole = Some(Hole {
+            rim: PointIndex::new(outline.rim),
+            reach: HOLE_REACH_SPACINGS * spacing,
+        });
     }
 
     fn correspondences(&self, spacing: f64) -> Correspondences {

@@ -85,6 +85,38 @@ impl PointIndex {
     }
 }
 
+/// Points sampled by [`PointIndex::spacing`].
+const SPACING_SAMPLES: usize = 2000;
+
+impl PointIndex {
+    /// The points' sampling spacing: the median, over up to 2000 of them taken evenly through
+    /// the set, of the distance to the nearest other point at a positive distance (among the
+    /// four nearest, as `boundary::spacing::median_spacing_3d`); `None` without a k-d tree or
+    /// when no sample has one.
+    pub fn spacing(&self) -> Option<f64> {
+        let tree = self.tree.as_ref()?;
+        let step = self.points.len().div_ceil(SPACING_SAMPLES).max(1);
+        let mut d: Vec<f64> = self
+            .points
+            .iter()
+            .step_by(step)
+            .filter_map(|q| nearest_positive_squared(tree, q))
+            .collect();
+        crate::stats::median_in_place(&mut d).map(f64::sqrt)
+    }
+}
+
+/// The squared distance from `q` to the nearest point of `tree` at a positive distance, among
+/// its four nearest (`None` when all four are copies of `q`).
+pub fn nearest_positive_squared(tree: &ImmutableKdTree<f64, 3>, q: &[f64; 3]) -> Option<f64> {
+    let four = std::num::NonZeroUsize::new(4)?;
+    let near = tree
+        .query(q)
+        .nearest_n::<SquaredEuclidean<f64>>(four)
+        .execute();
+    near.iter().map(|r| r.distance).find(|&d| d > 0.0)
+}
+
 /// Exact closest point by scanning every point: `(index, squared distance)`.
 pub fn nearest_brute_force(points: &[[f64; 3]], q: &[f64; 3]) -> Option<(usize, f64)> {
     let mut best: Option<(usize, f64)> = None;
@@ -100,6 +132,22 @@ pub fn nearest_brute_force(points: &[[f64; 3]], q: &[f64; 3]) -> Option<(usize, 
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn spacing_of_a_regular_grid_with_copies() {
+        // A 60x50 grid of 2 mm with every tenth point doubled: the spacing is 2 mm.
+        let mut points = Vec::new();
+        for k in 0..3000 {
+            let p = [(k % 60) as f64 * 0.002, (k / 60) as f64 * 0.002, 1.0];
+            points.push(p);
+            if k % 10 == 0 {
+                points.push(p);
+            }
+        }
+        let s = PointIndex::new(points).spacing().unwrap();
+        assert!((s - 0.002).abs() < 1e-12, "{s}");
+        assert_eq!(PointIndex::new(Vec::new()).spacing(), None);
+    }
 
     #[test]
     fn kd_tree_agrees_with_brute_force() {

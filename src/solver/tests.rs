@@ -58,6 +58,7 @@ fn sparse_and_dense_agree() {
     }
     let boundary = (0..60).map(|i| [i as f64 * 0.002, -0.001, 1.0]).collect();
     let data = DataIndex::new(&Frame {
+        flagged_boundary: false,
         interior,
         boundary,
         camera: None,
