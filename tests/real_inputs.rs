@@ -96,6 +96,29 @@ fn hand_at_a_corner_is_an_occlusion_not_the_edge() {
 }
 
 #[test]
+fn two_hands_holding_the_top_corners() {
+    // The way people hold a page: a hand at each corner of the first row. The hand's targets,
+    // with the mask and without one. Measured here 0.53 / 0.50 mm, 99.8 / 99.9 %, 1.18 / 1.29 mm
+    // (60 frames: 0.53 / 0.54 mm, 99.7 / 99.8 %, 1.58 / 1.53 mm).
+    let no_mask = ReadOptions {
+        use_mask: false,
+        ..ReadOptions::default()
+    };
+    for (name, read) in [
+        ("two hands", ReadOptions::default()),
+        ("two hands, no mask", no_mask),
+    ] {
+        let scene = Scene {
+            hand: true,
+            second_hand: true,
+            ..Scene::default()
+        };
+        let f = case(SynthKind::Bend, 12, scene, read);
+        check(name, f, 0.0015, 0.985, 0.0035);
+    }
+}
+
+#[test]
 fn a_hand_inside_a_rough_mask_or_without_one_is_taken_out_of_the_sheet() {
     // The fingers are 1.2-2.5 cm in front of the sheet, within the 3 % depth-jump ratio, so
     // without a mask or inside a rough one they join the sheet's component; the attached-occluder

@@ -3,7 +3,7 @@
 //!
 //! Names: `frames`, `seed`, `clean`, `noise-mm`, `sensor` (a noise preset: `standard`, `stereo`,
 //! `light`), `color`, `color-noise`, `color-blur`, `color-gain`, `color-offset`,
-//! `no-background`, the scene's `hand`, `box-mask`, `near-box`, `scene-clouds`,
+//! `no-background`, the scene's `hand`, `second-hand`, `box-mask`, `near-box`, `scene-clouds`,
 //! `sparse-cloud`, and every other field of [`SynthOptions`] by its name (`width`, `fx`, ...,
 //! `sheet-width`, `truth-rows`). A colour option without `color` is an error, not ignored.
 
@@ -135,7 +135,7 @@ pub fn set(opts: &mut SynthOptions, name: &str, value: Value) -> Result<()> {
     let mut m = to_object(opts);
     let scene = matches!(
         field.as_str(),
-        "hand" | "box_mask" | "near_box" | "scene_clouds" | "sparse_cloud"
+        "hand" | "second_hand" | "box_mask" | "near_box" | "scene_clouds" | "sparse_cloud"
     );
     let found = if scene {
         match m.get_mut("scene") {
@@ -165,6 +165,7 @@ mod tests {
             ("width", json!(320)),
             ("fx", json!(262.5)),
             ("hand", json!(true)),
+            ("second-hand", json!(true)),
             ("box_mask", json!(40)),
             ("near-box", json!(true)),
             ("scene_clouds", json!(true)),
@@ -176,7 +177,7 @@ mod tests {
         assert_eq!((o.camera.width, o.camera.fx), (320, 262.5));
         assert_eq!(o.camera.height, SynthOptions::default().camera.height);
         let s = o.scene;
-        assert!(s.hand && s.near_box && s.scene_clouds);
+        assert!(s.hand && s.second_hand && s.near_box && s.scene_clouds);
         assert_eq!((s.box_mask, s.sparse_cloud), (Some(40), Some(1500)));
     }
 

@@ -49,6 +49,11 @@ fn generated_frames_are_the_recorded_ones() {
         ("roll", vec![], 0x473d070cbaa796e0),
         ("bend", vec![("seed", json!(2))], 0x2163915efad8c41c),
         ("bend", vec![("hand", t.clone())], 0x527a90b3dfe86a1b),
+        (
+            "bend",
+            vec![("hand", t.clone()), ("second-hand", t.clone())],
+            0xb767005b1749380b,
+        ),
         ("bend", vec![("box-mask", json!(40))], 0x8b51eb7745444a95),
         ("bend", vec![("near-box", t.clone())], 0xe4cd4df1e42606f9),
         (

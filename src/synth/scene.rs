@@ -6,7 +6,8 @@
 //!   spheres, 7.5 cm long) lying 1.2 to 2.5 cm in front of the sheet across that corner. They
 //!   move with the corner. Ray-cast into the depth image like the sheet; the hand is not part of
 //!   the silhouette, so the mask leaves it out, and the sheet behind it is hidden (the truth
-//!   still holds it).
+//!   still holds it). [`Scene::second_hand`] puts the same hand at the other corner of the first
+//!   row.
 //! - **Near box** ([`Scene::near_box`]): an axis-aligned 14 cm cube whose front face is at
 //!   0.68 m, left of the sheet and below the image centre, ray-cast (front and visible sides).
 //! - **Box mask** ([`Scene::box_mask`]): the mask is the silhouette's bounding box grown by the
@@ -38,6 +39,10 @@ pub struct Scene {
     /// A hand holding the sheet's first corner (module docs).
     #[serde(default)]
     pub hand: bool,
+    /// A second hand, holding the other corner of the sheet's first row (with `hand`: the sheet
+    /// held up by both top corners, as people hold a page).
+    #[serde(default)]
+    pub second_hand: bool,
     /// The mask is the silhouette's bounding box grown by this many pixels.
     #[serde(default)]
     pub box_mask: Option<usize>,
@@ -129,9 +134,22 @@ fn sphere(render: &mut Render, k: &Intrinsics, c: [f64; 3], r: f64) {
 
 /// The hand's spheres `(centre, radius)` for the sheet `truth` (module docs).
 pub fn hand_spheres(truth: &Grid) -> Vec<([f64; 3], f64)> {
-    let corner = truth.at(0, 0);
-    let es = vec3::normalize(vec3::sub(truth.at(0, 1), corner));
-    let et = vec3::normalize(vec3::sub(truth.at(1, 0), corner));
+    hand_at(truth, [(0, 0), (0, 1), (1, 0)])
+}
+
+/// The second hand's spheres: the same hand at the other corner of the first row
+/// ([`Scene::second_hand`]).
+pub fn second_hand_spheres(truth: &Grid) -> Vec<([f64; 3], f64)> {
+    let c = truth.cols - 1;
+    hand_at(truth, [(0, c), (1, c), (0, c - 1)])
+}
+
+/// The hand at grid corner `at[0]`, `at[1]` and `at[2]` its neighbours along the sheet's two
+/// directions, in the order that makes their cross product the corner's normal.
+fn hand_at(truth: &Grid, at: [(usize, usize); 3]) -> Vec<([f64; 3], f64)> {
+    let [corner, s, t] = at.map(|(r, c)| truth.at(r, c));
+    let es = vec3::normalize(vec3::sub(s, corner));
+    let et = vec3::normalize(vec3::sub(t, corner));
     let mut n = vec3::normalize(vec3::cross(es, et));
     if vec3::dot(n, corner) > 0.0 {
         n = vec3::scale(n, -1.0);
@@ -195,6 +213,11 @@ fn near_box(render: &mut Render, k: &Intrinsics) {
 pub fn add_objects(render: &mut Render, truth: &Grid, k: &Intrinsics, scene: &Scene) {
     if scene.hand {
         for (c, r) in hand_spheres(truth) {
+            sphere(render, k, c, r);
+        }
+    }
+    if scene.second_hand {
+        for (c, r) in second_hand_spheres(truth) {
             sphere(render, k, c, r);
         }
     }

@@ -37,6 +37,7 @@ pub fn run(args: Args) -> Result<()> {
         no_background: false,
         force: true,
         hand: false,
+        second_hand: false,
         box_mask: None,
         near_box: false,
         scene_clouds: false,

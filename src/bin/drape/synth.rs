@@ -46,6 +46,10 @@ pub struct Args {
     /// A hand (palm and fingers) in front of the sheet's first corner; the mask leaves it out.
     #[arg(long)]
     pub hand: bool,
+    /// A second hand, at the other corner of the sheet's first row (with `--hand`: both top
+    /// corners held); the mask leaves it out.
+    #[arg(long)]
+    pub second_hand: bool,
     /// The mask is the sheet's bounding box grown by this many pixels.
     #[arg(long, value_name = "PX")]
     pub box_mask: Option<usize>,
@@ -100,6 +104,7 @@ impl Args {
             ("color", self.color),
             ("no-background", self.no_background),
             ("hand", self.hand),
+            ("second-hand", self.second_hand),
             ("near-box", self.near_box),
             ("scene-clouds", self.scene_clouds),
         ] {
