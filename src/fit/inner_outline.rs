@@ -16,8 +16,10 @@
 //! become data points (as occlusion contours of range images do), and vertices over the hole
 //! get no data term ([`crate::cost::correspondences::Hole`]).
 //!
-//! Only after the first frame (there is no mesh before it), and only for clouds: range images
-//! keep their contour classes and hidden vertices.
+//! Only after the first frame (there is no mesh before it), only for clouds with flags (range
+//! images keep their contour classes and hidden vertices; drape's own outline of an unflagged
+//! cloud has no hole rims of this kind), and not when the starting mesh would take most of the
+//! outline for rims (it is then off the data, and the edge must pull it back).
 
 use crate::frame::Frame;
 use crate::geometry::cells::Cells;
@@ -139,7 +141,10 @@ pub fn split_inner_outline(
             }
         }
     }
-    if !inside.iter().any(|&b| b) {
+    // A mesh that places most of the outline inside itself is off the data (or the sheet
+    // mostly hidden): it cannot tell rims from the edge, and the edge must keep pulling it.
+    let rims = inside.iter().filter(|&&b| b).count();
+    if rims == 0 || 2 * rims > inside.len() {
         return None;
     }
     let (mut edge, mut rim) = (Vec::new(), Vec::new());
@@ -263,6 +268,13 @@ mod tests {
             ..f.clone()
         };
         assert!(split_inner_outline(&mesh(), steps, reference(), 2.0 * SPACING, &plain).is_none());
+        // A mesh 30 % too large places the whole outline inside itself: it is not trusted, and
+        // the outline stays the edge.
+        let mut off = mesh();
+        for p in &mut off.positions {
+            *p = [1.3 * p[0] - 0.048, 1.3 * p[1] - 0.036, p[2]];
+        }
+        assert!(split_inner_outline(&off, steps, reference(), 2.0 * SPACING, &f).is_none());
     }
 
     #[test]
