@@ -24,6 +24,7 @@ use super::block::{gather_map, single_block, Block, Block32, BlockMatrix};
 use super::cholesky::{NotPositiveDefinite, SparseCholesky};
 use super::pattern::Pattern;
 use crate::error::Result;
+use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
 /// Levels stop coarsening once they hold at most this many vertices.
@@ -53,11 +54,68 @@ struct Transfer {
     /// Per fine vertex `i`: its coarse parents and weights, `parents[parent_ptr[i]..]`.
     parent_ptr: Vec<usize>,
     parents: Vec<(u32, f64)>,
-    /// `A P` blocks: `ap[d] += w * a[s]` for every `(d, s, w)` of `first`.
+    /// `A P` blocks: `ap[d]` is the sum of `w * a[s]` over `first`'s sources of `d`.
     ap: Vec<Block>,
-    first: Vec<(u32, u32, f64)>,
-    /// `P^T (A P)`: `coarse[d] += w * ap[s]` for every `(d, s, w)` of `second`.
-    second: Vec<(u32, u32, f64)>,
+    first: Gather,
+    /// `P^T (A P)`: `coarse[d]` is the sum of `w * ap[s]` over `second`'s sources of `d`.
+    second: Gather,
+}
+
+/// Weighted sums of source blocks into destination blocks: destination `d` sums `w * src[s]`
+/// over `(s, w)` in `terms[start[d]..start[d + 1]]`, in that order.
+#[derive(Debug)]
+struct Gather {
+    start: Vec<usize>,
+    terms: Vec<(u32, f64)>,
+}
+
+/// Gathers over at least this many destination blocks run on the rayon pool.
+const PARALLEL_GATHER: usize = 16384;
+
+impl Gather {
+    /// From `(d, s, w)` triples: each destination's terms in the triples' order (a stable
+    /// grouping, so every sum adds the same terms in the same order as the triples).
+    fn new(destinations: usize, triples: &[(u32, u32, f64)]) -> Gather {
+        let mut start = vec![0usize; destinations + 1];
+        for &(d, _, _) in triples {
+            start[d as usize + 1] += 1;
+        }
+        for d in 0..destinations {
+            start[d + 1] += start[d];
+        }
+        let mut fill = start.clone();
+        let mut terms = vec![(0u32, 0.0); triples.len()];
+        for &(d, s, w) in triples {
+            terms[fill[d as usize]] = (s, w);
+            fill[d as usize] += 1;
+        }
+        Gather { start, terms }
+    }
+
+    /// `out[d] = sum of w * src[s]` over each destination's terms, from zero.
+    fn apply(&self, src: &[Block], out: &mut [Block]) {
+        let sums = |first: usize, part: &mut [Block]| {
+            for (k, dst) in part.iter_mut().enumerate() {
+                let d = first + k;
+                let mut acc = [0.0; 9];
+                for &(s, w) in &self.terms[self.start[d]..self.start[d + 1]] {
+                    let b = &src[s as usize];
+                    for e in 0..9 {
+                        acc[e] += w * b[e];
+                    }
+                }
+                *dst = acc;
+            }
+        };
+        if out.len() < PARALLEL_GATHER {
+            sums(0, out);
+        } else {
+            let chunk = out.len().div_ceil(rayon::current_num_threads().max(1) * 4);
+            out.par_chunks_mut(chunk)
+                .enumerate()
+                .for_each(|(c, part)| sums(c * chunk, part));
+        }
+    }
 }
 
 /// One level: its matrix, the smoother's single-precision copy of it and of its inverted
@@ -217,32 +275,21 @@ impl Transfer {
                 }
             }
         }
+        let n_ap = *ap_ptr.last().unwrap();
         let transfer = Transfer {
             parent_ptr,
             parents,
-            ap: vec![[0.0; 9]; *ap_ptr.last().unwrap()],
-            first,
-            second,
+            ap: vec![[0.0; 9]; n_ap],
+            first: Gather::new(n_ap, &first),
+            second: Gather::new(coarse.blocks.len(), &second),
         };
         (transfer, coarse, cr.len(), ncols)
     }
 
     /// Fills `coarse` with `P^T fine P`.
     fn galerkin(&mut self, fine: &BlockMatrix, coarse: &mut BlockMatrix) {
-        self.ap.fill([0.0; 9]);
-        for &(d, s, w) in &self.first {
-            let (dst, src) = (&mut self.ap[d as usize], &fine.blocks[s as usize]);
-            for e in 0..9 {
-                dst[e] += w * src[e];
-            }
-        }
-        coarse.blocks.fill([0.0; 9]);
-        for &(d, s, w) in &self.second {
-            let (dst, src) = (&mut coarse.blocks[d as usize], &self.ap[s as usize]);
-            for e in 0..9 {
-                dst[e] += w * src[e];
-            }
-        }
+        self.first.apply(&fine.blocks, &mut self.ap);
+        self.second.apply(&self.ap, &mut coarse.blocks);
     }
 
     /// `coarse = P^T fine` (restriction of a residual).
