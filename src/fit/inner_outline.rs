@@ -1,9 +1,9 @@
 //! Clouds: outline points that the tracked mesh places inside the sheet are a hole's rim, not
 //! the sheet's edge.
 //!
-//! A cloud's `boundary` flags (or the outline drape finds, `boundary::surface_edge`) mark where
-//! the data end: at the sheet's edge, but also around a hole, where a hand or a tool held in
-//! front was cut out of the cloud (a mask that leaves it out) or the sensor measured nothing.
+//! A cloud's `boundary` flags, as a tool writes them from a mask, mark where the data end: at
+//! the sheet's edge, but also around a hole, where a hand or a tool held in front was cut out of
+//! the cloud (a mask that leaves it out) or the sensor measured nothing.
 //! Pulled onto a hole's rim, the grid's border folds into the hole. Range images tell the two
 //! apart by what the depth image holds beyond the contour (`boundary::contour`); a masked cloud
 //! holds no point of what was in front. The tracked mesh does: the sheet's edge is where the

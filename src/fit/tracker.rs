@@ -69,8 +69,9 @@ pub const RESIDUAL_HISTORY: usize = 20;
 /// The residual rule ([`LOST_RESIDUAL_RATIO`]) applies once this many good frames are known.
 pub const MIN_RESIDUAL_HISTORY: usize = 3;
 
-/// A vertex nearest to a hole's outline point is over the hole when that point is farther than
-/// this many data spacings along the mesh's tangent plane (`cost::correspondences::HoleRule`).
+/// Data spacings of the hole rule (`cost::correspondences::Hole`): a vertex whose nearest data
+/// point is farther than this along the mesh's tangent plane has no data under it, and outline
+/// points this near each other belong to one rim (`super::inner_outline`).
 const HOLE_REACH_SPACINGS: f64 = 2.0;
 
 /// A rigid pre-alignment moving some vertex farther than this many reference spacings (of a
