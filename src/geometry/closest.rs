@@ -7,6 +7,9 @@ use super::projective::{ProjectiveMap, WindowResult};
 use crate::io::intrinsics::Intrinsics;
 use kiddo::{ImmutableKdTree, SquaredEuclidean};
 
+/// Points sampled by [`PointIndex::spacing`].
+const SPACING_SAMPLES: usize = 2000;
+
 /// A point set with an exact nearest-neighbour index. Built once per frame.
 pub struct PointIndex {
     points: Vec<[f64; 3]>,
@@ -69,26 +72,6 @@ impl PointIndex {
         self.nearest_in_tree(q)
     }
 
-    /// The exact closest point to `q` from the k-d tree alone.
-    #[inline]
-    pub fn nearest_in_tree(&self, q: &[f64; 3]) -> Option<(usize, f64)> {
-        match &self.tree {
-            Some(tree) => {
-                let nn = tree
-                    .query(q)
-                    .nearest_one::<SquaredEuclidean<f64>>()
-                    .execute();
-                Some((nn.item as usize, nn.distance))
-            }
-            None => nearest_brute_force(&self.points, q),
-        }
-    }
-}
-
-/// Points sampled by [`PointIndex::spacing`].
-const SPACING_SAMPLES: usize = 2000;
-
-impl PointIndex {
     /// The points' sampling spacing: the median, over up to 2000 of them taken evenly through
     /// the set, of the distance to the nearest other point at a positive distance (among the
     /// four nearest, as `boundary::spacing::median_spacing_3d`); `None` without a k-d tree or
@@ -103,6 +86,21 @@ impl PointIndex {
             .filter_map(|q| nearest_positive_squared(tree, q))
             .collect();
         crate::stats::median_in_place(&mut d).map(f64::sqrt)
+    }
+
+    /// The exact closest point to `q` from the k-d tree alone.
+    #[inline]
+    pub fn nearest_in_tree(&self, q: &[f64; 3]) -> Option<(usize, f64)> {
+        match &self.tree {
+            Some(tree) => {
+                let nn = tree
+                    .query(q)
+                    .nearest_one::<SquaredEuclidean<f64>>()
+                    .execute();
+                Some((nn.item as usize, nn.distance))
+            }
+            None => nearest_brute_force(&self.points, q),
+        }
     }
 }
 
