@@ -34,6 +34,22 @@ fn case(kind: SynthKind, frames: usize, scene: Scene, read: ReadOptions) -> (f64
     figures(&name, &s)
 }
 
+/// Range images read without the mask.
+fn no_mask() -> ReadOptions {
+    ReadOptions {
+        use_mask: false,
+        ..ReadOptions::default()
+    }
+}
+
+/// The sequence's clouds.
+fn clouds() -> ReadOptions {
+    ReadOptions {
+        layout: Layout::Clouds,
+        ..ReadOptions::default()
+    }
+}
+
 fn check(name: &str, f: (f64, f64, f64, f64), rms: f64, completeness: f64, drift: f64) {
     let (r, c, d, _) = f;
     assert!(r < rms, "{name}: RMS {r} m >= {rms}");
@@ -60,11 +76,7 @@ fn no_mask_and_a_nearer_box_takes_the_sheet() {
         near_box: true,
         ..Scene::default()
     };
-    let read = ReadOptions {
-        use_mask: false,
-        ..ReadOptions::default()
-    };
-    let f = case(SynthKind::Bend, 12, scene, read);
+    let f = case(SynthKind::Bend, 12, scene, no_mask());
     check("near box", f, 0.001, 0.995, 0.003);
 }
 
@@ -74,7 +86,7 @@ fn hand_at_a_corner_is_an_occlusion_not_the_edge() {
         hand: true,
         ..Scene::default()
     };
-    let f = case(SynthKind::Bend, 12, scene, ReadOptions::default());
+    let f = case(SynthKind::Bend, 12, scene.clone(), ReadOptions::default());
     // The targets (1.5 mm, 98.5 %, 3.5 mm). Measured 0.41 mm, 99.9 %, 1.56 mm here
     // (0.46 mm, 99.7 %, 1.68 mm over 60 frames); before the hidden vertices were taken out of the
     // data terms, 1.5 mm and 97 %.
@@ -83,15 +95,7 @@ fn hand_at_a_corner_is_an_occlusion_not_the_edge() {
     // mask's whole outline, the notch the hand cuts at the corner included; the tracked mesh
     // tells the notch's rim from the edge (fit::inner_outline). Measured 0.83 mm, 99.4 %,
     // 2.25 mm (before: 1.77 mm, 98.1 %, 2.85 mm).
-    let scene = Scene {
-        hand: true,
-        ..Scene::default()
-    };
-    let clouds = ReadOptions {
-        layout: Layout::Clouds,
-        ..ReadOptions::default()
-    };
-    let f = case(SynthKind::Bend, 12, scene, clouds);
+    let f = case(SynthKind::Bend, 12, scene, clouds());
     check("hand, flagged clouds", f, 0.0015, 0.985, 0.0035);
 }
 
@@ -100,13 +104,9 @@ fn two_hands_holding_the_top_corners() {
     // The way people hold a page: a hand at each corner of the first row. The hand's targets,
     // with the mask and without one. Measured here 0.53 / 0.50 mm, 99.8 / 99.9 %, 1.18 / 1.29 mm
     // (60 frames: 0.53 / 0.54 mm, 99.7 / 99.8 %, 1.58 / 1.53 mm).
-    let no_mask = ReadOptions {
-        use_mask: false,
-        ..ReadOptions::default()
-    };
     for (name, read) in [
         ("two hands", ReadOptions::default()),
-        ("two hands, no mask", no_mask),
+        ("two hands, no mask", no_mask()),
     ] {
         let scene = Scene {
             hand: true,
@@ -125,13 +125,9 @@ fn a_hand_inside_a_rough_mask_or_without_one_is_taken_out_of_the_sheet() {
     // rule (boundary::occluder) takes them out again. The hand targets; measured 0.52 mm,
     // 99.8 %, 2.15 mm in both cases (before the rule, with the box mask: 2.30 mm, 97.1 %, 3.91 mm:
     // the hand's outline was taken as the sheet's edge and the mesh pulled onto the fingers).
-    let no_mask = ReadOptions {
-        use_mask: false,
-        ..ReadOptions::default()
-    };
     let cases = [
         ("hand, box mask", Some(40), ReadOptions::default()),
-        ("hand, no mask", None, no_mask),
+        ("hand, no mask", None, no_mask()),
     ];
     for (name, box_mask, read) in cases {
         let scene = Scene {
@@ -149,20 +145,14 @@ fn a_hand_inside_a_rough_mask_or_without_one_is_taken_out_of_the_sheet() {
         scene_clouds: true,
         ..Scene::default()
     };
-    let clouds = ReadOptions {
-        layout: Layout::Clouds,
-        ..ReadOptions::default()
-    };
+    let clouds = clouds();
     let f = case(SynthKind::Bend, 12, scene, clouds);
     check("hand, whole-scene clouds", f, 0.0015, 0.985, 0.0035);
 }
 
 #[test]
 fn whole_scene_and_sparse_clouds_without_flags() {
-    let clouds = ReadOptions {
-        layout: Layout::Clouds,
-        ..ReadOptions::default()
-    };
+    let clouds = clouds();
     let scene = Scene {
         scene_clouds: true,
         ..Scene::default()
