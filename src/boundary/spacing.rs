@@ -152,15 +152,19 @@ impl Tally {
 mod tests {
     use super::*;
 
-    #[test]
-    fn median_spacing_matches_a_brute_force_scan() {
-        let mut state = 0x9E37_79B9_7F4A_7C15u64;
-        let mut next = || {
+    /// Uniform numbers in [0, 1) from an xorshift stream seeded with `state`.
+    fn uniform(mut state: u64) -> impl FnMut() -> f64 {
+        move || {
             state ^= state << 13;
             state ^= state >> 7;
             state ^= state << 17;
             (state >> 11) as f64 / (1u64 << 53) as f64
-        };
+        }
+    }
+
+    #[test]
+    fn median_spacing_matches_a_brute_force_scan() {
+        let mut next = uniform(0x9E37_79B9_7F4A_7C15);
         let points: Vec<[f64; 3]> = (0..500).map(|_| [next(), next(), 0.1 * next()]).collect();
         let mut brute: Vec<f64> = points
             .iter()
@@ -196,13 +200,7 @@ mod tests {
 
     #[test]
     fn the_cell_search_answers_as_the_four_nearest_do() {
-        let mut state = 0x2545_F491_4F6C_DD1Du64;
-        let mut next = || {
-            state ^= state << 13;
-            state ^= state >> 7;
-            state ^= state << 17;
-            (state >> 11) as f64 / (1u64 << 53) as f64
-        };
+        let mut next = uniform(0x2545_F491_4F6C_DD1D);
         // A bent sheet, a far wall, a few stray points, repeated points (up to 5 copies) and a
         // dense clump: every sample must get the brute-force answer.
         let mut points = Vec::new();
