@@ -17,7 +17,7 @@
 use super::direction_grid::DirectionGrid;
 use super::region::{choose, Candidate, Region, MIN_SHARE};
 use super::spacing::median_spacing_3d;
-use crate::geometry::cells::Cells;
+use crate::geometry::cells::{Cells, NEIGHBOURS};
 
 /// Voxel edge, in median point spacings.
 pub const VOXEL_SPACINGS: f64 = 3.0;
@@ -86,10 +86,7 @@ fn voxel_clusters(points: &[[f64; 3]], voxel: f64) -> Vec<usize> {
         a
     }
     // Each pair of touching voxels once: the 13 neighbours after a voxel in (x, y, z) order.
-    let after = (-1..=1i64)
-        .flat_map(|dx| (-1..=1i64).flat_map(move |dy| (-1..=1i64).map(move |dz| [dx, dy, dz])))
-        .filter(|d| *d > [0, 0, 0]);
-    let after: Vec<[i64; 3]> = after.collect();
+    let after: Vec<[i64; 3]> = NEIGHBOURS.into_iter().filter(|d| *d > [0, 0, 0]).collect();
     for (a, k) in cells.keys.iter().enumerate() {
         for d in &after {
             if let Some(b) = cells.id_of(&[k[0] + d[0], k[1] + d[1], k[2] + d[2]]) {

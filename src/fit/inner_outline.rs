@@ -22,10 +22,10 @@
 //! outline for rims (it is then off the data, and the edge must pull it back).
 
 use crate::frame::Frame;
-use crate::geometry::cells::Cells;
+use crate::geometry::cells::{Cells, NEIGHBOURS};
 use crate::geometry::closest::PointIndex;
 use crate::geometry::triangle::closest_point_on_triangle;
-use crate::grid::{vec3, Grid};
+use crate::grid::vec3;
 
 /// A frame's outline points split by [`split_inner_outline`].
 #[derive(Debug, Clone, PartialEq)]
@@ -35,21 +35,6 @@ pub struct Outline {
     /// The rims of holes: data points.
     pub rim: Vec<[f64; 3]>,
 }
-
-/// The 27 cells around and including a cell.
-const NEIGHBOUR_OFFSETS: [[i64; 3]; 27] = {
-    let mut out = [[0i64; 3]; 27];
-    let mut k = 0;
-    while k < 27 {
-        out[k] = [
-            (k % 3) as i64 - 1,
-            ((k / 3) % 3) as i64 - 1,
-            (k / 9) as i64 - 1,
-        ];
-        k += 1;
-    }
-    out
-};
 
 /// An outline point is a hole's seed when the starting mesh's closest point to it lies at
 /// least this many reference spacings (`cost::scale`, the spacing of a 15x20 grid on the sheet)
@@ -63,21 +48,24 @@ pub const SEED_REFERENCE_SPACINGS: f64 = 0.5;
 pub const GROW_REFERENCE_SPACINGS: f64 = 0.2;
 
 /// The boundary points of `frame` split into the sheet's edge and the rims of holes (module
-/// docs), by `mesh` (a `rows x cols` grid whose rest spacings are `steps = [row_step,
-/// col_step]`, `reference` the reference spacing); `None` when no point is a rim's. Outline
-/// points within `link` of each other belong to one outline.
+/// docs), by the mesh `x` (a `rows x cols` grid, row-major, whose rest spacings are `steps =
+/// [row_step, col_step]`, `reference` the reference spacing); `None` when no point is a rim's.
+/// Outline points within the distance `link` gives of each other belong to one outline; it is
+/// asked for only when some point is deep enough to seed a rim (`None`: no split).
 pub fn split_inner_outline(
-    mesh: &Grid,
+    x: &[[f64; 3]],
+    rows: usize,
+    cols: usize,
     steps: [f64; 2],
     reference: f64,
-    link: f64,
+    link: impl FnOnce() -> Option<f64>,
     frame: &Frame,
 ) -> Option<Outline> {
-    if mesh.rows < 2 || mesh.cols < 2 {
+    if rows < 2 || cols < 2 || x.len() != rows * cols {
         return None;
     }
-    let vertices = PointIndex::new(mesh.positions.clone());
-    let (rows, cols) = (mesh.rows, mesh.cols);
+    let vertices = PointIndex::new(x.to_vec());
+    let at = |r: usize, c: usize| x[r * cols + c];
     // The material point closest to `p` on the triangles of the cells around its nearest vertex
     // (the closest point of the mesh for points near it), as its distance inside the border.
     let inset = |p: [f64; 3]| -> f64 {
@@ -91,8 +79,8 @@ pub fn split_inner_outline(
                 // The cell's two triangles, as in `Grid::faces`: corners as (row, column).
                 for tri in [[(0, 0), (0, 1), (1, 1)], [(0, 0), (1, 1), (1, 0)]] {
                     let rc = tri.map(|(dr, dc)| [(r0 + dr) as f64, (c0 + dc) as f64]);
-                    let at = tri.map(|(dr, dc)| mesh.at(r0 + dr, c0 + dc));
-                    let (q, w) = closest_point_on_triangle(p, at[0], at[1], at[2]);
+                    let corner = tri.map(|(dr, dc)| at(r0 + dr, c0 + dc));
+                    let (q, w) = closest_point_on_triangle(p, corner[0], corner[1], corner[2]);
                     let d = vec3::dist(p, q);
                     if d < best.0 {
                         let m = |e: usize| w[0] * rc[0][e] + w[1] * rc[1][e] + w[2] * rc[2][e];
@@ -113,6 +101,7 @@ pub fn split_inner_outline(
     if !depth.iter().any(|&d| d > seed) {
         return None;
     }
+    let link = link()?;
     // Each rim: a seed and the outline points linked to it through points deep enough.
     let cells = Cells::new(&frame.boundary, link);
     let mut inside = vec![false; depth.len()];
@@ -129,7 +118,7 @@ pub fn split_inner_outline(
         while let Some(i) = queue.pop() {
             let p = frame.boundary[i];
             let k = cells.key(&p);
-            for d in NEIGHBOUR_OFFSETS {
+            for d in NEIGHBOURS {
                 for &j in cells.points_in(&[k[0] + d[0], k[1] + d[1], k[2] + d[2]]) {
                     if !visited[j] && depth[j] > grow && vec3::dist(p, frame.boundary[j]) <= link {
                         visited[j] = true;
@@ -164,6 +153,7 @@ mod tests {
     use crate::cost::correspondences::Hole;
     use crate::cost::{Correspondences, DataIndex};
     use crate::geometry::closest::PointIndex;
+    use crate::grid::Grid;
 
     const SIZE: [f64; 2] = [0.32, 0.24];
     const SPACING: f64 = 0.003;
@@ -237,11 +227,25 @@ mod tests {
         (SIZE[0] * SIZE[1] / (14.0 * 19.0)).sqrt()
     }
 
+    /// The outline of `f` split by `mesh`, rims linked within 2 samples.
+    fn split_by(mesh: &Grid, f: &Frame) -> Option<Outline> {
+        let steps = [SIZE[1] / 14.0, SIZE[0] / 19.0];
+        let link = || Some(2.0 * SPACING);
+        split_inner_outline(
+            &mesh.positions,
+            mesh.rows,
+            mesh.cols,
+            steps,
+            reference(),
+            link,
+            f,
+        )
+    }
+
     #[test]
     fn the_rims_of_a_notch_and_a_hole_leave_the_edge() {
         let f = frame();
-        let steps = [SIZE[1] / 14.0, SIZE[0] / 19.0];
-        let split = split_inner_outline(&mesh(), steps, reference(), 2.0 * SPACING, &f).unwrap();
+        let split = split_by(&mesh(), &f).unwrap();
         assert_eq!(split.edge.len() + split.rim.len(), f.boundary.len());
         let inset = |p: &[f64; 3]| p[0].min(SIZE[0] - p[0]).min(p[1]).min(SIZE[1] - p[1]);
         // Every rim point more than the growth depth inside the border left the edge, notch and
@@ -267,21 +271,20 @@ mod tests {
             boundary: f.boundary.iter().copied().filter(|p| !rim(p)).collect(),
             ..f.clone()
         };
-        assert!(split_inner_outline(&mesh(), steps, reference(), 2.0 * SPACING, &plain).is_none());
+        assert!(split_by(&mesh(), &plain).is_none());
         // A mesh 30 % too large places the whole outline inside itself: it is not trusted, and
         // the outline stays the edge.
         let mut off = mesh();
         for p in &mut off.positions {
             *p = [1.3 * p[0] - 0.048, 1.3 * p[1] - 0.036, p[2]];
         }
-        assert!(split_inner_outline(&off, steps, reference(), 2.0 * SPACING, &f).is_none());
+        assert!(split_by(&off, &f).is_none());
     }
 
     #[test]
     fn vertices_over_a_hole_have_no_data_term() {
         let f = frame();
-        let steps = [SIZE[1] / 14.0, SIZE[0] / 19.0];
-        let split = split_inner_outline(&mesh(), steps, reference(), 2.0 * SPACING, &f).unwrap();
+        let split = split_by(&mesh(), &f).unwrap();
         let g = mesh();
         let reach = 2.0 * SPACING;
         let mut data = DataIndex::new(&f);

@@ -952,19 +952,24 @@ impl Tracker {
         if !frame.flagged_boundary || frame.camera.is_some() || frame.observed.is_some() {
             return;
         }
-        let Some(spacing) = data.interior.spacing() else {
-            return;
+        // The data spacing (2000 nearest-neighbour queries) only when some point seeds a rim.
+        let mut spacing = None;
+        let link = || {
+            spacing = data.interior.spacing();
+            spacing.map(|s| HOLE_REACH_SPACINGS * s)
         };
-        let mesh = Grid {
-            rows: self.options.rows,
-            cols: self.options.cols,
-            positions: x.to_vec(),
-        };
+        let (rows, cols) = (self.options.rows, self.options.cols);
         let steps = [sheet.disc.row_step, sheet.disc.col_step];
-        let link = HOLE_REACH_SPACINGS * spacing;
-        let Some(outline) =
-            super::inner_outline::split_inner_outline(&mesh, steps, sheet.spacing, link, frame)
-        else {
+        let split = super::inner_outline::split_inner_outline(
+            x,
+            rows,
+            cols,
+            steps,
+            sheet.spacing,
+            link,
+            frame,
+        );
+        let (Some(outline), Some(spacing)) = (split, spacing) else {
             return;
         };
         data.boundary = PointIndex::new(outline.edge);

@@ -9,6 +9,21 @@ use std::hash::{BuildHasherDefault, Hash, Hasher};
 /// A cell's integer coordinates.
 pub type CellKey = [i64; 3];
 
+/// The offsets of a cell's 27 neighbours, itself included, in (x, y, z) lexicographic order.
+pub const NEIGHBOURS: [CellKey; 27] = {
+    let mut out = [[0i64; 3]; 27];
+    let mut k = 0;
+    while k < 27 {
+        out[k] = [
+            (k / 9) as i64 - 1,
+            ((k / 3) % 3) as i64 - 1,
+            (k % 3) as i64 - 1,
+        ];
+        k += 1;
+    }
+    out
+};
+
 /// A hasher for integer keys: each written word is mixed by the SplitMix64 finaliser. The
 /// standard library's SipHash protects against adversarial keys, which grid cells are not, at
 /// several times the cost.
