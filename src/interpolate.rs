@@ -164,6 +164,7 @@ impl Isometric {
                     cols: self.cols,
                     weight: o.bending,
                     metric: self.disc.bending_weights(),
+                    reference: None,
                 }),
                 Box::new(Inextensibility {
                     edges: self.edges.clone(),

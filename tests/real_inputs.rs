@@ -87,8 +87,8 @@ fn hand_at_a_corner_is_an_occlusion_not_the_edge() {
         ..Scene::default()
     };
     let f = case(SynthKind::Bend, 12, scene.clone(), ReadOptions::default());
-    // The targets (1.5 mm, 98.5 %, 3.5 mm). Measured 0.41 mm, 99.9 %, 1.56 mm here
-    // (0.46 mm, 99.7 %, 1.68 mm over 60 frames); before the hidden vertices were taken out of the
+    // The targets (1.5 mm, 98.5 %, 3.5 mm). Measured 0.42 mm, 99.9 %, 1.51 mm here
+    // (0.43 mm, 99.9 %, 1.41 mm over 60 frames); before the hidden vertices were taken out of the
     // data terms, 1.5 mm and 97 %.
     check("hand", f, 0.0015, 0.985, 0.0035);
     // The same frames read as clouds: the masked points, whose `boundary` flags follow the
@@ -100,10 +100,24 @@ fn hand_at_a_corner_is_an_occlusion_not_the_edge() {
 }
 
 #[test]
+fn a_hand_over_a_travelling_wave_keeps_the_waves_curvature_under_it() {
+    // The corner under the hand is bent by the wave: the plain bending energy flattens it, the
+    // curvature carried from the visible sheet along the grid's lines keeps it
+    // (cost::bending). The hand's targets; measured 0.91 mm, 99.2 %, 2.41 mm (before: 1.59 mm,
+    // 98.3 %, 3.08 mm).
+    let scene = Scene {
+        hand: true,
+        ..Scene::default()
+    };
+    let f = case(SynthKind::IsoWave, 12, scene, ReadOptions::default());
+    check("isowave, hand", f, 0.0015, 0.985, 0.0035);
+}
+
+#[test]
 fn two_hands_holding_the_top_corners() {
     // The way people hold a page: a hand at each corner of the first row. The hand's targets,
-    // with the mask and without one. Measured here 0.53 / 0.50 mm, 99.8 / 99.9 %, 1.18 / 1.29 mm
-    // (60 frames: 0.53 / 0.54 mm, 99.7 / 99.8 %, 1.58 / 1.53 mm).
+    // with the mask and without one. Measured here 0.45 / 0.43 mm, 99.9 / 100.0 %, 1.11 / 1.23 mm
+    // (60 frames: 0.45 / 0.43 mm, 99.9 / 99.9 %, 1.44 / 1.45 mm).
     for (name, read) in [
         ("two hands", ReadOptions::default()),
         ("two hands, no mask", no_mask()),
@@ -122,8 +136,8 @@ fn two_hands_holding_the_top_corners() {
 fn a_hand_inside_a_rough_mask_or_without_one_is_taken_out_of_the_sheet() {
     // The fingers are 1.2-2.5 cm in front of the sheet, within the 3 % depth-jump ratio, so
     // without a mask or inside a rough one they join the sheet's component; the attached-occluder
-    // rule (boundary::occluder) takes them out again. The hand targets; measured 0.52 mm,
-    // 99.8 %, 2.15 mm in both cases (before the rule, with the box mask: 2.30 mm, 97.1 %, 3.91 mm:
+    // rule (boundary::occluder) takes them out again. The hand targets; measured 0.43 mm,
+    // 100.0 %, 2.13 mm in both cases (before the rule, with the box mask: 2.30 mm, 97.1 %, 3.91 mm:
     // the hand's outline was taken as the sheet's edge and the mesh pulled onto the fingers).
     let cases = [
         ("hand, box mask", Some(40), ReadOptions::default()),

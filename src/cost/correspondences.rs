@@ -4,7 +4,7 @@
 //! a k-d tree query; for clouds the k-d tree). Queries run on the rayon pool from
 //! [`PARALLEL_VERTICES`] vertices on.
 
-use super::visibility::hidden_vertices;
+use super::visibility::{sight, Sight};
 use super::x84::x84_threshold_of;
 use crate::frame::{Frame, ObservedDepth};
 use crate::geometry::closest::PointIndex;
@@ -235,6 +235,10 @@ pub struct Correspondences {
     /// Per grid vertex, `true` when hidden at the last refresh (empty without `layout` or
     /// without an observed depth image).
     pub hidden: Vec<bool>,
+    /// Per grid vertex, `true` when a range image shows something that is not the sheet in
+    /// front of it ([`Sight::BehindObject`]; empty without `layout` or without an observed depth
+    /// image): bending carries the visible sheet's curvature there ([`super::bending`]).
+    pub occluded: Vec<bool>,
     scratch: Vec<f64>,
 }
 
@@ -247,6 +251,7 @@ impl Correspondences {
             floor,
             layout: None,
             hidden: Vec::new(),
+            occluded: Vec::new(),
             scratch: Vec::new(),
         }
     }
@@ -260,12 +265,22 @@ impl Correspondences {
 
     /// Recomputes closest points and X84 outcomes at positions `x` (shape (R*C, 3)).
     pub fn refresh(&mut self, x: &[[f64; 3]], data: &DataIndex) {
-        self.hidden = match (self.layout, &data.observed) {
+        let seen = match (self.layout, &data.observed) {
             (Some((rows, cols)), Some((camera, observed))) => {
-                hidden_vertices(x, rows, cols, camera, observed)
+                sight(x, rows, cols, camera, observed)
             }
             _ => Vec::new(),
         };
+        self.hidden = seen.iter().map(|&s| s != Sight::Seen).collect();
+        // Range images only: a cloud's direction grid is not a sensor's image of the sheet.
+        let range = data
+            .observed
+            .as_ref()
+            .is_some_and(|(_, o)| o.camera.is_none());
+        self.occluded = seen
+            .iter()
+            .map(|&s| range && s == Sight::BehindObject)
+            .collect();
         let rim = data.hole.as_ref().map(|h| &h.rim);
         self.global.query(x, &data.interior, rim, &self.hidden);
         self.boundary.query(x, &data.boundary, None, &self.hidden);

@@ -1,7 +1,7 @@
 //! Tests of the cost terms: finite-difference Jacobians and null spaces.
 
 use super::attraction::{Attraction, AttractionTerm};
-use super::bending::Bending;
+use super::bending::{Bending, CurvatureReference};
 use super::inextensibility::Inextensibility;
 use super::temporal::Temporal;
 use super::testing::{dense, max_jacobian_error};
@@ -70,6 +70,7 @@ fn terms(grid: &Grid) -> Vec<Box<dyn Term>> {
             cols: grid.cols,
             weight: 1.0,
             metric: [1.3, 0.7, 1.1],
+            reference: None,
         }),
         Box::new(Temporal {
             previous,
@@ -117,6 +118,7 @@ fn bending_is_zero_on_any_plane_and_not_on_a_curve() {
         cols: 7,
         weight: 1.0,
         metric: [1.0, 2.0, 0.5],
+        reference: None,
     };
     let r = dense(&bend, &g.positions, &mut corr, &data).residuals;
     assert!(r.iter().all(|v| v.abs() < 1e-12));
@@ -231,4 +233,87 @@ fn x84_rejects_vertices_over_planted_outliers() {
     }
     let kept = g.inner_vertices().iter().filter(|&&v| inl[v]).count();
     assert_eq!(kept, g.inner_vertices().len() - planted.len());
+}
+
+/// An 8 x 10 grid on a cylinder of radius 0.3 whose axis runs along the grid's columns (bent
+/// across columns, straight across rows), 0.05 between vertices.
+fn cylinder_grid() -> Grid {
+    let (rows, cols, h, radius) = (8, 10, 0.05, 0.3);
+    let mut g = Grid::zeros(rows, cols);
+    for r in 0..rows {
+        for c in 0..cols {
+            let t = (c as f64 - 4.5) * h / radius;
+            g.positions[r * cols + c] = [
+                radius * t.sin(),
+                r as f64 * h,
+                1.0 + radius * (1.0 - t.cos()),
+            ];
+        }
+    }
+    g
+}
+
+/// Bending's residuals at `x` with `occluded` flags (no data term involved).
+fn bending_residuals(term: &Bending, x: &[[f64; 3]], occluded: Vec<bool>) -> Vec<f64> {
+    let mut corr = Correspondences::new(Vec::new(), Vec::new(), 0.0);
+    corr.occluded = occluded;
+    let mut sink = super::testing::DenseSink {
+        n: x.len(),
+        ..Default::default()
+    };
+    term.evaluate(x, &corr, &mut sink);
+    sink.residuals
+}
+
+#[test]
+fn bending_carries_the_visible_curvature_under_an_occluder() {
+    let g = cylinder_grid();
+    let plain = Bending {
+        rows: g.rows,
+        cols: g.cols,
+        weight: 1.0,
+        metric: [1.0, 1.0, 1.0],
+        reference: None,
+    };
+    let carried = Bending {
+        reference: Some(std::sync::Arc::new(CurvatureReference::new(
+            &g.positions,
+            g.rows,
+            g.cols,
+        ))),
+        ..plain.clone()
+    };
+    // A hand over the first three rows and columns.
+    let corner: Vec<bool> = (0..g.len())
+        .map(|i| i / g.cols < 3 && i % g.cols < 3)
+        .collect();
+    let cost = |r: &[f64]| r.iter().map(|v| v * v).sum::<f64>();
+    // On the cylinder itself, the differences that touch the corner vanish once carried; the
+    // plain ones do not (the rest are the same residuals, in the same order).
+    let plain_at = bending_residuals(&plain, &g.positions, corner.clone());
+    let carried_at = bending_residuals(&carried, &g.positions, corner.clone());
+    assert_eq!(plain_at.len(), carried_at.len());
+    let changed: Vec<usize> = (0..plain_at.len())
+        .filter(|&i| plain_at[i] != carried_at[i])
+        .collect();
+    assert!(changed.iter().all(|&i| carried_at[i].abs() < 1e-12));
+    let bent: f64 = changed.iter().map(|&i| plain_at[i] * plain_at[i]).sum();
+    assert!(bent > 1e-5, "plain bending of the corner: {bent}");
+    // The corner flattened onto its tangent plane at column 3 costs more than the bent one.
+    let mut flat = g.positions.clone();
+    for r in 0..3 {
+        for c in 0..3 {
+            let (p, q) = (g.positions[r * g.cols + 3], g.positions[r * g.cols + 4]);
+            let d = (3 - c) as f64;
+            flat[r * g.cols + c] = [0, 1, 2].map(|k| p[k] + d * (p[k] - q[k]));
+        }
+    }
+    let carried_flat = bending_residuals(&carried, &flat, corner.clone());
+    assert!(cost(&carried_flat) > cost(&carried_at) + 1e-5);
+    // Without occluded vertices the reference changes nothing.
+    let none = vec![false; g.len()];
+    assert_eq!(
+        bending_residuals(&carried, &flat, none.clone()),
+        bending_residuals(&plain, &flat, none)
+    );
 }

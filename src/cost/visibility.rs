@@ -37,15 +37,29 @@ pub const HIDDEN_RATIO: f64 = 0.008;
 /// with its ray, degrees (the surface has turned away).
 pub const TURNED_DEGREES: f64 = 75.0;
 
-/// The hidden flag of every vertex of the `rows x cols` grid at positions `x` (row-major), seen
-/// by `camera` in `observed` (module docs). All false when the image and camera disagree in size.
-pub fn hidden_vertices(
+/// Whether the sensor sees a vertex, and if not, why (module docs).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Sight {
+    /// Seen: the data terms attract it.
+    Seen,
+    /// Outside the image or the region of interest, while most of the grid is inside.
+    OutOfView,
+    /// Behind the sheet's own front, turned away (self-occlusion).
+    BehindSheet,
+    /// Behind something that is not the sheet (a hand, an object).
+    BehindObject,
+}
+
+/// Whether the sensor sees each vertex of the `rows x cols` grid at positions `x` (row-major),
+/// seen by `camera` in `observed`, and if not, why (module docs). All [`Sight::Seen`] when the
+/// image and camera disagree in size.
+pub fn sight(
     x: &[[f64; 3]],
     rows: usize,
     cols: usize,
     camera: &Intrinsics,
     observed: &ObservedDepth,
-) -> Vec<bool> {
+) -> Vec<Sight> {
     let n = rows * cols;
     if x.len() != n
         || observed.width != camera.width
@@ -53,7 +67,7 @@ pub fn hidden_vertices(
         || observed.depth.len() != observed.width * observed.height
         || observed.sheet_depth.len() != observed.depth.len()
     {
-        return vec![false; x.len()];
+        return vec![Sight::Seen; x.len()];
     }
     let normals: Vec<[f64; 3]> = (0..n).map(|i| grid_normal(x, rows, cols, i)).collect();
     // The sheet's majority side: the sign of (normal . ray) over the vertices.
@@ -74,20 +88,28 @@ pub fn hidden_vertices(
                 // Out of the field of view: the sensor cannot see it, and its closest data point
                 // would be the last one inside the image, which pulls the sheet's part beyond
                 // the image border back into the view.
-                return mostly_in_view;
+                return if mostly_in_view {
+                    Sight::OutOfView
+                } else {
+                    Sight::Seen
+                };
             }
             let Some(by_sheet) = nearer_than(p, camera, observed) else {
-                return false;
+                return Sight::Seen;
             };
             if !by_sheet {
-                return true;
+                return Sight::BehindObject;
             }
             let (ln, lp) = (vec3::norm(*nv), vec3::norm(*p));
             if ln == 0.0 || lp == 0.0 {
-                return false;
+                return Sight::Seen;
             }
             let cos = side * vec3::dot(*nv, *p) / (ln * lp);
-            cos < cos_turned
+            if cos < cos_turned {
+                Sight::BehindSheet
+            } else {
+                Sight::Seen
+            }
         })
         .collect()
 }
@@ -155,6 +177,20 @@ pub(crate) fn grid_normal(x: &[[f64; 3]], rows: usize, cols: usize, i: usize) ->
 mod tests {
     use super::*;
 
+    /// The hidden flag of every vertex (anything but [`Sight::Seen`]).
+    fn hidden_vertices(
+        x: &[[f64; 3]],
+        rows: usize,
+        cols: usize,
+        camera: &Intrinsics,
+        observed: &ObservedDepth,
+    ) -> Vec<bool> {
+        sight(x, rows, cols, camera, observed)
+            .into_iter()
+            .map(|s| s != Sight::Seen)
+            .collect()
+    }
+
     fn camera() -> Intrinsics {
         Intrinsics {
             width: 64,
@@ -209,10 +245,15 @@ mod tests {
                 obs.depth[v * obs.width + u] = 0.97;
             }
         }
-        let hidden = hidden_vertices(&x, 5, 5, &camera(), &obs);
-        for (i, &h) in hidden.iter().enumerate() {
+        let seen = sight(&x, 5, 5, &camera(), &obs);
+        for (i, &s) in seen.iter().enumerate() {
             let left = x[i][0] < -0.01;
-            assert_eq!(h, left, "vertex {i} at x = {}", x[i][0]);
+            let expected = if left {
+                Sight::BehindObject
+            } else {
+                Sight::Seen
+            };
+            assert_eq!(s, expected, "vertex {i} at x = {}", x[i][0]);
         }
     }
 
@@ -236,10 +277,14 @@ mod tests {
             x[r * 5 + 4] = [p[0] + 0.001, p[1], p[2] + 0.05];
         }
         let obs = observed(0.98, |_, _| true);
-        let hidden = hidden_vertices(&x, 5, 5, &camera(), &obs);
+        let seen = sight(&x, 5, 5, &camera(), &obs);
         for r in 0..5 {
-            assert!(hidden[r * 5 + 4], "row {r}: the turned column is hidden");
-            assert!(!hidden[r * 5 + 1], "row {r}: a facing vertex is not hidden");
+            assert_eq!(
+                seen[r * 5 + 4],
+                Sight::BehindSheet,
+                "row {r}: the turned column"
+            );
+            assert_eq!(seen[r * 5 + 1], Sight::Seen, "row {r}: a facing vertex");
         }
     }
 
@@ -252,9 +297,14 @@ mod tests {
             x[r * 5 + 4][0] = 0.6;
         }
         let obs = observed(1.0, |_, _| true);
-        let hidden = hidden_vertices(&x, 5, 5, &camera(), &obs);
-        for (i, &h) in hidden.iter().enumerate() {
-            assert_eq!(h, i % 5 == 4, "vertex {i}");
+        let seen = sight(&x, 5, 5, &camera(), &obs);
+        for (i, &s) in seen.iter().enumerate() {
+            let expected = if i % 5 == 4 {
+                Sight::OutOfView
+            } else {
+                Sight::Seen
+            };
+            assert_eq!(s, expected, "vertex {i}");
         }
         // A region of interest over columns 0-32 (the grid's columns project to 26, 28-29, 32,
         // 34-35): column 3 is out of view too.

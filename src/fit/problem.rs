@@ -60,12 +60,7 @@ pub(crate) fn build_cost(
             weight: weights.boundary,
             vertex_weights: disc.border_weights(),
         }),
-        Box::new(Bending {
-            rows: disc.rows,
-            cols: disc.cols,
-            weight: weights.bending,
-            metric: disc.bending_weights(),
-        }),
+        Box::new(bending_term(disc, weights)),
     ];
     if let Some(prev) = previous {
         terms.push(Box::new(Temporal {
@@ -82,6 +77,17 @@ pub(crate) fn build_cost(
         }));
     }
     Cost { terms }
+}
+
+/// The bending term of [`build_cost`]: the plain energy, without a curvature reference.
+pub(crate) fn bending_term(disc: &Discretisation, weights: &Weights) -> Bending {
+    Bending {
+        rows: disc.rows,
+        cols: disc.cols,
+        weight: weights.bending,
+        metric: disc.bending_weights(),
+        reference: None,
+    }
 }
 
 /// A frame's problem for the LM solver.

@@ -30,6 +30,7 @@ use super::problem::{build_cost, FrameProblem, StageTimes};
 use super::summary::{FrameStatus, FrameSummary};
 use super::term_costs::TermCosts;
 use crate::cost::appearance::{Appearance, AppearanceReference};
+use crate::cost::bending::{Bending, CurvatureReference};
 use crate::cost::correspondences::Hole;
 use crate::cost::scale::Discretisation;
 use crate::cost::{Correspondences, DataIndex};
@@ -40,6 +41,7 @@ use crate::grid::Grid;
 use crate::io::color::ColorFrame;
 use crate::solver::lm::{Problem, Termination, Workspace};
 use std::collections::VecDeque;
+use std::sync::Arc;
 use std::time::Instant;
 
 /// A keyframe of the appearance reference needs this share of inner vertices matched...
@@ -826,6 +828,17 @@ impl Tracker {
             previous,
             Some((&sheet.edges, &sheet.rest)),
         );
+        // Range images: the visible sheet's curvature carried under a hand (`cost::bending`).
+        if data.observed.is_some() {
+            let (rows, cols) = (sheet.disc.rows, sheet.disc.cols);
+            let reference = Arc::new(CurvatureReference::new(&x, rows, cols));
+            if let Some(t) = cost.terms.iter_mut().find(|t| t.name() == "bending") {
+                *t = Box::new(Bending {
+                    reference: Some(reference),
+                    ..super::problem::bending_term(&sheet.disc, &self.options.weights)
+                });
+            }
+        }
         if appearance.is_some() && self.options.appearance.footprint_boundary {
             let (rows, cols) = (sheet.disc.rows, sheet.disc.cols);
             let boundary = crate::cost::footprint::FootprintBoundary::new(
