@@ -24,6 +24,10 @@
 //! The normal condition keeps a mesh that merely lags behind the data (a fast motion towards the
 //! sensor puts every vertex behind the surface) attracted as the paper's method does: its
 //! normals still face the sensor.
+//!
+//! [`sight`] also says why a vertex is hidden ([`Sight`]): behind an object (a hand), behind the
+//! sheet's own front, or out of view. Under an object, bending carries the visible sheet's
+//! curvature ([`super::bending`]); elsewhere the plain regularisers shape the hidden part.
 
 use crate::frame::ObservedDepth;
 use crate::grid::vec3;

@@ -828,7 +828,8 @@ impl Tracker {
             previous,
             Some((&sheet.edges, &sheet.rest)),
         );
-        // Range images: the visible sheet's curvature carried under a hand (`cost::bending`).
+        // With observed depths: the visible sheet's curvature carried under a hand on range
+        // images (`cost::bending`; `Correspondences::occluded` says where).
         if data.observed.is_some() {
             let (rows, cols) = (sheet.disc.rows, sheet.disc.cols);
             let reference = Arc::new(CurvatureReference::new(&x, rows, cols));
