@@ -118,36 +118,35 @@ impl Term for Bending {
                 rows,
                 cols,
             });
-        let mut second = |weight: f64, vs: [usize; 3], target: Option<[f64; 3]>| {
-            let mut r = combo(x, &vs, &SECOND);
-            if let Some(t) = target {
-                r = vec3::sub(r, t);
-            }
-            sink.linear(weight, &vs, &SECOND, r);
-        };
+        let second =
+            |sink: &mut dyn ResidualSink, weight: f64, vs: [usize; 3], target: Option<[f64; 3]>| {
+                let mut r = combo(x, &vs, &SECOND);
+                if let Some(t) = target {
+                    r = vec3::sub(r, t);
+                }
+                sink.linear(weight, &vs, &SECOND, r);
+            };
         for r in 0..rows {
             for c in 0..cols {
                 if r > 0 && r + 1 < rows {
                     let vs = [id(r - 1, c), id(r, c), id(r + 1, c)];
                     let target = carried.as_ref().and_then(|k| k.across_rows(r, c));
-                    second(self.weight * self.metric[0], vs, target);
+                    second(sink, self.weight * self.metric[0], vs, target);
                 }
                 if c > 0 && c + 1 < cols {
                     let vs = [id(r, c - 1), id(r, c), id(r, c + 1)];
                     let target = carried.as_ref().and_then(|k| k.across_columns(r, c));
-                    second(self.weight * self.metric[1], vs, target);
+                    second(sink, self.weight * self.metric[1], vs, target);
                 }
-            }
-        }
-        for r in 0..rows.saturating_sub(1) {
-            for c in 0..cols.saturating_sub(1) {
-                let vs = [id(r + 1, c + 1), id(r + 1, c), id(r, c + 1), id(r, c)];
-                sink.linear(
-                    2.0 * self.weight * self.metric[2],
-                    &vs,
-                    &MIXED,
-                    combo(x, &vs, &MIXED),
-                );
+                if r + 1 < rows && c + 1 < cols {
+                    let vs = [id(r + 1, c + 1), id(r + 1, c), id(r, c + 1), id(r, c)];
+                    sink.linear(
+                        2.0 * self.weight * self.metric[2],
+                        &vs,
+                        &MIXED,
+                        combo(x, &vs, &MIXED),
+                    );
+                }
             }
         }
     }
@@ -216,11 +215,8 @@ impl Carried<'_> {
         n: usize,
         along: impl Fn(usize) -> [usize; 3],
     ) -> Option<f64> {
-        let mut order: Vec<usize> = (0..n).collect();
-        order.sort_by_key(|&j| j.abs_diff(i));
         let (mut sum, mut count) = (0.0, 0usize);
-        for j in order
-            .into_iter()
+        for j in outward(i, 0, n - 1)
             .filter(|&j| self.free(along(j)))
             .take(CARRIED_STENCILS)
         {
@@ -231,9 +227,12 @@ impl Carried<'_> {
     }
 
     /// The reference curvature of the free difference `line(j)`, `j` in `1..=last`, nearest to
-    /// `at`: the curvature continued along the difference's own line.
+    /// `at` (`line(at)` is the difference itself, not free): the curvature continued along the
+    /// difference's own line.
     fn continued(&self, at: usize, last: usize, line: impl Fn(usize) -> [usize; 3]) -> Option<f64> {
-        nearest(at, 1, last, |j| self.free(line(j))).map(|j| self.reference.curvature(line(j)))
+        outward(at, 1, last)
+            .find(|&j| self.free(line(j)))
+            .map(|j| self.reference.curvature(line(j)))
     }
 }
 
@@ -284,10 +283,15 @@ fn occluded_patches(occluded: &[bool], rows: usize, cols: usize) -> Vec<bool> {
     kept
 }
 
-/// The position in `first..=last` nearest to `i` (the lower one of two as near) where `ok`.
-fn nearest(i: usize, first: usize, last: usize, ok: impl Fn(usize) -> bool) -> Option<usize> {
-    (1..=last.saturating_sub(first) + 1).find_map(|d| {
-        let below = i.checked_sub(d).filter(|&j| j >= first && ok(j));
-        below.or_else(|| Some(i + d).filter(|&j| j <= last && ok(j)))
+/// The positions of `first..=last` by their distance from `i`, the lower one of two as near
+/// first: `i`, `i - 1`, `i + 1`, `i - 2`, ...
+fn outward(i: usize, first: usize, last: usize) -> impl Iterator<Item = usize> {
+    (0..=i.abs_diff(first).max(i.abs_diff(last))).flat_map(move |d| {
+        let below = i.checked_sub(d);
+        let above = (d > 0).then_some(i + d);
+        [below, above]
+            .into_iter()
+            .flatten()
+            .filter(move |&j| j >= first && j <= last)
     })
 }

@@ -62,6 +62,15 @@ impl DataIndex {
         }
     }
 
+    /// Whether the observed depths are a range image's (not a cloud's direction grid, which is
+    /// not a sensor's image of the sheet): where bending carries the visible sheet's curvature
+    /// under a hand ([`super::bending`]).
+    pub fn is_range_image(&self) -> bool {
+        self.observed
+            .as_ref()
+            .is_some_and(|(_, o)| o.camera.is_none())
+    }
+
     /// The closest point to `q` of the global term's data (the interior points and a hole's
     /// rim): `(point, squared distance)`.
     fn nearest_data(&self, q: &[f64; 3]) -> Option<([f64; 3], f64)> {
@@ -272,11 +281,7 @@ impl Correspondences {
             _ => Vec::new(),
         };
         self.hidden = seen.iter().map(|&s| s != Sight::Seen).collect();
-        // Range images only: a cloud's direction grid is not a sensor's image of the sheet.
-        let range = data
-            .observed
-            .as_ref()
-            .is_some_and(|(_, o)| o.camera.is_none());
+        let range = data.is_range_image();
         self.occluded = seen
             .iter()
             .map(|&s| range && s == Sight::BehindObject)

@@ -828,9 +828,9 @@ impl Tracker {
             previous,
             Some((&sheet.edges, &sheet.rest)),
         );
-        // With observed depths: the visible sheet's curvature carried under a hand on range
-        // images (`cost::bending`; `Correspondences::occluded` says where).
-        if data.observed.is_some() {
+        // The visible sheet's curvature carried under a hand (`cost::bending`;
+        // `Correspondences::occluded` says where).
+        if data.is_range_image() {
             let (rows, cols) = (sheet.disc.rows, sheet.disc.cols);
             let reference = Arc::new(CurvatureReference::new(&x, rows, cols));
             if let Some(t) = cost.terms.iter_mut().find(|t| t.name() == "bending") {
