@@ -276,6 +276,7 @@ pub fn run_with(
     report.developed_size = tracker.developed_size();
     report.data_density = tracker.density().map(|(d, _)| d);
     report.warnings.extend(tracker.density_warning());
+    report.warnings.extend(tracker.placement_warning());
     report.totals = totals(&report.frames, seq.len(), start.elapsed().as_secs_f64());
     match outcome.and_then(|()| finish(seq, &mut report, sinks)) {
         Ok(()) => Ok(report),

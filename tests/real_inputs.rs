@@ -275,3 +275,69 @@ fn reinitialisation_on_a_bent_sheet_keeps_the_shape() {
         }
     }
 }
+
+/// Frames `from..from + frames` of a generated `curl`, renumbered from 0, as a sequence in `dir`:
+/// a sheet that is already curled on its first frame.
+fn curled_from(from: usize, frames: usize, dir: &std::path::Path) {
+    let opts = SynthOptions {
+        frames: from + frames,
+        ..SynthOptions::default()
+    };
+    let full = synth::generate(SynthKind::Curl, &opts).unwrap();
+    let mut kept: Vec<_> = full.frames[from..].to_vec();
+    for (k, f) in kept.iter_mut().enumerate() {
+        f.index = k;
+    }
+    let seq = synth::SynthSequence {
+        frames: kept,
+        options: SynthOptions { frames, ..opts },
+        ..full
+    };
+    synth::write(&seq, dir).unwrap();
+}
+
+#[test]
+fn a_first_frame_curled_on_one_side_is_placed_at_its_full_size_when_grown() {
+    use drape::fit::placement::Placement;
+    // From frame 15 (one half curled up by about 40 degrees) and from frame 25 (the curl at its
+    // tightest, 60 degrees: the plane's rectangle then has its sides the wrong way round).
+    for from in [15, 25] {
+        let dir = tempfile::tempdir().unwrap();
+        let seq = dir.path().join("seq");
+        curled_from(from, 6, &seq);
+        let run = |placement: Placement| {
+            let out = dir.path().join(format!("{placement:?}"));
+            let options = CaptureOptions {
+                placement,
+                ..CaptureOptions::default()
+            };
+            let report = capture_into(&seq, &out, ReadOptions::default(), options);
+            let name = format!("curl from {from}, {placement:?}");
+            (report, figures(&name, &score(&seq, &out)))
+        };
+        let (plane, (_, plane_completeness, _, _)) = run(Placement::Plane);
+        let (grown, f) = run(Placement::Grown);
+        let [w, h] = grown.developed_size.unwrap();
+        // The sheet is 0.32 x 0.24 m; the plane's placement measured 0.24 x 0.24 and 0.24 x 0.22.
+        assert!(w > 0.305 && w < 0.325, "from {from}: grown width {w} m");
+        assert!(h > 0.23 && h < 0.245, "from {from}: grown height {h} m");
+        // Measured (6 frames): 98.7 / 98.4 % (plane 78.0 / 70.8 %), 0.37 / 0.32 mm RMS.
+        check(&format!("curl from {from}, grown"), f, 0.0005, 0.98, 0.004);
+        assert!(
+            plane_completeness < 0.9,
+            "from {from}: plane {plane_completeness}"
+        );
+        assert!(grown
+            .warnings
+            .iter()
+            .all(|w| !w.contains("--placement grown")));
+        assert!(
+            plane
+                .warnings
+                .iter()
+                .any(|w| w.contains("--placement grown")),
+            "from {from}: the plane placement's short size is warned about: {:?}",
+            plane.warnings
+        );
+    }
+}

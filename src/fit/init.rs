@@ -34,6 +34,19 @@ pub struct Placement {
 /// (the image's right for range data), and the grid normal `(c+1 - c) x (r+1 - r)` points away
 /// from the origin (the sensor), so a texture reads upright as seen from the sensor.
 pub fn place_grid(frame: &Frame, rows: usize, cols: usize) -> Result<Placement, String> {
+    place_grid_turned(frame, rows, cols, false)
+}
+
+/// As [`place_grid`]; when `turned`, the grid's columns run along the rectangle's *short* side
+/// (for a sheet whose projection onto the plane has its sides the other way round: one bent
+/// along its long side; `super::placement`). The returned rectangle is then given with its sides
+/// exchanged: `long_axis` along the grid's columns, `long` and `short` the grid's extents.
+pub fn place_grid_turned(
+    frame: &Frame,
+    rows: usize,
+    cols: usize,
+    turned: bool,
+) -> Result<Placement, String> {
     let all: Vec<[f64; 3]> = frame.all_points().copied().collect();
     let step = all.len().div_ceil(20_000).max(1);
     let sample: Vec<[f64; 3]> = all.iter().step_by(step).copied().collect();
@@ -54,7 +67,12 @@ pub fn place_grid(frame: &Frame, rows: usize, cols: usize) -> Result<Placement, 
     let source = if near.len() >= 10 { &near } else { &all };
     let projected: Vec<[f64; 2]> = source.iter().map(|p| plane.to_plane(*p)).collect();
     let kept = trim_far_points(&projected);
-    let rectangle = min_area_rectangle(&kept).ok_or("the boundary points span no area")?;
+    let mut rectangle = min_area_rectangle(&kept).ok_or("the boundary points span no area")?;
+    if turned {
+        let [a, b] = rectangle.long_axis;
+        rectangle.long_axis = [-b, a];
+        std::mem::swap(&mut rectangle.long, &mut rectangle.short);
+    }
     let e1 = rectangle.long_axis;
     let mut long = plane.from_plane(e1);
     long = vec3::sub(long, plane.centroid);

@@ -5,10 +5,12 @@
 pub mod bench_support;
 pub mod coarse;
 pub mod density;
+pub mod extent;
 pub mod init;
 pub(crate) mod inner_outline;
 pub mod material;
 pub mod options;
+pub mod placement;
 pub(crate) mod prealign;
 pub(crate) mod predict;
 pub mod problem;

@@ -27,6 +27,9 @@ pub struct CaptureOptions {
     /// Whether dense grids are fitted coarse-to-fine (`fit::coarse`). Default `auto`.
     #[serde(default)]
     pub coarse_to_fine: super::coarse::CoarseToFine,
+    /// How the first frame's grid is placed (`fit::placement`). Default `plane`.
+    #[serde(default)]
+    pub placement: super::placement::Placement,
 }
 
 impl Default for CaptureOptions {
@@ -39,6 +42,7 @@ impl Default for CaptureOptions {
             x84_floor: 1.0,
             appearance: Default::default(),
             coarse_to_fine: Default::default(),
+            placement: Default::default(),
         }
     }
 }

@@ -24,7 +24,7 @@
 //! ([`AppearanceReference::refresh`]).
 
 use super::density::Density;
-use super::init::{developed_size, place_grid, regular_rest_lengths};
+use super::init::{place_grid, regular_rest_lengths};
 use super::options::CaptureOptions;
 use super::problem::{build_cost, FrameProblem, StageTimes};
 use super::summary::{FrameStatus, FrameSummary};
@@ -108,6 +108,9 @@ pub struct TrackerState {
     /// Data points per vertex on the first fitted frame, and that frame's index.
     #[serde(default)]
     pub density: Option<(Density, usize)>,
+    /// The first frame's placement warning, if any ([`super::placement::Placed::warning`]).
+    #[serde(default)]
+    pub placement_warning: Option<String>,
     /// Consecutive frames without usable data.
     pub missed: usize,
     /// RMS residuals of the last good frames, oldest first.
@@ -192,6 +195,7 @@ pub struct Tracker {
     /// The fit before `current` (see [`TrackerState::before`]).
     before: Option<Vec<[f64; 3]>>,
     density: Option<(Density, usize)>,
+    placement_warning: Option<String>,
     missed: usize,
     residuals: VecDeque<f64>,
     /// The sheet's reference appearance, from the first fitted frame with a colour image.
@@ -229,6 +233,7 @@ impl Tracker {
             current: None,
             before: None,
             density: None,
+            placement_warning: None,
             missed: 0,
             residuals: VecDeque::new(),
             reference: None,
@@ -272,12 +277,19 @@ impl Tracker {
         d.warning(self.options.rows, self.options.cols, frame)
     }
 
+    /// The first frame's placement warning ([`super::placement`]): a plane placement that left
+    /// the data's boundary well beyond the grid.
+    pub fn placement_warning(&self) -> Option<String> {
+        self.placement_warning.clone()
+    }
+
     /// The state to save for a later [`Tracker::restore`].
     pub fn state(&self) -> TrackerState {
         TrackerState {
             current: self.current.as_ref().map(|g| g.positions.clone()),
             before: self.before.clone(),
             density: self.density,
+            placement_warning: self.placement_warning.clone(),
             developed_size: self.sheet.as_ref().map(|s| s.size),
             missed: self.missed,
             residuals: self.residuals.iter().copied().collect(),
@@ -319,6 +331,7 @@ impl Tracker {
             b => b.clone(),
         };
         self.density = state.density;
+        self.placement_warning = state.placement_warning.clone();
         self.missed = state.missed;
         self.residuals = state.residuals.iter().copied().collect();
         if let Some((_, p)) = &state.appearance_from {
@@ -758,8 +771,9 @@ impl Tracker {
         }
     }
 
-    /// First-frame placement and rest lengths (see [`super::init`]): stage A fits without
-    /// inextensibility to measure the developed size. Returns the start of the full fit.
+    /// First-frame placement and rest lengths (see [`super::init`] and [`super::placement`]):
+    /// fits without inextensibility measure the developed size. Returns the start of the full
+    /// fit.
     fn initialise(
         &mut self,
         frame: &Frame,
@@ -768,25 +782,42 @@ impl Tracker {
         times: &mut StageTimes,
     ) -> std::result::Result<(Vec<[f64; 3]>, Sheet), String> {
         let (rows, cols) = (self.options.rows, self.options.cols);
-        let placement = place_grid(frame, rows, cols)?;
-        let mut x = placement.grid.positions.clone();
-        let rectangle = [placement.rectangle.long, placement.rectangle.short];
-        let disc = Discretisation::new(rows, cols, rectangle);
+        let mode = self.options.placement;
+        // Fitted on the grid alone, also when dense: a coarse-to-fine start changes the
+        // developed size this fit measures (and on 64x64 `bend` raised the mean drift from 0.92
+        // to 1.06 mm).
+        let boundary = super::extent::on_sheet(data.boundary.points(), &data.interior);
+        let placed = super::placement::place(frame, &boundary, rows, cols, mode, |x, extent| {
+            self.measuring_fit(x, extent, data, work, times)
+        })?;
+        self.placement_warning = placed.warning(mode);
+        Ok((placed.x, Sheet::new(rows, cols, placed.size)))
+    }
+
+    /// The size-measuring fit of the placement: without inextensibility, from `x`, with weights
+    /// for a sheet of `extent`. Returns the fitted grid and its vertices' inlier flags.
+    fn measuring_fit(
+        &mut self,
+        x: &mut Vec<[f64; 3]>,
+        extent: [f64; 2],
+        data: &DataIndex,
+        work: &mut Work,
+        times: &mut StageTimes,
+    ) -> (Grid, Vec<bool>) {
+        let (rows, cols) = (self.options.rows, self.options.cols);
+        let disc = Discretisation::new(rows, cols, extent);
         let spacing = disc.reference;
         let cost = build_cost(&disc, &self.options.weights, None, None);
         let corr = self.correspondences(spacing);
         let mut problem = FrameProblem::new(cost, data, corr, &self.pattern);
-        // Fitted on the grid alone, also when dense: a coarse-to-fine start changes the
-        // developed size this fit measures (and on 64x64 `bend` raised the mean drift from 0.92
-        // to 1.06 mm).
         let s = self
             .workspace
-            .minimize(&mut problem, &mut x, &self.options.lm, spacing);
+            .minimize(&mut problem, x, &self.options.lm, spacing);
         work.iterations += s.iterations;
         work.factorizations += s.factorizations;
         times.factorization += s.factorization_seconds;
         if !s.evaluated_at_result {
-            problem.evaluate(&x, None);
+            problem.evaluate(x, None);
         }
         times.closest_points += problem.closest_seconds;
         times.assembly += problem.assembly_seconds;
@@ -796,8 +827,7 @@ impl Tracker {
             cols,
             positions: x.clone(),
         };
-        let size = developed_size(&fitted, &inlier);
-        Ok((x, Sheet::new(rows, cols, size)))
+        (fitted, inlier)
     }
 
     /// The full fit of eq. (1) from `x`, with the temporal term against `previous` if given

@@ -96,6 +96,11 @@ pub struct Args {
     /// auto (the default) or off (every LM step on the grid itself). See README, Speed.
     #[arg(long, value_enum, default_value_t = CoarseToFineArg::Auto)]
     pub coarse_to_fine: CoarseToFineArg,
+    /// First frame's placement: plane (the paper's robust plane and its rectangle) or grown (that
+    /// grid grown out to the data's boundary along the surface, for a bent first frame). See
+    /// README, "The choices the paper leaves open".
+    #[arg(long, value_enum, default_value_t = PlacementArg::Plane)]
+    pub placement: PlacementArg,
     /// No progress bar and no summary (errors are still printed).
     #[arg(short, long)]
     pub quiet: bool,
@@ -150,6 +155,15 @@ pub enum CoarseToFineArg {
     Auto,
     /// Every LM step on the grid itself.
     Off,
+}
+
+/// `--placement` values.
+#[derive(clap::ValueEnum, Debug, Clone, Copy)]
+pub enum PlacementArg {
+    /// The robust plane's rectangle, one size-measuring fit.
+    Plane,
+    /// Grown out to the data's boundary along the surface.
+    Grown,
 }
 
 /// `--layout` values.
@@ -218,6 +232,7 @@ impl Args {
             ("max-iterations", json!(self.max_iterations)),
             ("solver", choice(self.solver)),
             ("coarse-to-fine", choice(self.coarse_to_fine)),
+            ("placement", choice(self.placement)),
         ];
         let mut weights = Vec::new();
         for (name, weight) in [
