@@ -107,35 +107,43 @@ pub fn extend(grid: &Grid, gaps: [f64; 4]) -> Grid {
     let row_lines: Vec<Vec<[f64; 3]>> = (0..rows)
         .map(|r| (0..cols).map(|c| grid.at(r, c)).collect())
         .collect();
-    let width = median_length(&row_lines) + gaps[0] + gaps[1];
-    for (r, line) in row_lines.iter().enumerate() {
-        let mid = 0.5 * length(line) + 0.5 * (gaps[1] - gaps[0]);
-        let new = resample(line, 0.5 * width - mid, mid + 0.5 * width - length(line));
-        for (c, p) in new.into_iter().enumerate() {
-            out.positions[r * cols + c] = p;
-        }
+    for (r, line) in even_out(&row_lines, gaps[0], gaps[1])
+        .into_iter()
+        .enumerate()
+    {
+        out.positions[r * cols..(r + 1) * cols].copy_from_slice(&line);
     }
     let col_lines: Vec<Vec<[f64; 3]>> = (0..cols)
         .map(|c| (0..rows).map(|r| out.at(r, c)).collect())
         .collect();
-    let height = median_length(&col_lines) + gaps[2] + gaps[3];
-    for (c, line) in col_lines.iter().enumerate() {
-        let mid = 0.5 * length(line) + 0.5 * (gaps[3] - gaps[2]);
-        let new = resample(line, 0.5 * height - mid, mid + 0.5 * height - length(line));
-        for (r, p) in new.into_iter().enumerate() {
+    for (c, line) in even_out(&col_lines, gaps[2], gaps[3])
+        .into_iter()
+        .enumerate()
+    {
+        for (r, p) in line.into_iter().enumerate() {
             out.positions[r * cols + c] = p;
         }
     }
     out
 }
 
-fn length(line: &[[f64; 3]]) -> f64 {
-    line.windows(2).map(|w| vec3::dist(w[0], w[1])).sum()
+/// Each of `lines` resampled evenly over an arc of their median length plus `before` and
+/// `after`, centred on its own arc midpoint shifted by `(after - before) / 2` ([`extend`]).
+fn even_out(lines: &[Vec<[f64; 3]>], before: f64, after: f64) -> Vec<Vec<[f64; 3]>> {
+    let mut lengths: Vec<f64> = lines.iter().map(|l| length(l)).collect();
+    let span = crate::stats::median_in_place(&mut lengths).unwrap_or(0.0) + before + after;
+    lines
+        .iter()
+        .map(|line| {
+            let l = length(line);
+            let mid = 0.5 * l + 0.5 * (after - before);
+            resample(line, 0.5 * span - mid, mid + 0.5 * span - l)
+        })
+        .collect()
 }
 
-fn median_length(lines: &[Vec<[f64; 3]>]) -> f64 {
-    let mut l: Vec<f64> = lines.iter().map(|l| length(l)).collect();
-    crate::stats::median_in_place(&mut l).unwrap_or(0.0)
+fn length(line: &[[f64; 3]]) -> f64 {
+    line.windows(2).map(|w| vec3::dist(w[0], w[1])).sum()
 }
 
 /// `line.len()` points evenly spaced along the polyline `line` from arc length `-before` to
