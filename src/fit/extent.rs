@@ -95,10 +95,10 @@ pub fn side_gaps(grid: &Grid, boundary: &[[f64; 3]]) -> [Option<f64>; 4] {
 }
 
 /// A regular grid along `grid`'s surface, grown by `gaps` (first column, last column, first
-/// row, last row; negative gaps shrink it): every row is resampled evenly over an arc of `width
-/// + gaps[0] + gaps[1]` centred on its own arc midpoint shifted by `(gaps[1] - gaps[0]) / 2`,
-/// then every column likewise over `height + gaps[2] + gaps[3]`, where `width` and `height` are
-/// the median arc lengths of the grid's rows and columns. Past a polyline's ends it is continued
+/// row, last row; negative gaps shrink it): every row is resampled evenly over an arc of
+/// `width + gaps[0] + gaps[1]` centred on its own arc midpoint shifted by
+/// `(gaps[1] - gaps[0]) / 2`, then every column likewise over `height + gaps[2] + gaps[3]`,
+/// where `width` and `height` are the median arc lengths of the grid's rows and columns. Past a polyline's ends it is continued
 /// along its end segments. Evening the rows out squares the corners that a fit without
 /// inextensibility rounds inwards.
 pub fn extend(grid: &Grid, gaps: [f64; 4]) -> Grid {

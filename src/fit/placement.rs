@@ -102,7 +102,7 @@ pub fn place(
     rows: usize,
     cols: usize,
     mode: Placement,
-    mut fit: impl FnMut(&mut Vec<[f64; 3]>, [f64; 2]) -> (Grid, Vec<bool>),
+    mut fit: impl FnMut(&mut [[f64; 3]], [f64; 2]) -> (Grid, Vec<bool>),
 ) -> Result<Placed, String> {
     let first = grow(frame, boundary, rows, cols, mode, false, &mut fit)?;
     if mode == Placement::Grown && first.size[1] > first.size[0] {
@@ -121,7 +121,7 @@ fn grow(
     cols: usize,
     mode: Placement,
     turned: bool,
-    fit: &mut impl FnMut(&mut Vec<[f64; 3]>, [f64; 2]) -> (Grid, Vec<bool>),
+    fit: &mut impl FnMut(&mut [[f64; 3]], [f64; 2]) -> (Grid, Vec<bool>),
 ) -> Result<Placed, String> {
     let placement = place_grid_turned(frame, rows, cols, turned)?;
     let mut x = placement.grid.positions;

@@ -798,7 +798,7 @@ impl Tracker {
     /// for a sheet of `extent`. Returns the fitted grid and its vertices' inlier flags.
     fn measuring_fit(
         &mut self,
-        x: &mut Vec<[f64; 3]>,
+        x: &mut [[f64; 3]],
         extent: [f64; 2],
         data: &DataIndex,
         work: &mut Work,
@@ -825,7 +825,7 @@ impl Tracker {
         let fitted = Grid {
             rows,
             cols,
-            positions: x.clone(),
+            positions: x.to_vec(),
         };
         (fitted, inlier)
     }
