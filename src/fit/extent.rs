@@ -15,7 +15,7 @@ use crate::geometry::closest::PointIndex;
 use crate::grid::{vec3, Grid};
 
 /// Fewest boundary points a side needs for its gap to be measured.
-const MIN_SIDE_POINTS: usize = 5;
+pub const MIN_SIDE_POINTS: usize = 5;
 
 /// A boundary point counts in [`side_gaps`] only within this many data spacings of the nearest
 /// surface point ([`on_sheet`]).
