@@ -106,6 +106,9 @@ pub struct CaptureReport {
     /// Data points per grid vertex on the first fitted frame (see `fit::density`).
     #[serde(default)]
     pub data_density: Option<crate::fit::density::Density>,
+    /// How the first fitted frame's grid was placed (see `fit::placement`).
+    #[serde(default)]
+    pub placement: Option<crate::fit::placement::PlacementSummary>,
     /// Warnings about the whole capture (a grid denser than the data).
     #[serde(default)]
     pub warnings: Vec<String>,
@@ -275,6 +278,7 @@ pub fn run_with(
     });
     report.developed_size = tracker.developed_size();
     report.data_density = tracker.density().map(|(d, _)| d);
+    report.placement = tracker.placement();
     report.warnings.extend(tracker.density_warning());
     report.warnings.extend(tracker.placement_warning());
     report.totals = totals(&report.frames, seq.len(), start.elapsed().as_secs_f64());
@@ -296,6 +300,7 @@ fn empty_report(seq: &Sequence, options: CaptureOptions) -> CaptureReport {
         read: ReadSettings::from(&seq.options),
         developed_size: None,
         data_density: None,
+        placement: None,
         warnings: seq.warnings.clone(),
         totals: Totals {
             frames: seq.len(),

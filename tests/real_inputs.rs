@@ -327,6 +327,17 @@ fn a_first_frame_curled_on_one_side_is_placed_at_its_full_size_when_grown() {
             plane_completeness < 0.9,
             "from {from}: plane {plane_completeness}"
         );
+        // The report says how the grid was placed: one fit on the plane; on the curl at its
+        // tightest the grown grid is turned, its sides the other way round from the plane's.
+        let (p, g) = (plane.placement.unwrap(), grown.placement.unwrap());
+        assert_eq!((p.mode, p.fits, p.turned), (Placement::Plane, 1, false));
+        assert_eq!(g.mode, Placement::Grown);
+        assert!(g.fits > 1, "from {from}: {g:?}");
+        assert_eq!(g.turned, from == 25, "from {from}: {g:?}");
+        assert!(
+            g.gaps.iter().flatten().all(|gap| gap.abs() < 0.005),
+            "from {from}: the grown grid reaches the boundary: {g:?}"
+        );
         assert!(grown
             .warnings
             .iter()

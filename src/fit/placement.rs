@@ -47,6 +47,21 @@ pub const MAX_ROUNDS: usize = 5;
 /// about.
 pub const WARN_GAP: f64 = 0.02;
 
+/// What `report.json` records of the first frame's placement (`placement`).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct PlacementSummary {
+    /// The placement asked for.
+    pub mode: Placement,
+    /// Size-measuring fits run (1 with `plane`).
+    pub fits: usize,
+    /// Whether the grid was turned by a quarter turn against the plane's rectangle.
+    pub turned: bool,
+    /// The gaps the last fit left between the grid's sides and the data's boundary (first
+    /// column, last column, first row, last row; data units, negative where the grid
+    /// overshoots; `null` for a side with too few boundary points): [`side_gaps`].
+    pub gaps: [Option<f64>; 4],
+}
+
 /// The first frame's grid and developed size.
 #[derive(Debug, Clone)]
 pub struct Placed {
@@ -64,6 +79,16 @@ pub struct Placed {
 }
 
 impl Placed {
+    /// The summary for `report.json`, for a placement made with `mode`.
+    pub fn summary(&self, mode: Placement) -> PlacementSummary {
+        PlacementSummary {
+            mode,
+            fits: self.rounds,
+            turned: self.turned,
+            gaps: self.gaps,
+        }
+    }
+
     /// For a plane placement that left a gap over [`WARN_GAP`]: what to tell the user.
     pub fn warning(&self, mode: Placement) -> Option<String> {
         if mode != Placement::Plane {

@@ -111,6 +111,9 @@ pub struct TrackerState {
     /// The first frame's placement warning, if any ([`super::placement::Placed::warning`]).
     #[serde(default)]
     pub placement_warning: Option<String>,
+    /// The first frame's placement, once initialised.
+    #[serde(default)]
+    pub placement: Option<super::placement::PlacementSummary>,
     /// Consecutive frames without usable data.
     pub missed: usize,
     /// RMS residuals of the last good frames, oldest first.
@@ -196,6 +199,7 @@ pub struct Tracker {
     before: Option<Vec<[f64; 3]>>,
     density: Option<(Density, usize)>,
     placement_warning: Option<String>,
+    placement: Option<super::placement::PlacementSummary>,
     missed: usize,
     residuals: VecDeque<f64>,
     /// The sheet's reference appearance, from the first fitted frame with a colour image.
@@ -234,6 +238,7 @@ impl Tracker {
             before: None,
             density: None,
             placement_warning: None,
+            placement: None,
             missed: 0,
             residuals: VecDeque::new(),
             reference: None,
@@ -283,6 +288,11 @@ impl Tracker {
         self.placement_warning.clone()
     }
 
+    /// The first frame's placement ([`super::placement`]), once initialised.
+    pub fn placement(&self) -> Option<super::placement::PlacementSummary> {
+        self.placement
+    }
+
     /// The state to save for a later [`Tracker::restore`].
     pub fn state(&self) -> TrackerState {
         TrackerState {
@@ -290,6 +300,7 @@ impl Tracker {
             before: self.before.clone(),
             density: self.density,
             placement_warning: self.placement_warning.clone(),
+            placement: self.placement,
             developed_size: self.sheet.as_ref().map(|s| s.size),
             missed: self.missed,
             residuals: self.residuals.iter().copied().collect(),
@@ -332,6 +343,7 @@ impl Tracker {
         };
         self.density = state.density;
         self.placement_warning = state.placement_warning.clone();
+        self.placement = state.placement;
         self.missed = state.missed;
         self.residuals = state.residuals.iter().copied().collect();
         if let Some((_, p)) = &state.appearance_from {
@@ -791,6 +803,7 @@ impl Tracker {
             self.measuring_fit(x, extent, data, work, times)
         })?;
         self.placement_warning = placed.warning(mode);
+        self.placement = Some(placed.summary(mode));
         Ok((placed.x, Sheet::new(rows, cols, placed.size)))
     }
 
