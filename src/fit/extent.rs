@@ -7,9 +7,10 @@
 //! gap on each of the grid's four sides is measured from the boundary points themselves: each
 //! boundary point whose closest vertex lies on a side (its corners excluded) gives its offset
 //! beyond that vertex along the grid's outward direction there, and the side's gap is the
-//! median (boundary points off the sheet, [`on_sheet`], left out). Where a gap is large, every row (then every column) is resampled evenly along its own
-//! polyline, continued along its end segment, over the extended arc, and the fit is run again
-//! from there.
+//! median (boundary points off the sheet, [`on_sheet`], left out). Where a gap is large, every
+//! row (then every column) is resampled evenly along its own polyline, continued along its end
+//! segment, over the extended arc ([`extend`]), and the fit is run again from there
+//! (`super::placement`).
 
 use crate::geometry::closest::PointIndex;
 use crate::grid::{vec3, Grid};
@@ -98,9 +99,9 @@ pub fn side_gaps(grid: &Grid, boundary: &[[f64; 3]]) -> [Option<f64>; 4] {
 /// row, last row; negative gaps shrink it): every row is resampled evenly over an arc of
 /// `width + gaps[0] + gaps[1]` centred on its own arc midpoint shifted by
 /// `(gaps[1] - gaps[0]) / 2`, then every column likewise over `height + gaps[2] + gaps[3]`,
-/// where `width` and `height` are the median arc lengths of the grid's rows and columns. Past a polyline's ends it is continued
-/// along its end segments. Evening the rows out squares the corners that a fit without
-/// inextensibility rounds inwards.
+/// where `width` and `height` are the median arc lengths of the grid's rows and columns. Past a
+/// polyline's ends it is continued along its end segments. Evening the rows out squares the
+/// corners that a fit without inextensibility rounds inwards.
 pub fn extend(grid: &Grid, gaps: [f64; 4]) -> Grid {
     let (rows, cols) = (grid.rows, grid.cols);
     let mut out = grid.clone();
@@ -236,6 +237,38 @@ mod tests {
         // The extended grid has nothing left to grow by.
         let gaps = side_gaps(&e, &outline(0.0, 0.3, 0.2));
         assert!(gaps.iter().all(|g| g.is_some_and(|g| g.abs() < 1e-9)));
+    }
+
+    #[test]
+    fn evening_out_squares_rounded_corners() {
+        // The first and last rows 2 cm shorter at each end, as a fit without inextensibility
+        // leaves them; with no gap, every row comes out over the median length, evenly spaced.
+        let mut g = flat(5, 7, 0.0, 0.3, 0.2);
+        for r in [0, 4] {
+            for c in 0..7 {
+                g.positions[r * 7 + c][0] = 0.02 + 0.26 * c as f64 / 6.0;
+            }
+        }
+        let e = extend(&g, [0.0; 4]);
+        let want = flat(5, 7, 0.0, 0.3, 0.2);
+        for (p, q) in e.positions.iter().zip(&want.positions) {
+            assert!(vec3::dist(*p, *q) < 1e-12, "{p:?} vs {q:?}");
+        }
+    }
+
+    #[test]
+    fn boundary_points_off_the_sheet_are_left_out() {
+        // Interior points every 5 mm over the sheet; one boundary point on its edge, one 40 mm
+        // behind it (a flying point).
+        let mut interior = Vec::new();
+        for i in 0..=60 {
+            for j in 0..=40 {
+                interior.push([0.005 * i as f64, 0.005 * j as f64, 1.0]);
+            }
+        }
+        let index = PointIndex::new(interior);
+        let kept = on_sheet(&[[0.3, 0.1, 1.0], [0.3, 0.1, 1.04]], &index);
+        assert_eq!(kept, vec![[0.3, 0.1, 1.0]]);
     }
 
     #[test]
