@@ -157,7 +157,10 @@ fn grow(
         rounds += 1;
         let size = developed_size(&fitted, &inlier);
         let gaps = side_gaps(&fitted, boundary);
-        let wide = |i: usize| gaps[i].is_some_and(|g| g.abs() > GROW_TOLERANCE * size[i / 2]);
+        // Only gaps beyond the border grow the grid: a border a little past the boundary points
+        // is what the boundary term leaves on a noisy outline (measured: 1.5 mm on unflagged
+        // sparse clouds), and shrinking it there made their drift worse (2.46 -> 2.89 mm).
+        let wide = |i: usize| gaps[i].is_some_and(|g| g > GROW_TOLERANCE * size[i / 2]);
         if mode == Placement::Plane || rounds == MAX_ROUNDS || !(0..4).any(wide) {
             return Ok(Placed {
                 x,
@@ -167,7 +170,7 @@ fn grow(
                 turned,
             });
         }
-        let grown = extend(&fitted, gaps.map(|g| g.unwrap_or(0.0)));
+        let grown = extend(&fitted, gaps.map(|g| g.unwrap_or(0.0).max(0.0)));
         extent = developed_size(&grown, &vec![true; rows * cols]);
         x = grown.positions;
     }
