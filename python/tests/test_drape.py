@@ -189,6 +189,25 @@ def test_presets_and_solver_by_name_equal_the_cli(sequence, tmp_path):
         drape.capture(seq, material="rubber")
 
 
+def test_placement_by_name_equals_the_cli(sequence, tmp_path):
+    seq, _, _ = sequence
+    out = tmp_path / "grown"
+    run = cli("capture", seq, "-o", out, "--quiet", "--placement", "grown")
+    assert run.returncode == 0, run.stderr
+    c = drape.capture(seq, placement="grown")
+    report = json.loads((out / "report.json").read_text())
+    assert c.report["options"] == report["options"]
+    assert report["options"]["placement"] == "grown"
+    assert c.report["placement"] == report["placement"]
+    assert report["placement"]["mode"] == "grown" and report["placement"]["fits"] >= 1
+    for k, s in enumerate(c.status):
+        if s != "skipped":
+            cli_mesh = drape.read_obj(out / "frames" / f"{k:06}.obj")
+            assert np.abs(c.vertices[k] - cli_mesh).max() < TOL, k
+    with pytest.raises(ValueError, match="placement"):
+        drape.capture(seq, placement="sideways")
+
+
 def test_faces_index_the_vertices():
     f = drape.faces(3, 4)
     assert f.shape == (12, 3) and f.dtype == np.int64
