@@ -9,9 +9,11 @@
 //! the chord, not the arc, and a boundary point centimetres beyond the grid's border is an X84
 //! outlier of the boundary term that pulls nothing (measured: a page curled on one side comes
 //! out 0.244 m of 0.32). After each fit, the gap on each side of the grid is measured from the
-//! boundary points ([`super::extent::side_gaps`]); while a gap exceeds [`GROW_TOLERANCE`] of
-//! the sheet's extent along it, the grid is resampled evenly along its own surface and grown by
-//! the gaps ([`super::extent::extend`]) and fitted again, for at most [`MAX_ROUNDS`] fits. When
+//! boundary points ([`super::extent::side_gaps`]); while a gap beyond the border exceeds
+//! [`GROW_TOLERANCE`] of the sheet's extent along it, the grid is resampled evenly along its own
+//! surface and grown by the gaps ([`super::extent::extend`]) and fitted again, for at most
+//! [`MAX_FITS`] fits. It is never shrunk: a border a little past the boundary points is what
+//! the boundary term leaves on a noisy outline. When
 //! the grown sheet is taller than wide (the plane's rectangle had its sides the wrong way round,
 //! as for a sheet bent along its long side), it is placed again turned by a quarter turn.
 //! A first frame that is flat, or bent by less, needs no second fit and gives the plane's result
@@ -41,7 +43,7 @@ pub enum Placement {
 pub const GROW_TOLERANCE: f64 = 0.005;
 
 /// Most fits of a grown placement.
-pub const MAX_ROUNDS: usize = 5;
+pub const MAX_FITS: usize = 5;
 
 /// A gap larger than this share of the sheet's extent left by the plane placement is warned
 /// about.
@@ -72,8 +74,8 @@ pub struct Placed {
     /// The gaps left on the grid's four sides (first column, last column, first row, last row;
     /// [`side_gaps`]).
     pub gaps: [Option<f64>; 4],
-    /// Fits run.
-    pub rounds: usize,
+    /// Size-measuring fits run.
+    pub fits: usize,
     /// Whether the grid was turned by a quarter turn against the plane's rectangle.
     pub turned: bool,
 }
@@ -83,7 +85,7 @@ impl Placed {
     pub fn summary(&self, mode: Placement) -> PlacementSummary {
         PlacementSummary {
             mode,
-            fits: self.rounds,
+            fits: self.fits,
             turned: self.turned,
             gaps: self.gaps,
         }
@@ -151,22 +153,22 @@ fn grow(
     let placement = place_grid_turned(frame, rows, cols, turned)?;
     let mut x = placement.grid.positions;
     let mut extent = [placement.rectangle.long, placement.rectangle.short];
-    let mut rounds = 0;
+    let mut fits = 0;
     loop {
         let (fitted, inlier) = fit(&mut x, extent);
-        rounds += 1;
+        fits += 1;
         let size = developed_size(&fitted, &inlier);
         let gaps = side_gaps(&fitted, boundary);
         // Only gaps beyond the border grow the grid: a border a little past the boundary points
         // is what the boundary term leaves on a noisy outline (measured: 1.5 mm on unflagged
         // sparse clouds), and shrinking it there made their drift worse (2.46 -> 2.89 mm).
         let wide = |i: usize| gaps[i].is_some_and(|g| g > GROW_TOLERANCE * size[i / 2]);
-        if mode == Placement::Plane || rounds == MAX_ROUNDS || !(0..4).any(wide) {
+        if mode == Placement::Plane || fits == MAX_FITS || !(0..4).any(wide) {
             return Ok(Placed {
                 x,
                 size,
                 gaps,
-                rounds,
+                fits,
                 turned,
             });
         }
@@ -186,7 +188,7 @@ mod tests {
             x: Vec::new(),
             size: [0.3, 0.2],
             gaps,
-            rounds: 1,
+            fits: 1,
             turned: false,
         };
         let wide = placed([Some(0.011), Some(0.004), None, Some(-0.001)]);
