@@ -109,7 +109,8 @@ pub struct CaptureReport {
     /// How the first fitted frame's grid was placed (see `fit::placement`).
     #[serde(default)]
     pub placement: Option<crate::fit::placement::PlacementSummary>,
-    /// Warnings about the whole capture (a grid denser than the data).
+    /// Warnings about the whole capture (a grid denser than the data, a plane placement that left
+    /// the data's boundary well beyond the grid).
     #[serde(default)]
     pub warnings: Vec<String>,
     /// Totals.
