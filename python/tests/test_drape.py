@@ -30,6 +30,14 @@ def cli(*args):
     return subprocess.run([drape_bin(), *map(str, args)], capture_output=True, text=True)
 
 
+def assert_meshes_equal(c, out):
+    """Every frame of capture `c` that has a mesh equals the CLI's OBJ in `out`, within TOL."""
+    for k, s in enumerate(c.status):
+        if s != "skipped":
+            cli_mesh = drape.read_obj(out / "frames" / f"{k:06}.obj")
+            assert np.abs(c.vertices[k] - cli_mesh).max() < TOL, k
+
+
 @pytest.fixture(scope="session")
 def sequence(tmp_path_factory):
     """A generated 60-frame sequence and the CLI's capture of it."""
@@ -181,10 +189,7 @@ def test_presets_and_solver_by_name_equal_the_cli(sequence, tmp_path):
     assert c.report["options"] == options
     assert options["weights"]["inextensibility"] == 2.0
     assert options["lm"]["linear_solver"] == "cholesky"
-    for k, s in enumerate(c.status):
-        if s != "skipped":
-            cli_mesh = drape.read_obj(out / "frames" / f"{k:06}.obj")
-            assert np.abs(c.vertices[k] - cli_mesh).max() < TOL, k
+    assert_meshes_equal(c, out)
     with pytest.raises(ValueError, match="cloth"):
         drape.capture(seq, material="rubber")
 
@@ -200,10 +205,7 @@ def test_placement_by_name_equals_the_cli(sequence, tmp_path):
     assert report["options"]["placement"] == "grown"
     assert c.report["placement"] == report["placement"]
     assert report["placement"]["mode"] == "grown" and report["placement"]["fits"] >= 1
-    for k, s in enumerate(c.status):
-        if s != "skipped":
-            cli_mesh = drape.read_obj(out / "frames" / f"{k:06}.obj")
-            assert np.abs(c.vertices[k] - cli_mesh).max() < TOL, k
+    assert_meshes_equal(c, out)
     with pytest.raises(ValueError, match="placement"):
         drape.capture(seq, placement="sideways")
 

@@ -184,27 +184,28 @@ impl Carried<'_> {
     /// the curvature of the differences across rows of row `r` (other columns), else of column
     /// `c` (module docs).
     fn across_rows(&self, r: usize, c: usize) -> Option<[f64; 3]> {
-        let vs = self.rows_at(r, c);
-        if self.free(vs) {
-            return None;
-        }
-        let k = self
-            .mean_curvature(c, self.cols, |j| self.rows_at(r, j))
-            .or_else(|| self.continued(r, self.rows - 2, |j| self.rows_at(j, c)))?;
-        Some(vec3::scale(self.reference.normals[vs[1]], k))
+        self.target(self.rows_at(r, c), || {
+            self.mean_curvature(c, self.cols, |j| self.rows_at(r, j))
+                .or_else(|| self.continued(r, self.rows - 2, |j| self.rows_at(j, c)))
+        })
     }
 
     /// The same for the difference across columns at `(r, c)`: from those of column `c` (other
     /// rows), else of row `r`.
     fn across_columns(&self, r: usize, c: usize) -> Option<[f64; 3]> {
-        let vs = self.columns_at(r, c);
+        self.target(self.columns_at(r, c), || {
+            self.mean_curvature(r, self.rows, |j| self.columns_at(j, c))
+                .or_else(|| self.continued(c, self.cols - 2, |j| self.columns_at(r, j)))
+        })
+    }
+
+    /// The target `k n` of the difference over `vs` when it touches an occluded vertex: `n` the
+    /// reference normal at its centre, `k` from `curvature` (none when that finds none).
+    fn target(&self, vs: [usize; 3], curvature: impl FnOnce() -> Option<f64>) -> Option<[f64; 3]> {
         if self.free(vs) {
             return None;
         }
-        let k = self
-            .mean_curvature(r, self.rows, |j| self.columns_at(j, c))
-            .or_else(|| self.continued(c, self.cols - 2, |j| self.columns_at(r, j)))?;
-        Some(vec3::scale(self.reference.normals[vs[1]], k))
+        Some(vec3::scale(self.reference.normals[vs[1]], curvature()?))
     }
 
     /// The mean reference curvature of the [`CARRIED_STENCILS`] free differences `along(j)`,
