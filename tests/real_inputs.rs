@@ -352,3 +352,36 @@ fn a_first_frame_curled_on_one_side_is_placed_at_its_full_size_when_grown() {
         );
     }
 }
+
+#[test]
+fn a_roll_past_half_a_turn_keeps_its_size_and_hides_its_ends() {
+    // Frames 0-29 of the roll: 120 degrees of arc up to 200 at frame 20 (its ends behind the
+    // roll) and back to 150. Measured (default options): 0.93 mm RMS, 95.5 % completeness, 6.6
+    // mm drift; before the grown placement became the default and grazing parts were handled
+    // (`cost::grazing`): 1.04 mm, 82.8 %, 13.8 mm.
+    let dir = tempfile::tempdir().unwrap();
+    let (seq, out) = (dir.path().join("seq"), dir.path().join("out"));
+    let opts = SynthOptions {
+        frames: 30,
+        ..SynthOptions::default()
+    };
+    synth::write(&synth::generate(SynthKind::Roll, &opts).unwrap(), &seq).unwrap();
+    let report = capture_into(
+        &seq,
+        &out,
+        ReadOptions::default(),
+        CaptureOptions::default(),
+    );
+    let s = score(&seq, &out);
+    assert_eq!(s.summary.lost_frames, 0);
+    check("roll", figures("roll", &s), 0.0012, 0.93, 0.009);
+    let [w, _] = report.developed_size.unwrap();
+    assert!(w > 0.30, "developed width {w} m of 0.32");
+    // The free-space term is set up where the roll turns its ends away, not on a frame whose
+    // mesh faces the sensor everywhere (the first, its ends at 60 degrees).
+    assert!(report
+        .frames
+        .iter()
+        .any(|f| f.cost_after.free_space.is_some()));
+    assert!(report.frames[0].cost_after.free_space.is_none());
+}

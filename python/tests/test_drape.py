@@ -196,15 +196,17 @@ def test_presets_and_solver_by_name_equal_the_cli(sequence, tmp_path):
 
 def test_placement_by_name_equals_the_cli(sequence, tmp_path):
     seq, _, _ = sequence
-    out = tmp_path / "grown"
-    run = cli("capture", seq, "-o", out, "--quiet", "--placement", "grown")
+    # `plane`, the non-default placement, so that the name is seen to be applied.
+    out = tmp_path / "plane"
+    run = cli("capture", seq, "-o", out, "--quiet", "--placement", "plane")
     assert run.returncode == 0, run.stderr
-    c = drape.capture(seq, placement="grown")
+    c = drape.capture(seq, placement="plane")
     report = json.loads((out / "report.json").read_text())
     assert c.report["options"] == report["options"]
-    assert report["options"]["placement"] == "grown"
+    assert report["options"]["placement"] == "plane"
     assert c.report["placement"] == report["placement"]
-    assert report["placement"]["mode"] == "grown" and report["placement"]["fits"] >= 1
+    assert report["placement"]["mode"] == "plane" and report["placement"]["fits"] == 1
+    assert drape.capture(seq).report["placement"]["mode"] == "grown"
     assert_meshes_equal(c, out)
     with pytest.raises(ValueError, match="placement"):
         drape.capture(seq, placement="sideways")

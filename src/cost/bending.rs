@@ -9,8 +9,10 @@
 //! energy is `vect(M)^T K vect(M)` with K fixed and sparse (a 13-point stencil).
 //!
 //! **Under an occluder** (a hand or an object in front of the sheet in a range image:
-//! [`Correspondences::occluded`]) no data term holds the sheet, and the plain energy flattens
-//! it: a corner held in a hand comes out flat while the sheet is bent. With a
+//! [`Correspondences::occluded`]; also a part without data turned past 70 degrees from the
+//! rays, such as a roll's ends behind its limbs, [`super::grazing`]) no data term holds the
+//! sheet, and the plain energy flattens it: a corner held in a hand comes out flat while the
+//! sheet is bent. With a
 //! [`CurvatureReference`] (the frame's starting mesh), a second difference whose three vertices
 //! include an occluded one is measured against the curvature of the visible sheet instead:
 //! `|D - k n|^2`, with `n` the reference's unit normal at the difference's centre and `k` the

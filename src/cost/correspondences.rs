@@ -245,8 +245,10 @@ pub struct Correspondences {
     /// without an observed depth image).
     pub hidden: Vec<bool>,
     /// Per grid vertex, `true` when a range image shows something that is not the sheet in
-    /// front of it ([`Sight::BehindObject`]; empty without `layout` or without an observed depth
-    /// image): bending carries the visible sheet's curvature there ([`super::bending`]).
+    /// front of it ([`Sight::BehindObject`]), or when the vertex has no data and has turned away
+    /// past [`super::grazing::START_DEGREES`] (behind the sheet's front, or an X84 outlier);
+    /// empty without `layout` or without an observed depth image: bending carries the visible
+    /// sheet's curvature there ([`super::bending`]).
     pub occluded: Vec<bool>,
     scratch: Vec<f64>,
 }
@@ -296,6 +298,32 @@ impl Correspondences {
         self.global.classify(no_data, self.floor, &mut self.scratch);
         self.boundary
             .classify(data.boundary.is_empty(), self.floor, &mut self.scratch);
+        if let (true, Some((rows, cols))) = (range && self.occluded.len() == x.len(), self.layout) {
+            self.occlude_grazing(x, rows, cols, &seen);
+        }
+    }
+
+    /// Marks as occluded (bending carries the visible curvature there) the vertices without data
+    /// that have turned away: behind the sheet's own front or X84 outliers of either term, with
+    /// a normal past [`super::grazing::START_DEGREES`] from the ray (a roll's ends past its
+    /// limbs, where the sensor drops the pixels turned more than about 78 degrees).
+    fn occlude_grazing(&mut self, x: &[[f64; 3]], rows: usize, cols: usize, seen: &[Sight]) {
+        let grazing = |v: usize| {
+            let n = super::visibility::grid_normal(x, rows, cols, v);
+            super::grazing::turned_beyond(n, x[v], super::grazing::START_DEGREES)
+        };
+        for (v, s) in seen.iter().enumerate() {
+            if *s == Sight::BehindSheet && grazing(v) {
+                self.occluded[v] = true;
+            }
+        }
+        for m in [&self.global, &self.boundary] {
+            for (&v, &inlier) in m.vertices.iter().zip(&m.inlier) {
+                if !inlier && grazing(v) {
+                    self.occluded[v] = true;
+                }
+            }
+        }
     }
 
     /// Hides the vertices over `hole` ([`Hole`]), from the closest points just found.
@@ -373,5 +401,95 @@ impl Correspondences {
             }
         }
         out
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A 5x5 grid at about 1 m whose first three columns lie on a flat sheet of data facing the
+    /// camera and whose last two turn away from it by `degrees` (or, with `degrees` 0, stand 5
+    /// cm in front of the sheet, facing it): those have no data near them.
+    fn case(degrees: f64) -> (Vec<[f64; 3]>, DataIndex) {
+        let camera = Intrinsics {
+            width: 64,
+            height: 48,
+            fx: 60.0,
+            fy: 60.0,
+            cx: 31.5,
+            cy: 23.5,
+        };
+        let h = 0.04;
+        let t = degrees.to_radians();
+        let mut x = Vec::new();
+        for r in 0..5 {
+            for c in 0..5 {
+                let y = (r as f64 - 2.0) * h;
+                let p = if c <= 2 {
+                    [(c as f64 - 2.0) * h, y, 1.0]
+                } else if degrees > 0.0 {
+                    let k = (c - 2) as f64 * h;
+                    [k * t.cos(), y, 1.0 + k * t.sin()]
+                } else {
+                    [(c as f64 - 2.0) * h, y, 0.95]
+                };
+                x.push(p);
+            }
+        }
+        let mut interior = Vec::new();
+        for i in 0..41 {
+            for j in 0..41 {
+                let (u, v) = (-0.08 + 0.002 * i as f64, -0.08 + 0.004 * j as f64);
+                interior.push([u, v, 1.0]);
+            }
+        }
+        let boundary = (0..41)
+            .map(|j| [-0.08, -0.08 + 0.004 * j as f64, 1.0])
+            .collect();
+        let observed = ObservedDepth {
+            width: 64,
+            height: 48,
+            depth: vec![1.0; 64 * 48],
+            sheet_depth: vec![1.0; 64 * 48],
+            reach: 1,
+            view: [0, 0, 64, 48],
+            camera: None,
+        };
+        let frame = Frame {
+            flagged_boundary: false,
+            interior,
+            boundary,
+            camera: Some(camera),
+            observed: Some(Arc::new(observed)),
+        };
+        (x, DataIndex::new(&frame))
+    }
+
+    fn occluded(degrees: f64) -> Vec<bool> {
+        let (x, data) = case(degrees);
+        let inner: Vec<usize> = (0..25)
+            .filter(|v| ![0, 4].contains(&(v / 5)) && ![0, 4].contains(&(v % 5)))
+            .collect();
+        let border: Vec<usize> = (0..25).filter(|v| !inner.contains(v)).collect();
+        let mut c = Correspondences::new(inner, border, 0.001).with_layout(5, 5);
+        c.refresh(&x, &data);
+        assert!(data.is_range_image());
+        c.occluded
+    }
+
+    #[test]
+    fn vertices_without_data_are_occluded_only_when_turned_away() {
+        // Turned 85 degrees: the last column (and the turned part of the next) has no data and
+        // carries the visible curvature; the flat part does not.
+        let o = occluded(85.0);
+        assert!((0..5).all(|r| o[r * 5 + 4]), "{o:?}");
+        assert!(
+            (0..5).all(|r| !o[r * 5] && !o[r * 5 + 1] && !o[r * 5 + 2]),
+            "{o:?}"
+        );
+        // Lifted off the data but facing the camera: X84 outliers, not occluded.
+        let o = occluded(0.0);
+        assert!(o.iter().all(|&b| !b), "{o:?}");
     }
 }

@@ -74,7 +74,7 @@ impl FootprintBoundary {
                 let (row_side, col_side) = (r == 0 || r + 1 == rows, c == 0 || c + 1 == cols);
                 if row_side || col_side {
                     let i = r * cols + c;
-                    axes[i] = border_axes(x, rows, cols, r, c).unwrap_or(PLAIN);
+                    axes[i] = border_axes(x, rows, cols, r, c, across_factor).unwrap_or(PLAIN);
                 }
             }
         }
@@ -86,13 +86,33 @@ impl FootprintBoundary {
     }
 }
 
-/// The weighted basis of border vertex `(r, c)`, or `None` where the mesh is degenerate.
+/// Per vertex of the `rows x cols` grid at `x`, the grazing factor of its edge
+/// ([`super::grazing::edge_factor`] of its outward directions, the smaller at a corner; 1 for
+/// inner vertices and where the mesh is degenerate): what the rigid pre-alignment weights a
+/// border match by (`fit::prealign`).
+pub fn grazing_factors(x: &[[f64; 3]], rows: usize, cols: usize) -> Vec<f64> {
+    (0..rows * cols)
+        .map(|i| {
+            let (r, c) = (i / cols, i % cols);
+            if r == 0 || r + 1 == rows || c == 0 || c + 1 == cols {
+                border_axes(x, rows, cols, r, c, super::grazing::edge_factor)
+                    .map_or(1.0, |[(_, a), (_, b), _]| a.min(b))
+            } else {
+                1.0
+            }
+        })
+        .collect()
+}
+
+/// The weighted basis of border vertex `(r, c)`, each outward direction `o` weighted by
+/// `factor(o, x)`, or `None` where the mesh is degenerate.
 fn border_axes(
     x: &[[f64; 3]],
     rows: usize,
     cols: usize,
     r: usize,
     c: usize,
+    factor: fn([f64; 3], [f64; 3]) -> f64,
 ) -> Option<[([f64; 3], f64); 3]> {
     let i = r * cols + c;
     let (row_side, col_side) = (r == 0 || r + 1 == rows, c == 0 || c + 1 == cols);
@@ -119,11 +139,11 @@ fn border_axes(
     let o2 = unit(vec3::sub(second, vec3::scale(o1, vec3::dot(second, o1))))?;
     let n = vec3::cross(o1, o2);
     let f2 = if corner.is_some() {
-        across_factor(o2, x[i])
+        factor(o2, x[i])
     } else {
         1.0
     };
-    Some([(o1, across_factor(o1, x[i])), (o2, f2), (n, 1.0)])
+    Some([(o1, factor(o1, x[i])), (o2, f2), (n, 1.0)])
 }
 
 impl Term for FootprintBoundary {
@@ -256,5 +276,21 @@ mod tests {
         // A corner of the curled side is weighted along both of its outward directions.
         let [(_, a), (_, b), (_, n)] = term.axes[g.index(0, g.cols - 1)];
         assert!(a < 0.2 && b > 0.95 && n == 1.0, "{a} {b} {n}");
+    }
+
+    #[test]
+    fn grazing_factors_free_only_an_edge_seen_edge_on() {
+        // Curled by 55 degrees every factor is 1 (the pre-alignment is the paper's there); by
+        // 85 degrees the curled side's are 0, the flat side's and the inner vertices' 1.
+        let (g, _) = curled(55.0);
+        assert!(grazing_factors(&g.positions, g.rows, g.cols)
+            .iter()
+            .all(|&f| f == 1.0));
+        let (g, _) = curled(85.0);
+        let f = grazing_factors(&g.positions, g.rows, g.cols);
+        assert_eq!(f[g.index(2, g.cols - 1)], 0.0);
+        assert_eq!(f[g.index(0, g.cols - 1)], 0.0);
+        assert_eq!(f[g.index(2, 0)], 1.0);
+        assert_eq!(f[g.index(2, 2)], 1.0);
     }
 }

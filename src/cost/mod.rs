@@ -16,6 +16,8 @@ pub(crate) mod attraction;
 pub(crate) mod bending;
 pub(crate) mod correspondences;
 pub(crate) mod footprint;
+pub(crate) mod free_space;
+pub(crate) mod grazing;
 pub(crate) mod inextensibility;
 pub(crate) mod scale;
 pub(crate) mod temporal;

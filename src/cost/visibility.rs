@@ -26,7 +26,8 @@
 //! normals still face the sensor.
 //!
 //! [`sight`] also says why a vertex is hidden ([`Sight`]): behind an object (a hand), behind the
-//! sheet's own front, or out of view. Under an object, bending carries the visible sheet's
+//! sheet's own front, or out of view. Under an object, and behind the sheet's front where the
+//! vertex has turned past 70 degrees ([`super::grazing`]), bending carries the visible sheet's
 //! curvature ([`super::bending`]); elsewhere the plain regularisers shape the hidden part.
 
 use crate::frame::ObservedDepth;

@@ -27,7 +27,7 @@ pub struct CaptureOptions {
     /// Whether dense grids are fitted coarse-to-fine (`fit::coarse`). Default `auto`.
     #[serde(default)]
     pub coarse_to_fine: super::coarse::CoarseToFine,
-    /// How the first frame's grid is placed (`fit::placement`). Default `plane`.
+    /// How the first frame's grid is placed (`fit::placement`). Default `grown`.
     #[serde(default)]
     pub placement: super::placement::Placement,
 }

@@ -1,11 +1,11 @@
 //! The first frame's placement and developed size (`--placement`): the paper's plane, or the
 //! plane's grid grown out to the data's boundary along the surface.
 //!
-//! **Plane** (the default, the paper's): the grid is placed on the robust plane's
+//! **Plane** (the paper's): the grid is placed on the robust plane's
 //! minimum-area rectangle ([`super::init`]), fitted once without inextensibility, and the
 //! developed size is the median arc length of that fit's rows and columns.
 //!
-//! **Grown**: on a bent first frame that fit stops short of the sheet's edge: the rectangle is
+//! **Grown** (the default): on a bent first frame that fit stops short of the sheet's edge: the rectangle is
 //! the chord, not the arc, and a boundary point centimetres beyond the grid's border is an X84
 //! outlier of the boundary term that pulls nothing (measured: a page curled on one side comes
 //! out 0.244 m of 0.32). After each fit, the gap on each side of the grid is measured from the
@@ -33,9 +33,9 @@ use serde::{Deserialize, Serialize};
 #[serde(rename_all = "snake_case")]
 pub enum Placement {
     /// The robust plane's rectangle, one fit (the paper's).
-    #[default]
     Plane,
-    /// The plane's grid grown out to the data's boundary along the surface.
+    /// The plane's grid grown out to the data's boundary along the surface (the default).
+    #[default]
     Grown,
 }
 

@@ -70,7 +70,7 @@ pub fn place_shape(
     let cap = SCORE_CAP_SPACINGS * spacing;
     let mut best: Option<(f64, Vec<[f64; 3]>)> = None;
     for (k, mut x) in candidates.into_iter().enumerate() {
-        prealign(&mut x, data, corr, boundary_weight, spacing);
+        prealign(&mut x, data, corr, boundary_weight, None, spacing);
         let mut score = two_way_score(&x, &sample, data, cap);
         if k > 0 {
             // A turned candidate must be clearly better than the mesh where it was: a sheet

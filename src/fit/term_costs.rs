@@ -1,4 +1,5 @@
-//! The cost of a fit per term of eq. (1) (and the appearance term), as the report gives it.
+//! The cost of a fit per term of eq. (1) (and the appearance and free-space terms), as the report
+//! gives it.
 
 use serde::de::{Deserializer, SeqAccess, Visitor};
 use serde::ser::{SerializeSeq, Serializer};
@@ -10,7 +11,7 @@ use serde::{Deserialize, Serialize};
 ///
 /// In `report.json` it is a list of `[name, cost]` pairs of the terms present, in this order,
 /// named as `crate::cost::Term::name` names them: `"global"` (the data term),
-/// `"boundary"`, `"bending"`, `"temporal"`, `"inextensibility"`, `"appearance"`.
+/// `"boundary"`, `"bending"`, `"temporal"`, `"inextensibility"`, `"appearance"`, `"free_space"`.
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
 pub struct TermCosts {
     /// e_g, global attraction of the inner vertices to the data (`"global"`).
@@ -25,16 +26,20 @@ pub struct TermCosts {
     pub inextensibility: Option<f64>,
     /// lambda_c * e_c, appearance (`"appearance"`).
     pub appearance: Option<f64>,
+    /// Free space (`"free_space"`, `cost::free_space`): on range images whose mesh turns more
+    /// than 70 degrees from the rays somewhere.
+    pub free_space: Option<f64>,
 }
 
 /// The report's term names, in the report's order.
-const NAMES: [&str; 6] = [
+const NAMES: [&str; 7] = [
     "global",
     "boundary",
     "bending",
     "temporal",
     "inextensibility",
     "appearance",
+    "free_space",
 ];
 
 impl TermCosts {
@@ -60,6 +65,7 @@ impl TermCosts {
             self.temporal,
             self.inextensibility,
             self.appearance,
+            self.free_space,
         ];
         NAMES
             .iter()
@@ -81,6 +87,7 @@ impl TermCosts {
             "temporal" => &mut self.temporal,
             "inextensibility" => &mut self.inextensibility,
             "appearance" => &mut self.appearance,
+            "free_space" => &mut self.free_space,
             _ => return None,
         })
     }

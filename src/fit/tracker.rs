@@ -157,6 +157,33 @@ impl Sheet {
     }
 }
 
+/// The free-space term of a range image's frame (`cost::free_space`) when some vertex of the
+/// starting mesh `x` is grazing (turned past `cost::grazing::START_DEGREES`): none otherwise.
+fn free_space(
+    x: &[[f64; 3]],
+    sheet: &Sheet,
+    data: &DataIndex,
+) -> Option<Box<dyn crate::cost::Term>> {
+    use crate::cost::free_space::{FreeSpace, FreeSpaceMap, FREE_SPACE_WEIGHT};
+    use crate::cost::grazing::{turned_beyond, START_DEGREES};
+    let (rows, cols) = (sheet.disc.rows, sheet.disc.cols);
+    let (camera, observed) = data.observed.as_ref().filter(|_| data.is_range_image())?;
+    let grazing = (0..x.len()).any(|i| {
+        let n = crate::cost::visibility::grid_normal(x, rows, cols, i);
+        turned_beyond(n, x[i], START_DEGREES)
+    });
+    if !grazing || x.len() != rows * cols {
+        return None;
+    }
+    let map = FreeSpaceMap::new(observed)?;
+    Some(Box::new(FreeSpace {
+        map: Arc::new(map),
+        camera: *camera,
+        weight: FREE_SPACE_WEIGHT * sheet.disc.area_weight(),
+        layout: (rows, cols),
+    }))
+}
+
 /// One fit of a frame: positions, LM outcome, costs and correspondences at the end.
 struct Fit {
     x: Vec<[f64; 3]>,
@@ -506,11 +533,18 @@ impl Tracker {
         let mut x = predicted.clone();
         let t = Instant::now();
         let mut corr = self.correspondences(sheet.spacing);
+        // A border match where the edge is grazing (a roll's limb) weighs less
+        // (`cost::grazing`); on frames with colour the pre-alignment stays the paper's.
+        let border_factors = (data.is_range_image() && color.is_none()).then(|| {
+            let (rows, cols) = (sheet.disc.rows, sheet.disc.cols);
+            crate::cost::footprint::grazing_factors(&x, rows, cols)
+        });
         let moved = super::prealign::prealign(
             &mut x,
             data,
             &mut corr,
             self.options.weights.boundary,
+            border_factors.as_deref(),
             sheet.spacing,
         );
         times.closest_points += t.elapsed().as_secs_f64();
@@ -896,6 +930,7 @@ impl Tracker {
                 *t = Box::new(boundary);
             }
         }
+        cost.terms.extend(free_space(&x, sheet, data));
         cost.terms
             .extend(appearance.map(|a| Box::new(a) as Box<dyn crate::cost::Term>));
         let corr = self.correspondences(sheet.spacing);

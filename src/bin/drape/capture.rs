@@ -96,10 +96,11 @@ pub struct Args {
     /// auto (the default) or off (every LM step on the grid itself). See README, Speed.
     #[arg(long, value_enum, default_value_t = CoarseToFineArg::Auto)]
     pub coarse_to_fine: CoarseToFineArg,
-    /// First frame's placement: plane (the paper's robust plane and its rectangle) or grown (that
-    /// grid grown out to the data's boundary along the surface, for a bent first frame). See
-    /// README, "The choices the paper leaves open".
-    #[arg(long, value_enum, default_value_t = PlacementArg::Plane)]
+    /// First frame's placement: grown (the default: the paper's plane grid grown out to the
+    /// data's boundary along the surface, for a bent first frame; a flat one gives the plane's
+    /// result) or plane (the paper's robust plane and its rectangle). See README, "The choices
+    /// the paper leaves open".
+    #[arg(long, value_enum, default_value_t = PlacementArg::Grown)]
     pub placement: PlacementArg,
     /// No progress bar and no summary (errors are still printed).
     #[arg(short, long)]
