@@ -412,14 +412,7 @@ mod tests {
     /// camera and whose last two turn away from it by `degrees` (or, with `degrees` 0, stand 5
     /// cm in front of the sheet, facing it): those have no data near them.
     fn case(degrees: f64) -> (Vec<[f64; 3]>, DataIndex) {
-        let camera = Intrinsics {
-            width: 64,
-            height: 48,
-            fx: 60.0,
-            fy: 60.0,
-            cx: 31.5,
-            cy: 23.5,
-        };
+        let camera = crate::cost::testing::camera_64x48();
         let h = 0.04;
         let t = degrees.to_radians();
         let mut x = Vec::new();

@@ -1,4 +1,4 @@
-//! Test helpers: a dense Jacobian sink and finite-difference checks of terms.
+//! Test helpers: a dense Jacobian sink and finite-difference checks of terms, and a small camera.
 
 use super::{Correspondences, DataIndex, ResidualSink, Term};
 
@@ -99,4 +99,16 @@ pub fn max_jacobian_error(
         }
     }
     worst
+}
+
+/// A 64x48-pixel camera with a 60-pixel focal length (about 56 degrees across).
+pub fn camera_64x48() -> crate::io::intrinsics::Intrinsics {
+    crate::io::intrinsics::Intrinsics {
+        width: 64,
+        height: 48,
+        fx: 60.0,
+        fy: 60.0,
+        cx: 31.5,
+        cy: 23.5,
+    }
 }

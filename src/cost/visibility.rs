@@ -197,14 +197,7 @@ mod tests {
     }
 
     fn camera() -> Intrinsics {
-        Intrinsics {
-            width: 64,
-            height: 48,
-            fx: 60.0,
-            fy: 60.0,
-            cx: 31.5,
-            cy: 23.5,
-        }
+        crate::cost::testing::camera_64x48()
     }
 
     /// A flat 5x5 grid at depth `z`, 0.2 m wide, facing the camera.
