@@ -280,7 +280,7 @@ mod tests {
 
     #[test]
     fn grazing_factors_free_only_an_edge_seen_edge_on() {
-        // Curled by 55 degrees every factor is 1 (the pre-alignment is the paper's there); by
+        // Curled by 55 degrees every factor is 1 (the pre-alignment is the plain one there); by
         // 85 degrees the curled side's are 0, the flat side's and the inner vertices' 1.
         let (g, _) = curled(55.0);
         assert!(grazing_factors(&g.positions, g.rows, g.cols)

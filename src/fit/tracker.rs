@@ -534,7 +534,7 @@ impl Tracker {
         let t = Instant::now();
         let mut corr = self.correspondences(sheet.spacing);
         // A border match where the edge is grazing (a roll's limb) weighs less
-        // (`cost::grazing`); on frames with colour the pre-alignment stays the paper's.
+        // (`cost::grazing`); on frames with colour the pre-alignment stays the plain one (README).
         let border_factors = (data.is_range_image() && color.is_none()).then(|| {
             let (rows, cols) = (sheet.disc.rows, sheet.disc.cols);
             crate::cost::footprint::grazing_factors(&x, rows, cols)
