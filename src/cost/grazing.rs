@@ -13,13 +13,15 @@
 //!   [`START_DEGREES`], falling linearly in `cos(theta)` to 0 at [`END_DEGREES`]
 //!   ([`super::footprint::grazing_factors`], `fit::prealign`), so that a limb does not turn a
 //!   roll about its axis (point-to-point ICP leaves a cylinder's rotation about its axis to the
-//!   border's matches);
+//!   border's matches; frames with colour keep the plain pre-alignment);
 //! - vertices past [`START_DEGREES`] without data (X84 outliers, or behind the sheet's own front)
 //!   keep the visible curvature ([`super::bending`]);
 //! - vertices past [`FREE_SPACE_DEGREES`] that project onto the background are pulled back
 //!   behind the contour ([`super::free_space`]).
 //!
 //! Below [`START_DEGREES`] nothing changes: every term is the one it was before, to the bit.
+//! These are range-image rules (the visibility and the image are needed); clouds keep the
+//! paper's terms.
 
 use crate::grid::vec3;
 
