@@ -117,30 +117,32 @@ impl FreeSpaceMap {
 /// Squared Euclidean distance transform of `f` (`w x h`, row-major) in place: 0 at the seeds,
 /// any value above every squared distance elsewhere. Columns, then rows.
 fn squared_distance_transform(f: &mut [f64], w: usize, h: usize) {
-    let mut line = vec![0f64; w.max(h)];
-    let mut out = vec![0f64; w.max(h)];
+    let n = w.max(h);
+    let (mut line, mut out) = (vec![0f64; n], vec![0f64; n]);
+    let (mut v, mut z) = (vec![0usize; n], vec![0f64; n + 1]);
     for x in 0..w {
         for y in 0..h {
             line[y] = f[y * w + x];
         }
-        lower_envelope(&line[..h], &mut out[..h]);
+        lower_envelope(&line[..h], &mut out[..h], &mut v, &mut z);
         for y in 0..h {
             f[y * w + x] = out[y];
         }
     }
     for y in 0..h {
         line[..w].copy_from_slice(&f[y * w..(y + 1) * w]);
-        lower_envelope(&line[..w], &mut out[..w]);
+        lower_envelope(&line[..w], &mut out[..w], &mut v, &mut z);
         f[y * w..(y + 1) * w].copy_from_slice(&out[..w]);
     }
 }
 
-/// `d[q] = min over p of (q - p)^2 + f[p]`: the lower envelope of the parabolas.
-fn lower_envelope(f: &[f64], d: &mut [f64]) {
+/// `d[q] = min over p of (q - p)^2 + f[p]`: the lower envelope of the parabolas, sampled at
+/// every `q`; `v` (the envelope's parabolas) and `z` (the boundaries between them) are scratch,
+/// at least `f.len()` and `f.len() + 1` long.
+fn lower_envelope(f: &[f64], d: &mut [f64], v: &mut [usize], z: &mut [f64]) {
     let n = f.len();
-    let mut v = vec![0usize; n];
-    let mut z = vec![0f64; n + 1];
     let mut k = 0usize;
+    v[0] = 0;
     z[0] = f64::NEG_INFINITY;
     z[1] = f64::INFINITY;
     let meet = |q: usize, p: usize| {
