@@ -51,9 +51,13 @@ pub struct FreeSpaceMap {
 }
 
 impl FreeSpaceMap {
-    /// The map of `observed`; `None` when no pixel holds a sheet point.
+    /// The map of `observed`; `None` when no pixel holds a sheet point (or the image's buffers
+    /// disagree with its size).
     pub fn new(observed: &ObservedDepth) -> Option<FreeSpaceMap> {
         let (w, h) = (observed.width, observed.height);
+        if w == 0 || observed.depth.len() != w * h || observed.sheet_depth.len() != w * h {
+            return None;
+        }
         let mut far = 0f32;
         let (mut x0, mut y0, mut x1, mut y1) = (usize::MAX, usize::MAX, 0, 0);
         for (i, &z) in observed.sheet_depth.iter().enumerate() {
