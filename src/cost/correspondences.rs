@@ -309,8 +309,7 @@ impl Correspondences {
     /// limbs, where the sensor drops the pixels turned more than about 78 degrees).
     fn occlude_grazing(&mut self, x: &[[f64; 3]], rows: usize, cols: usize, seen: &[Sight]) {
         let grazing = |v: usize| {
-            let n = super::visibility::grid_normal(x, rows, cols, v);
-            super::grazing::turned_beyond(n, x[v], super::grazing::START_DEGREES)
+            super::grazing::vertex_turned_beyond(x, rows, cols, v, super::grazing::START_DEGREES)
         };
         for (v, s) in seen.iter().enumerate() {
             if *s == Sight::BehindSheet && grazing(v) {

@@ -19,8 +19,7 @@
 //! the sheet's own edge and the boundary attraction already holds the border to it (with them
 //! the term moved every hand and box figure by a few hundredths of a millimetre both ways).
 
-use super::grazing::{turned_beyond, FREE_SPACE_DEGREES};
-use super::visibility::grid_normal;
+use super::grazing::{vertex_turned_beyond, FREE_SPACE_DEGREES};
 use super::{Correspondences, ResidualSink, Term};
 use crate::frame::ObservedDepth;
 use crate::io::intrinsics::Intrinsics;
@@ -198,7 +197,7 @@ impl Term for FreeSpace {
         }
         let (fx, fy) = (self.camera.fx, self.camera.fy);
         for (i, p) in x.iter().enumerate() {
-            if !turned_beyond(grid_normal(x, rows, cols, i), *p, FREE_SPACE_DEGREES) {
+            if !vertex_turned_beyond(x, rows, cols, i, FREE_SPACE_DEGREES) {
                 continue;
             }
             let Some([u, v]) = self.camera.project(*p) else {

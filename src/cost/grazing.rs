@@ -58,6 +58,22 @@ pub fn turned_beyond(n: [f64; 3], p: [f64; 3], degrees: f64) -> bool {
     ln > 0.0 && lp > 0.0 && (vec3::dot(n, p) / (ln * lp)).abs() < degrees.to_radians().cos()
 }
 
+/// Whether vertex `i` of the `rows x cols` grid at `x` has turned more than `degrees` from its
+/// ray ([`turned_beyond`] of the grid's normal there, `cost::visibility::grid_normal`).
+pub fn vertex_turned_beyond(
+    x: &[[f64; 3]],
+    rows: usize,
+    cols: usize,
+    i: usize,
+    degrees: f64,
+) -> bool {
+    turned_beyond(
+        super::visibility::grid_normal(x, rows, cols, i),
+        x[i],
+        degrees,
+    )
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -5,10 +5,10 @@
 //! minimum-area rectangle ([`super::init`]), fitted once without inextensibility, and the
 //! developed size is the median arc length of that fit's rows and columns.
 //!
-//! **Grown** (the default): on a bent first frame that fit stops short of the sheet's edge: the rectangle is
-//! the chord, not the arc, and a boundary point centimetres beyond the grid's border is an X84
-//! outlier of the boundary term that pulls nothing (measured: a page curled on one side comes
-//! out 0.244 m of 0.32). After each fit, the gap on each side of the grid is measured from the
+//! **Grown** (the default): on a bent first frame that fit stops short of the sheet's edge:
+//! the rectangle is the chord, not the arc, and a boundary point centimetres beyond the grid's
+//! border is an X84 outlier of the boundary term that pulls nothing (measured: a page curled on
+//! one side comes out 0.244 m of 0.32). After each fit, the gap on each side of the grid is measured from the
 //! boundary points ([`super::extent::side_gaps`]); while a gap beyond the border exceeds
 //! [`GROW_TOLERANCE`] of the sheet's extent along it, the grid is resampled evenly along its own
 //! surface and grown by the gaps ([`super::extent::extend`]) and fitted again, for at most

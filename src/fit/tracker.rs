@@ -165,14 +165,12 @@ fn free_space(
     data: &DataIndex,
 ) -> Option<Box<dyn crate::cost::Term>> {
     use crate::cost::free_space::{FreeSpace, FreeSpaceMap, FREE_SPACE_WEIGHT};
-    use crate::cost::grazing::{turned_beyond, START_DEGREES};
+    use crate::cost::grazing::{vertex_turned_beyond, START_DEGREES};
     let (rows, cols) = (sheet.disc.rows, sheet.disc.cols);
     let (camera, observed) = data.observed.as_ref().filter(|_| data.is_range_image())?;
-    let grazing = (0..x.len()).any(|i| {
-        let n = crate::cost::visibility::grid_normal(x, rows, cols, i);
-        turned_beyond(n, x[i], START_DEGREES)
-    });
-    if !grazing || x.len() != rows * cols {
+    if x.len() != rows * cols
+        || !(0..x.len()).any(|i| vertex_turned_beyond(x, rows, cols, i, START_DEGREES))
+    {
         return None;
     }
     let map = FreeSpaceMap::new(observed)?;
