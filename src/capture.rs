@@ -14,7 +14,9 @@ use std::time::Instant;
 
 mod identity;
 pub mod output_folder;
+mod quality_worker;
 use identity::{frame_fingerprint, SequenceIdentity};
+use quality_worker::Finished;
 
 /// Receives every finished frame, in order (writers as sinks).
 pub trait FrameSink {
@@ -254,26 +256,61 @@ pub fn run_with(
         },
         None => 0,
     };
+    // Frame k's quality is measured on another thread while frame k + 1 is fitted; frame k is
+    // written, checkpointed and reported after that (`quality_worker`).
+    tracker.defer_quality(true);
     let outcome = std::thread::scope(|scope| -> Result<()> {
         let frames = read_ahead(scope, seq, first, run.checkpoint.is_some());
+        let (to_worker, done) = quality_worker::spawn(scope);
         let identity = SequenceIdentity::of(seq);
-        for (k, loaded, fingerprint) in frames {
-            let name = &seq.frames[k].name;
-            let (result, data) = fit_loaded(&mut tracker, k, name, loaded, run.strict)?;
-            let mut summary = write_frame(sinks, result, data.as_ref())?;
-            summary.input_fingerprint = fingerprint;
-            if let Some(c) = run.checkpoint {
-                let saved = SavedState {
-                    next_frame: k + 1,
-                    frames: seq.len(),
-                    options,
-                    tracker: tracker.state(),
-                    identity: Some(identity.clone()),
-                };
-                save_checkpoint(c.dir, &saved, &summary)?;
+        let mut deliver = |f: Finished| -> Result<()> {
+            let mut summary = write_frame(sinks, f.result, f.data.as_ref())?;
+            summary.input_fingerprint = f.fingerprint;
+            if let (Some(c), Some(saved)) = (run.checkpoint, &f.saved) {
+                save_checkpoint(c.dir, saved, &summary)?;
             }
             progress(&summary);
             report.frames.push(summary);
+            Ok(())
+        };
+        let mut in_flight = false;
+        for (k, loaded, fingerprint) in frames {
+            let name = &seq.frames[k].name;
+            let (result, data) = match fit_loaded(&mut tracker, k, name, loaded, run.strict) {
+                Ok(fitted) => fitted,
+                Err(e) => {
+                    // The frames before this one are written and reported before it stops.
+                    if in_flight {
+                        deliver(quality_worker::next(&done)?)?;
+                    }
+                    return Err(e);
+                }
+            };
+            let saved = run.checkpoint.map(|_| SavedState {
+                next_frame: k + 1,
+                frames: seq.len(),
+                options,
+                tracker: tracker.state(),
+                identity: Some(identity.clone()),
+            });
+            let quality = tracker.quality_inputs();
+            let finished = Finished {
+                result,
+                data,
+                fingerprint,
+                saved,
+                quality,
+            };
+            to_worker
+                .send(finished)
+                .map_err(|_| quality_worker::gone())?;
+            if std::mem::replace(&mut in_flight, true) {
+                deliver(quality_worker::next(&done)?)?;
+            }
+        }
+        drop(to_worker);
+        if in_flight {
+            deliver(quality_worker::next(&done)?)?;
         }
         Ok(())
     });

@@ -116,6 +116,13 @@ fn bad_input_gives_clear_errors() {
     assert!(!o.status.success());
     assert!(text(&o).contains("000001.png"), "{}", text(&o));
     assert!(!text(&o).contains("panicked"), "{}", text(&o));
+    // The frame before the stop is written and in the partial report, its quality measured.
+    let report: serde_json::Value = read_report(&out);
+    assert_eq!(report["complete"], false);
+    assert_eq!(report["frames"].as_array().map(|f| f.len()), Some(1));
+    assert_eq!(report["frames"][0]["status"], "fitted");
+    assert!(report["frames"][0]["fit_quality"].is_object());
+    assert!(out.join("frames/000000.obj").is_file());
     // A bad option.
     let o = drape(&[
         "capture",

@@ -1,5 +1,6 @@
 //! The crate-root API: a folder capture through `drape::Capture` equals the live `drape::Tracker`
-//! fed the same frames from memory, for range images and for clouds.
+//! fed the same frames from memory, for range images and for clouds (meshes, iterations and fit
+//! quality).
 
 use drape::synth::{self, SynthKind, SynthOptions};
 use drape::{Capture, DrapeError, FrameStatus, Grid, Settings, Tracker};
@@ -68,6 +69,10 @@ fn tracker_from_memory_equals_folder_capture() {
         assert_eq!(max_gap(&mesh, folder), 0.0, "frame {k}");
         assert_eq!(in_memory.meshes[k].as_ref(), Some(folder));
         assert_eq!(r.summary.iterations, captured.report.frames[k].iterations);
+        // The folder capture measures the fit quality on its own thread, the tracker inline.
+        let quality = captured.report.frames[k].fit_quality;
+        assert!(quality.is_some(), "frame {k}");
+        assert_eq!(r.summary.fit_quality, quality, "frame {k}");
 
         let c = clouds.track_points(&f.points, Some(&f.boundary)).unwrap();
         let cloud_mesh = c.grid.unwrap();

@@ -131,6 +131,22 @@ pub struct TrackerState {
     pub appearance_reference: Option<AppearanceReference>,
 }
 
+/// The sheet's rest lengths and spacing, which the fit quality is measured against
+/// ([`Tracker::quality_inputs`]).
+#[derive(Debug, Clone)]
+pub(crate) struct QualityInputs {
+    edges: Vec<(usize, usize)>,
+    rest: Vec<f64>,
+    spacing: f64,
+}
+
+impl QualityInputs {
+    /// The quality figures of `grid` fitted to `frame` (`super::quality::measure`).
+    pub(crate) fn measure(&self, grid: &Grid, frame: &Frame) -> super::quality::FitQuality {
+        super::quality::measure(grid, frame, &self.edges, &self.rest, self.spacing)
+    }
+}
+
 /// What survives a re-initialisation: the sheet's size and rest lengths.
 #[derive(Debug, Clone)]
 struct Sheet {
@@ -235,6 +251,9 @@ pub struct Tracker {
     keyframe: Option<usize>,
     /// Whether a keyframe has changed `reference`.
     refreshed: bool,
+    /// Leave `fit_quality` out of fitted frames' summaries, for the caller to measure
+    /// ([`Tracker::quality_inputs`]; the folder capture does it on another thread).
+    defer_quality: bool,
 }
 
 impl Tracker {
@@ -270,6 +289,7 @@ impl Tracker {
             reference_from: None,
             keyframe: None,
             refreshed: false,
+            defer_quality: false,
         })
     }
 
@@ -288,6 +308,23 @@ impl Tracker {
         self.sheet
             .as_ref()
             .map(|s| (s.edges.as_slice(), s.rest.as_slice()))
+    }
+
+    /// With `on`, fitted frames' summaries come without `fit_quality`, which the caller
+    /// measures with [`Tracker::quality_inputs`] (`crate::capture` does, on another thread,
+    /// while the next frame is fitted).
+    pub(crate) fn defer_quality(&mut self, on: bool) {
+        self.defer_quality = on;
+    }
+
+    /// What the fit quality of the last fitted frame is measured against: the rest lengths
+    /// and the grid spacing.
+    pub(crate) fn quality_inputs(&self) -> Option<QualityInputs> {
+        self.sheet.as_ref().map(|s| QualityInputs {
+            edges: s.edges.clone(),
+            rest: s.rest.clone(),
+            spacing: s.spacing,
+        })
     }
 
     /// The sheet's developed size `[width, height]` (along the grid's columns and rows, data
@@ -675,8 +712,9 @@ impl Tracker {
             positions: fit.x.clone(),
         };
         let t = Instant::now();
-        let quality =
-            super::quality::measure(&grid, frame, &sheet.edges, &sheet.rest, sheet.spacing);
+        let quality = (!self.defer_quality).then(|| {
+            super::quality::measure(&grid, frame, &sheet.edges, &sheet.rest, sheet.spacing)
+        });
         times.quality += t.elapsed().as_secs_f64();
         times.total += start.elapsed().as_secs_f64();
         let tracked = reinitialised.is_none() && self.missed == 0;
@@ -698,7 +736,7 @@ impl Tracker {
             outlier_vertices: (0..n).filter(|&v| !inlier[v]).collect(),
             rms_residual,
             times,
-            fit_quality: Some(quality),
+            fit_quality: quality,
             non_finite_points: 0,
             input_fingerprint: None,
             region: None,
