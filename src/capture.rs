@@ -12,14 +12,15 @@ use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
+mod finisher;
 mod identity;
 pub mod output_folder;
-mod quality_worker;
+use finisher::Job;
 use identity::{frame_fingerprint, SequenceIdentity};
-use quality_worker::Finished;
 
-/// Receives every finished frame, in order (writers as sinks).
-pub trait FrameSink {
+/// Receives every finished frame, in order (writers as sinks), on the capture's writing thread
+/// (`finisher`), hence `Send`.
+pub trait FrameSink: Send {
     /// Handles one frame's result and, when the frame could be read, its data; an error stops
     /// the capture.
     fn write_frame(&mut self, result: &FrameResult, frame: Option<&Frame>) -> Result<()>;
@@ -256,21 +257,21 @@ pub fn run_with(
         },
         None => 0,
     };
-    // Frame k's quality is measured on another thread while frame k + 1 is fitted; frame k is
-    // written, checkpointed and reported after that (`quality_worker`).
+    // Frame k's quality is measured and frame k written on another thread while frame k + 1
+    // is fitted; its checkpoint and report entry follow (`finisher`).
     tracker.defer_quality(true);
+    let frames_out = &mut report.frames;
     let outcome = std::thread::scope(|scope| -> Result<()> {
         let frames = read_ahead(scope, seq, first, run.checkpoint.is_some());
-        let (to_worker, done) = quality_worker::spawn(scope);
+        let (to_finisher, done) = finisher::spawn(scope, sinks);
         let identity = SequenceIdentity::of(seq);
-        let mut deliver = |f: Finished| -> Result<()> {
-            let mut summary = write_frame(sinks, f.result, f.data.as_ref())?;
-            summary.input_fingerprint = f.fingerprint;
-            if let (Some(c), Some(saved)) = (run.checkpoint, &f.saved) {
+        let mut record = |written: finisher::Written| -> Result<()> {
+            let (summary, saved) = written?;
+            if let (Some(c), Some(saved)) = (run.checkpoint, &saved) {
                 save_checkpoint(c.dir, saved, &summary)?;
             }
             progress(&summary);
-            report.frames.push(summary);
+            frames_out.push(summary);
             Ok(())
         };
         let mut in_flight = false;
@@ -281,7 +282,7 @@ pub fn run_with(
                 Err(e) => {
                     // The frames before this one are written and reported before it stops.
                     if in_flight {
-                        deliver(quality_worker::next(&done)?)?;
+                        record(finisher::next(&done))?;
                     }
                     return Err(e);
                 }
@@ -293,24 +294,24 @@ pub fn run_with(
                 tracker: tracker.state(),
                 identity: Some(identity.clone()),
             });
-            let quality = tracker.quality_inputs();
-            let finished = Finished {
+            let job = Job {
                 result,
                 data,
                 fingerprint,
                 saved,
-                quality,
+                quality: tracker.quality_inputs(),
             };
-            to_worker
-                .send(finished)
-                .map_err(|_| quality_worker::gone())?;
+            if to_finisher.send(job).is_err() {
+                // The finisher stopped at a sink's error, which it sent first.
+                return record(finisher::next(&done)).and(Err(finisher::gone()));
+            }
             if std::mem::replace(&mut in_flight, true) {
-                deliver(quality_worker::next(&done)?)?;
+                record(finisher::next(&done))?;
             }
         }
-        drop(to_worker);
+        drop(to_finisher);
         if in_flight {
-            deliver(quality_worker::next(&done)?)?;
+            record(finisher::next(&done))?;
         }
         Ok(())
     });
