@@ -257,19 +257,16 @@ pub fn run_with(
         },
         None => 0,
     };
-    // Frame k's quality is measured and frame k written on another thread while frame k + 1
-    // is fitted; its checkpoint and report entry follow (`finisher`).
+    // Frame k's quality is measured, frame k written and checkpointed on another thread while
+    // frame k + 1 is fitted; its progress and report entry follow (`finisher`).
     tracker.defer_quality(true);
     let frames_out = &mut report.frames;
     let outcome = std::thread::scope(|scope| -> Result<()> {
         let frames = read_ahead(scope, seq, first, run.checkpoint.is_some());
-        let (to_finisher, done) = finisher::spawn(scope, sinks);
+        let (to_finisher, done) = finisher::spawn(scope, sinks, run.checkpoint.map(|c| c.dir));
         let identity = SequenceIdentity::of(seq);
         let mut record = |written: finisher::Written| -> Result<()> {
-            let (summary, saved) = written?;
-            if let (Some(c), Some(saved)) = (run.checkpoint, &saved) {
-                save_checkpoint(c.dir, saved, &summary)?;
-            }
+            let summary = written?;
             progress(&summary);
             frames_out.push(summary);
             Ok(())

@@ -1,8 +1,9 @@
 //! The second half of each frame's work, on a thread of its own while the next frame is
 //! fitted: the fit quality (`fit::quality`) of a fitted frame, then the sinks' writes (the OBJ
-//! mesh and the other outputs). Neither reads anything the fit changes, and the fit thread is
-//! the capture's slowest stage (at 15x20 these two were a quarter of its time). The checkpoint,
-//! the progress callback and the report stay with the caller, after the frame is written.
+//! mesh and the other outputs), then the checkpoint. None of them reads anything the fit
+//! changes, and the fit thread is the capture's slowest stage (at 15x20 these were about 30 %
+//! of its time). The progress callback and the report stay with the caller, after the frame is
+//! written.
 
 use super::SavedState;
 use crate::error::{DrapeError, Result};
@@ -26,25 +27,31 @@ pub(super) struct Job {
     pub(super) quality: Option<QualityInputs>,
 }
 
-/// A frame written to every sink: its summary (with the quality and the write time) and the
-/// checkpoint to save for it.
-pub(super) type Written = Result<(FrameSummary, Option<SavedState>)>;
+/// A frame written to every sink and checkpointed: its summary (with the quality and the write
+/// time).
+pub(super) type Written = Result<FrameSummary>;
 
-/// Starts the finisher in `scope`, writing to `sinks`: jobs sent to the first channel come
-/// back written, in order, on the second. After a sink's error it sends that error and stops.
+/// Starts the finisher in `scope`, writing to `sinks` and, with `checkpoint`, the checkpoint in
+/// that folder: jobs sent to the first channel come back written, in order, on the second.
+/// After an error it sends that error and stops.
 pub(super) fn spawn<'scope>(
     scope: &'scope std::thread::Scope<'scope, '_>,
     sinks: &'scope mut [&mut dyn super::FrameSink],
+    checkpoint: Option<&'scope std::path::Path>,
 ) -> (SyncSender<Job>, Receiver<Written>) {
     let (to_finisher, jobs) = std::sync::mpsc::sync_channel::<Job>(2);
     let (to_fit, done) = std::sync::mpsc::sync_channel::<Written>(2);
     scope.spawn(move || {
         for mut job in jobs {
             measure(&mut job);
-            let written = super::write_frame(sinks, job.result, job.data.as_ref()).map(|mut s| {
-                s.input_fingerprint = job.fingerprint;
-                (s, job.saved)
-            });
+            let written =
+                super::write_frame(sinks, job.result, job.data.as_ref()).and_then(|mut s| {
+                    s.input_fingerprint = job.fingerprint;
+                    if let (Some(dir), Some(saved)) = (checkpoint, &job.saved) {
+                        super::save_checkpoint(dir, saved, &s)?;
+                    }
+                    Ok(s)
+                });
             let failed = written.is_err();
             if to_fit.send(written).is_err() || failed {
                 break;
