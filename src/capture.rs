@@ -1,6 +1,7 @@
 //! A whole capture: frames streamed from a sequence folder through the tracker to output sinks
 //! (OBJ meshes, the report). Reading runs one frame ahead on a second thread, so decoding and
-//! boundary detection overlap the fit.
+//! boundary detection overlap the fit; each frame's fit quality, its outputs and the checkpoint
+//! follow on a third one (`finisher`) while the next frame is fitted.
 
 use crate::error::{DrapeError, Result};
 use crate::fit::problem::StageTimes;
