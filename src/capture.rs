@@ -16,7 +16,7 @@ use std::time::Instant;
 mod finisher;
 mod identity;
 pub mod output_folder;
-use finisher::Job;
+use finisher::{Finisher, Job};
 use identity::{frame_fingerprint, SequenceIdentity};
 
 /// Receives every finished frame, in order (writers as sinks), on the capture's writing thread
@@ -259,29 +259,29 @@ pub fn run_with(
         None => 0,
     };
     // Frame k's quality is measured, frame k written and checkpointed on another thread while
-    // frame k + 1 is fitted; its progress and report entry follow (`finisher`).
+    // frame k + 1 is fitted (up to a size, `finisher`); its progress and report entry follow.
     tracker.defer_quality(true);
+    let threaded = options.rows * options.cols <= finisher::MAX_THREADED_VERTICES;
     let frames_out = &mut report.frames;
     let outcome = std::thread::scope(|scope| -> Result<()> {
         let frames = read_ahead(scope, seq, first, run.checkpoint.is_some());
-        let (to_finisher, done) = finisher::spawn(scope, sinks, run.checkpoint.map(|c| c.dir));
+        let checkpoint = run.checkpoint.map(|c| c.dir);
+        let mut finisher = Finisher::start(scope, sinks, checkpoint, threaded);
         let identity = SequenceIdentity::of(seq);
-        let mut record = |written: finisher::Written| -> Result<()> {
-            let summary = written?;
-            progress(&summary);
-            frames_out.push(summary);
+        let mut record = |written: Option<finisher::Written>| -> Result<()> {
+            if let Some(summary) = written.transpose()? {
+                progress(&summary);
+                frames_out.push(summary);
+            }
             Ok(())
         };
-        let mut in_flight = false;
         for (k, loaded, fingerprint) in frames {
             let name = &seq.frames[k].name;
             let (result, data) = match fit_loaded(&mut tracker, k, name, loaded, run.strict) {
                 Ok(fitted) => fitted,
                 Err(e) => {
                     // The frames before this one are written and reported before it stops.
-                    if in_flight {
-                        record(finisher::next(&done))?;
-                    }
+                    record(finisher.flush())?;
                     return Err(e);
                 }
             };
@@ -299,19 +299,9 @@ pub fn run_with(
                 saved,
                 quality: tracker.quality_inputs(),
             };
-            if to_finisher.send(job).is_err() {
-                // The finisher stopped at a sink's error, which it sent first.
-                return record(finisher::next(&done)).and(Err(finisher::gone()));
-            }
-            if std::mem::replace(&mut in_flight, true) {
-                record(finisher::next(&done))?;
-            }
+            record(finisher.submit(job))?;
         }
-        drop(to_finisher);
-        if in_flight {
-            record(finisher::next(&done))?;
-        }
-        Ok(())
+        record(finisher.flush())
     });
     report.developed_size = tracker.developed_size();
     report.data_density = tracker.density().map(|(d, _)| d);
@@ -540,9 +530,9 @@ fn save_checkpoint(dir: &Path, state: &SavedState, summary: &FrameSummary) -> Re
         .map_err(|e| DrapeError::io(&journal, e))?;
     writeln!(f, "{line}").map_err(|e| DrapeError::io(&journal, e))?;
     let path = folder.state();
-    let text =
-        serde_json::to_string(state).map_err(|e| DrapeError::format(&path, None, e.to_string()))?;
-    crate::io::atomic::write_atomic(&path, text.as_bytes())
+    crate::io::atomic::write_atomic_with(&path, |w| {
+        serde_json::to_writer(w, state).map_err(std::io::Error::other)
+    })
 }
 
 /// The capture stopped by `error`, with the report so far.

@@ -198,3 +198,27 @@ fn tracker_with_colour_equals_folder_capture_with_color() {
         other => panic!("expected an input error, got {other:?}"),
     }
 }
+
+#[test]
+fn a_grid_past_the_threaded_finisher_finishes_its_frames_inline() {
+    // 91x91 = 8281 vertices, past `MAX_THREADED_VERTICES` (8192): each frame's quality, mesh
+    // and checkpoint come from the fit thread, with the same figures as the live tracker's.
+    let dir = tempfile::tempdir().unwrap();
+    let seq_dir = dir.path().join("seq");
+    let generated = synth::generate(SynthKind::Bend, &SynthOptions::quarter_resolution(2)).unwrap();
+    synth::write(&generated, &seq_dir).unwrap();
+    let out = dir.path().join("out");
+    let captured = Capture::new(&seq_dir).grid(91, 91).run(&out).unwrap();
+    assert_eq!(captured.statuses(), vec![FrameStatus::Fitted; 2]);
+    let settings = Settings::from_pairs([("grid", "91x91".into())]).unwrap();
+    let mut live = Tracker::new(Some(generated.intrinsics), settings).unwrap();
+    for (k, f) in generated.frames.iter().enumerate() {
+        let r = live.track_depth(&f.depth, Some(&f.mask)).unwrap();
+        assert_eq!(r.grid.as_ref(), captured.meshes[k].as_ref(), "frame {k}");
+        let quality = captured.report.frames[k].fit_quality;
+        assert!(quality.is_some(), "frame {k}");
+        assert_eq!(r.summary.fit_quality, quality, "frame {k}");
+        assert!(out.join(format!("frames/{k:06}.obj")).is_file());
+    }
+    assert!(out.join("state.json").is_file());
+}

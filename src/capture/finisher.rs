@@ -1,15 +1,16 @@
 //! The second half of each frame's work, on a thread of its own while the next frame is
-//! fitted: the fit quality (`fit::quality`) of a fitted frame, then the sinks' writes (the OBJ
-//! mesh and the other outputs), then the checkpoint. None of them reads anything the fit
-//! changes, and the fit thread is the capture's slowest stage (at 15x20 these were about 30 %
-//! of its time). The progress callback and the report stay with the caller, after the frame is
-//! written.
+//! fitted (grids up to [`MAX_THREADED_VERTICES`]): the fit quality (`fit::quality`) of a fitted
+//! frame, then the sinks' writes (the OBJ mesh and the other outputs), then the checkpoint. None
+//! of them reads anything the fit changes, and the fit thread is the capture's slowest stage (at
+//! 15x20 these were about 30 % of its time). The progress callback and the report stay with the
+//! caller, after the frame is written.
 
 use super::SavedState;
 use crate::error::{DrapeError, Result};
 use crate::fit::tracker::QualityInputs;
 use crate::fit::{FrameResult, FrameStatus, FrameSummary};
 use crate::frame::Frame;
+use std::path::Path;
 use std::sync::mpsc::{Receiver, SyncSender};
 use std::time::Instant;
 
@@ -31,34 +32,114 @@ pub(super) struct Job {
 /// time).
 pub(super) type Written = Result<FrameSummary>;
 
-/// Starts the finisher in `scope`, writing to `sinks` and, with `checkpoint`, the checkpoint in
-/// that folder: jobs sent to the first channel come back written, in order, on the second.
-/// After an error it sends that error and stops.
-pub(super) fn spawn<'scope>(
-    scope: &'scope std::thread::Scope<'scope, '_>,
-    sinks: &'scope mut [&mut dyn super::FrameSink],
-    checkpoint: Option<&'scope std::path::Path>,
-) -> (SyncSender<Job>, Receiver<Written>) {
-    let (to_finisher, jobs) = std::sync::mpsc::sync_channel::<Job>(2);
-    let (to_fit, done) = std::sync::mpsc::sync_channel::<Written>(2);
-    scope.spawn(move || {
-        for mut job in jobs {
-            measure(&mut job);
-            let written =
-                super::write_frame(sinks, job.result, job.data.as_ref()).and_then(|mut s| {
-                    s.input_fingerprint = job.fingerprint;
-                    if let (Some(dir), Some(saved)) = (checkpoint, &job.saved) {
-                        super::save_checkpoint(dir, saved, &s)?;
-                    }
-                    Ok(s)
-                });
-            let failed = written.is_err();
-            if to_fit.send(written).is_err() || failed {
-                break;
+/// Grids of more vertices finish each frame on the fit thread, before the next: at 128x128 a
+/// frame in the finisher's hands (its data and its quality's index, and the thread's own heap)
+/// raised a 60-frame capture's peak memory from 190.7 to 201.2 MB, for 15 ms of work overlapped
+/// with a fit of about 900 ms; at 64x64 (4096 vertices) the overlap still paid (8.0 -> 7.2 s a
+/// capture).
+pub const MAX_THREADED_VERTICES: usize = 8192;
+
+/// Where frames are finished: on a thread of their own, one frame behind the fit, or inline.
+pub(super) enum Finisher<'scope, 'sink> {
+    /// The finishing thread's channels, and whether a frame is in its hands.
+    Thread {
+        jobs: Option<SyncSender<Job>>,
+        done: Receiver<Written>,
+        pending: bool,
+    },
+    /// On the caller's thread.
+    Inline {
+        sinks: &'scope mut [&'sink mut dyn super::FrameSink],
+        checkpoint: Option<&'scope Path>,
+    },
+}
+
+impl<'scope, 'sink> Finisher<'scope, 'sink> {
+    /// Starts finishing frames into `sinks` and, with `checkpoint`, the checkpoint in that
+    /// folder: on a thread in `scope` when `threaded`, else inline.
+    pub(super) fn start(
+        scope: &'scope std::thread::Scope<'scope, '_>,
+        sinks: &'scope mut [&'sink mut dyn super::FrameSink],
+        checkpoint: Option<&'scope Path>,
+        threaded: bool,
+    ) -> Finisher<'scope, 'sink> {
+        if !threaded {
+            return Finisher::Inline { sinks, checkpoint };
+        }
+        // The caller sends frame k after receiving frame k - 1: one job at a time.
+        let (to_finisher, jobs) = std::sync::mpsc::sync_channel::<Job>(1);
+        let (to_fit, done) = std::sync::mpsc::sync_channel::<Written>(1);
+        scope.spawn(move || {
+            for job in jobs {
+                let written = finish(job, sinks, checkpoint);
+                let failed = written.is_err();
+                // After an error the thread stops; the caller receives the error before it
+                // would send another frame.
+                if to_fit.send(written).is_err() || failed {
+                    break;
+                }
+            }
+        });
+        Finisher::Thread {
+            jobs: Some(to_finisher),
+            done,
+            pending: false,
+        }
+    }
+
+    /// Hands over a frame. Returns the frame finished now: inline, this one; on the thread,
+    /// the one before it (finished while this one was fitted), if any.
+    pub(super) fn submit(&mut self, job: Job) -> Option<Written> {
+        match self {
+            Finisher::Inline { sinks, checkpoint } => Some(finish(job, sinks, *checkpoint)),
+            Finisher::Thread {
+                jobs,
+                done,
+                pending,
+            } => {
+                let previous = std::mem::replace(pending, false).then(|| next(done));
+                if let Some(Err(e)) = previous {
+                    return Some(Err(e));
+                }
+                match jobs.as_ref().map(|j| j.send(job)) {
+                    Some(Ok(())) => *pending = true,
+                    _ => return Some(Err(gone())),
+                }
+                previous
             }
         }
-    });
-    (to_finisher, done)
+    }
+
+    /// The frame still in the finishing thread's hands, finished (none inline); no frame may
+    /// be submitted after it.
+    pub(super) fn flush(&mut self) -> Option<Written> {
+        match self {
+            Finisher::Inline { .. } => None,
+            Finisher::Thread {
+                jobs,
+                done,
+                pending,
+            } => {
+                *jobs = None;
+                std::mem::replace(pending, false).then(|| next(done))
+            }
+        }
+    }
+}
+
+/// A frame's quality, outputs and checkpoint, in that order.
+fn finish(
+    mut job: Job,
+    sinks: &mut [&mut dyn super::FrameSink],
+    checkpoint: Option<&Path>,
+) -> Written {
+    measure(&mut job);
+    let mut s = super::write_frame(sinks, job.result, job.data.as_ref())?;
+    s.input_fingerprint = job.fingerprint;
+    if let (Some(dir), Some(saved)) = (checkpoint, &job.saved) {
+        super::save_checkpoint(dir, saved, &s)?;
+    }
+    Ok(s)
 }
 
 /// Fills in a fitted frame's quality and its time (`times.quality`, also added to
@@ -77,12 +158,12 @@ fn measure(job: &mut Job) {
     }
 }
 
-/// The error when the finisher has gone without an error of its own.
-pub(super) fn gone() -> DrapeError {
+/// The error when the finishing thread has gone without an error of its own.
+fn gone() -> DrapeError {
     DrapeError::Solver("the thread writing the frames stopped".into())
 }
 
-/// Receives the next written frame.
-pub(super) fn next(done: &Receiver<Written>) -> Written {
+/// Receives the next finished frame.
+fn next(done: &Receiver<Written>) -> Written {
     done.recv().map_err(|_| gone())?
 }

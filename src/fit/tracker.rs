@@ -135,8 +135,8 @@ pub struct TrackerState {
 /// ([`Tracker::quality_inputs`]).
 #[derive(Debug, Clone)]
 pub(crate) struct QualityInputs {
-    edges: Vec<(usize, usize)>,
-    rest: Vec<f64>,
+    edges: Arc<[(usize, usize)]>,
+    rest: Arc<[f64]>,
     spacing: f64,
 }
 
@@ -150,8 +150,9 @@ impl QualityInputs {
 /// What survives a re-initialisation: the sheet's size and rest lengths.
 #[derive(Debug, Clone)]
 struct Sheet {
-    edges: Vec<(usize, usize)>,
-    rest: Vec<f64>,
+    /// Shared (frames in flight in a folder capture hold them, [`QualityInputs`]).
+    edges: Arc<[(usize, usize)]>,
+    rest: Arc<[f64]>,
     size: [f64; 2],
     disc: Discretisation,
     /// The reference spacing `disc.reference`: the length scale of every threshold.
@@ -164,8 +165,8 @@ impl Sheet {
         let g = Grid::zeros(rows, cols);
         let disc = Discretisation::new(rows, cols, size);
         Sheet {
-            edges: g.edges(),
-            rest: regular_rest_lengths(&g, size),
+            edges: g.edges().into(),
+            rest: regular_rest_lengths(&g, size).into(),
             size,
             disc,
             spacing: disc.reference,
@@ -305,9 +306,7 @@ impl Tracker {
 
     /// Rest lengths per edge of `Grid::edges()`, once initialised.
     pub fn rest_lengths(&self) -> Option<(&[(usize, usize)], &[f64])> {
-        self.sheet
-            .as_ref()
-            .map(|s| (s.edges.as_slice(), s.rest.as_slice()))
+        self.sheet.as_ref().map(|s| (&s.edges[..], &s.rest[..]))
     }
 
     /// With `on`, fitted frames' summaries come without `fit_quality`, which the caller
@@ -321,8 +320,8 @@ impl Tracker {
     /// and the grid spacing.
     pub(crate) fn quality_inputs(&self) -> Option<QualityInputs> {
         self.sheet.as_ref().map(|s| QualityInputs {
-            edges: s.edges.clone(),
-            rest: s.rest.clone(),
+            edges: Arc::clone(&s.edges),
+            rest: Arc::clone(&s.rest),
             spacing: s.spacing,
         })
     }

@@ -4,24 +4,40 @@
 
 use crate::error::{DrapeError, Result};
 use crate::grid::Grid;
-use std::fmt::Write as _;
 use std::path::Path;
 
 /// The OBJ text of a grid mesh.
 pub fn grid_to_obj(grid: &Grid) -> String {
-    let mut s = String::with_capacity(grid.len() * 64);
-    let _ = writeln!(s, "# drape grid {} {}", grid.rows, grid.cols);
+    let mut out = Vec::with_capacity(grid.len() * 64);
+    let _ = write_obj(&mut out, grid);
+    String::from_utf8(out).unwrap_or_default()
+}
+
+/// Streams the OBJ text of [`grid_to_obj`] into `w`.
+pub fn write_obj(w: &mut dyn std::io::Write, grid: &Grid) -> std::io::Result<()> {
+    writeln!(w, "# drape grid {} {}", grid.rows, grid.cols)?;
     for p in &grid.positions {
-        let _ = writeln!(s, "v {:.7} {:.7} {:.7}", p[0], p[1], p[2]);
+        writeln!(w, "v {:.7} {:.7} {:.7}", p[0], p[1], p[2])?;
     }
-    for t in grid.uvs() {
-        let _ = writeln!(s, "vt {:.6} {:.6}", t[0], t[1]);
+    // The UVs and faces of `Grid::uvs` and `Grid::faces`, in their order, without building
+    // them (a 128x128 grid's faces are 0.8 MB).
+    let (rows, cols) = (grid.rows, grid.cols);
+    for r in 0..rows {
+        for c in 0..cols {
+            let u = c as f64 / (cols.max(2) - 1) as f64;
+            let v = r as f64 / (rows.max(2) - 1) as f64;
+            writeln!(w, "vt {u:.6} {v:.6}")?;
+        }
     }
-    for f in grid.faces() {
-        let (a, b, c) = (f[0] + 1, f[1] + 1, f[2] + 1);
-        let _ = writeln!(s, "f {a}/{a} {b}/{b} {c}/{c}");
+    for r in 0..rows.saturating_sub(1) {
+        for c in 0..cols.saturating_sub(1) {
+            let (a, b) = (r * cols + c + 1, r * cols + c + 2);
+            let (d, e) = (a + cols, b + cols);
+            writeln!(w, "f {a}/{a} {b}/{b} {e}/{e}")?;
+            writeln!(w, "f {a}/{a} {e}/{e} {d}/{d}")?;
+        }
     }
-    s
+    Ok(())
 }
 
 /// Writes a grid as OBJ, atomically.
@@ -33,7 +49,7 @@ pub fn write_grid(path: &Path, grid: &Grid) -> Result<()> {
             "refusing to write a mesh with non-finite coordinates",
         ));
     }
-    crate::io::atomic::write_atomic(path, grid_to_obj(grid).as_bytes())
+    crate::io::atomic::write_atomic_with(path, |w| write_obj(w, grid))
 }
 
 /// Reads a grid written by [`write_grid`] (needs the `# drape grid R C` header).
@@ -91,6 +107,29 @@ fn parse_grid(text: &str) -> std::result::Result<Grid, String> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_streamed_uvs_and_faces_are_the_grids_own() {
+        let g = Grid::zeros(3, 5);
+        let text = grid_to_obj(&g);
+        let vt: Vec<&str> = text.lines().filter(|l| l.starts_with("vt ")).collect();
+        let want: Vec<String> = g
+            .uvs()
+            .iter()
+            .map(|t| format!("vt {:.6} {:.6}", t[0], t[1]))
+            .collect();
+        assert_eq!(vt, want);
+        let f: Vec<&str> = text.lines().filter(|l| l.starts_with("f ")).collect();
+        let want: Vec<String> = g
+            .faces()
+            .iter()
+            .map(|f| {
+                let (a, b, c) = (f[0] + 1, f[1] + 1, f[2] + 1);
+                format!("f {a}/{a} {b}/{b} {c}/{c}")
+            })
+            .collect();
+        assert_eq!(f, want);
+    }
 
     #[test]
     fn obj_round_trip() {
