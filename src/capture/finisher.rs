@@ -101,10 +101,11 @@ impl<'scope, 'sink> Finisher<'scope, 'sink> {
                 if let Some(Err(e)) = previous {
                     return Some(Err(e));
                 }
-                match jobs.as_ref().map(|j| j.send(job)) {
-                    Some(Ok(())) => *pending = true,
-                    _ => return Some(Err(gone())),
+                let sent = jobs.as_ref().is_some_and(|j| j.send(job).is_ok());
+                if !sent {
+                    return Some(Err(gone()));
                 }
+                *pending = true;
                 previous
             }
         }
