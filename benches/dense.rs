@@ -14,7 +14,8 @@
 //! It prints a Markdown table, the log-log slope of each stage against the vertex count (least
 //! squares over the grid sizes) and draws `docs/cost-by-stage.png`: ms per frame against
 //! vertices, one line per stage, both axes logarithmic. `DRAPE_BENCH_GRIDS=15x20,64x64` runs a
-//! subset; `DRAPE_BENCH_SOLVER=cholesky` forces the reference solver.
+//! subset; `DRAPE_BENCH_SOLVER=cholesky` forces the reference solver. Either run's plot goes to
+//! `target/cost-by-stage-subset.png`, leaving the committed one.
 
 use drape::synth::{generate, write, SynthKind, SynthOptions};
 use image::{Rgb, RgbImage};
@@ -157,8 +158,14 @@ fn main() {
     }
     println!();
     println!("machine after the run: load average {}", load());
+    // The committed plot is of the full set of sizes with the default solver; any other run's
+    // goes to target/.
+    let full = grids == GRIDS && solver == "auto";
     if rows.len() >= 2 {
-        let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("docs/cost-by-stage.png");
+        let path = match full {
+            true => Path::new(env!("CARGO_MANIFEST_DIR")).join("docs/cost-by-stage.png"),
+            false => Path::new(env!("CARGO_MANIFEST_DIR")).join("target/cost-by-stage-subset.png"),
+        };
         std::fs::create_dir_all(path.parent().unwrap()).expect("docs folder");
         plot(&rows, &slopes).save(&path).expect("write the plot");
         println!("plot: {}", path.display());
