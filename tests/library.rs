@@ -13,12 +13,22 @@ fn max_gap(a: &Grid, b: &Grid) -> f64 {
         .fold(0.0, f64::max)
 }
 
-#[test]
-fn tracker_from_memory_equals_folder_capture() {
+/// A generated sequence of `kind` written to `DIR/seq` in a new temporary folder: the folder,
+/// the sequence's path and what was generated.
+fn written(
+    kind: SynthKind,
+    opts: &SynthOptions,
+) -> (tempfile::TempDir, std::path::PathBuf, synth::SynthSequence) {
     let dir = tempfile::tempdir().unwrap();
     let seq_dir = dir.path().join("seq");
-    let generated = synth::generate(SynthKind::Wave, &SynthOptions::quarter_resolution(8)).unwrap();
+    let generated = synth::generate(kind, opts).unwrap();
     synth::write(&generated, &seq_dir).unwrap();
+    (dir, seq_dir, generated)
+}
+
+#[test]
+fn tracker_from_memory_equals_folder_capture() {
+    let (dir, seq_dir, generated) = written(SynthKind::Wave, &SynthOptions::quarter_resolution(8));
 
     let out = dir.path().join("out");
     let captured = Capture::new(&seq_dir)
@@ -151,14 +161,11 @@ fn tracker_carries_unusable_frames_and_rejects_bad_input() {
 /// appearance term was used); a colour image of the wrong size is an error naming the frame.
 #[test]
 fn tracker_with_colour_equals_folder_capture_with_color() {
-    let dir = tempfile::tempdir().unwrap();
-    let seq_dir = dir.path().join("seq");
     let opts = SynthOptions {
         color: Some(drape::synth::color::ColorOptions::default()),
         ..SynthOptions::quarter_resolution(6)
     };
-    let generated = synth::generate(SynthKind::Blanket, &opts).unwrap();
-    synth::write(&generated, &seq_dir).unwrap();
+    let (dir, seq_dir, generated) = written(SynthKind::Blanket, &opts);
     assert!(seq_dir.join("color").is_dir());
     let captured = Capture::new(&seq_dir)
         .grid(9, 12)
@@ -203,10 +210,7 @@ fn tracker_with_colour_equals_folder_capture_with_color() {
 fn a_grid_past_the_threaded_finisher_finishes_its_frames_inline() {
     // 91x91 = 8281 vertices, past `MAX_THREADED_VERTICES` (8192): each frame's quality, mesh
     // and checkpoint come from the fit thread, with the same figures as the live tracker's.
-    let dir = tempfile::tempdir().unwrap();
-    let seq_dir = dir.path().join("seq");
-    let generated = synth::generate(SynthKind::Bend, &SynthOptions::quarter_resolution(2)).unwrap();
-    synth::write(&generated, &seq_dir).unwrap();
+    let (dir, seq_dir, generated) = written(SynthKind::Bend, &SynthOptions::quarter_resolution(2));
     let out = dir.path().join("out");
     let captured = Capture::new(&seq_dir).grid(91, 91).run(&out).unwrap();
     assert_eq!(captured.statuses(), vec![FrameStatus::Fitted; 2]);
