@@ -162,11 +162,12 @@ fn main() {
     // goes to target/.
     let full = grids == GRIDS && solver == "auto";
     if rows.len() >= 2 {
-        let path = match full {
-            true => Path::new(env!("CARGO_MANIFEST_DIR")).join("docs/cost-by-stage.png"),
-            false => Path::new(env!("CARGO_MANIFEST_DIR")).join("target/cost-by-stage-subset.png"),
+        let name = match full {
+            true => "docs/cost-by-stage.png",
+            false => "target/cost-by-stage-subset.png",
         };
-        std::fs::create_dir_all(path.parent().unwrap()).expect("docs folder");
+        let path = Path::new(env!("CARGO_MANIFEST_DIR")).join(name);
+        std::fs::create_dir_all(path.parent().unwrap()).expect("the plot's folder");
         plot(&rows, &slopes).save(&path).expect("write the plot");
         println!("plot: {}", path.display());
     }

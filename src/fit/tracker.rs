@@ -172,6 +172,15 @@ impl Sheet {
             spacing: disc.reference,
         }
     }
+
+    /// What a fit's quality is measured against ([`QualityInputs`]; shared, not copied).
+    fn quality_inputs(&self) -> QualityInputs {
+        QualityInputs {
+            edges: Arc::clone(&self.edges),
+            rest: Arc::clone(&self.rest),
+            spacing: self.spacing,
+        }
+    }
 }
 
 /// The free-space term of a range image's frame (`cost::free_space`) when some vertex of the
@@ -319,11 +328,7 @@ impl Tracker {
     /// What the fit quality of the last fitted frame is measured against: the rest lengths
     /// and the grid spacing.
     pub(crate) fn quality_inputs(&self) -> Option<QualityInputs> {
-        self.sheet.as_ref().map(|s| QualityInputs {
-            edges: Arc::clone(&s.edges),
-            rest: Arc::clone(&s.rest),
-            spacing: s.spacing,
-        })
+        self.sheet.as_ref().map(Sheet::quality_inputs)
     }
 
     /// The sheet's developed size `[width, height]` (along the grid's columns and rows, data
@@ -711,9 +716,7 @@ impl Tracker {
             positions: fit.x.clone(),
         };
         let t = Instant::now();
-        let quality = (!self.defer_quality).then(|| {
-            super::quality::measure(&grid, frame, &sheet.edges, &sheet.rest, sheet.spacing)
-        });
+        let quality = (!self.defer_quality).then(|| sheet.quality_inputs().measure(&grid, frame));
         times.quality += t.elapsed().as_secs_f64();
         times.total += start.elapsed().as_secs_f64();
         let tracked = reinitialised.is_none() && self.missed == 0;
