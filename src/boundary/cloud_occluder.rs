@@ -8,7 +8,7 @@
 //! 2. The noise is measured on the grid as [`super::depth_noise`] measures it on pixels (each
 //!    cell against the mean of its eight neighbours, where all are filled and within the
 //!    depth-jump ratio), and [`super::occluder::attached_occluders`] flags the occluder cells.
-//! 3. The points of an occluder cell at its depth (within [`super::occluder::min_step`]) leave
+//! 3. The points of an occluder cell at its depth (within [`super::occluder::Step::at`]) leave
 //!    the sheet; outline points within [`OCCLUSION_CELLS`] cells of an occluder cell are
 //!    occlusion contour, not the sheet's edge.
 //! 4. The grid's depths become the image of a virtual pinhole camera at the origin
@@ -18,7 +18,7 @@
 
 use super::cluster::DIRECTION_CELLS;
 use super::direction_grid::DirectionGrid;
-use super::occluder::{attached_occluders, min_step, window_min};
+use super::occluder::{attached_occluders, window_min, Step, STEP_RATIO};
 use crate::frame::ObservedDepth;
 
 /// Outline points within this many cells (Chebyshev) of an occluder are occlusion contour (the
@@ -72,7 +72,12 @@ pub fn cloud_occluders(points: &[[f64; 3]], jump_ratio: f64) -> Option<CloudOccl
         })
         .collect();
     let noise = grid_noise(&image, nx, ny, jump_ratio);
-    let flags = attached_occluders(&image, nx, ny, noise)?;
+    // The cells are not a camera's pixels: the plain ratio.
+    let step = Step {
+        ratio: STEP_RATIO,
+        noise,
+    };
+    let flags = attached_occluders(&image, nx, ny, step)?;
     let near = dilate(&flags, nx, ny, OCCLUSION_CELLS);
     let mut out = CloudOccluders {
         keep: vec![true; points.len()],
@@ -84,7 +89,7 @@ pub fn cloud_occluders(points: &[[f64; 3]], jump_ratio: f64) -> Option<CloudOccl
         let Some(c) = grid.cell(p) else { continue };
         out.near_occluder[i] = near[c] != 0;
         let cell_depth = image[c] as f64;
-        if flags[c] != 0 && units(p[2]) <= cell_depth + min_step(cell_depth, noise) {
+        if flags[c] != 0 && units(p[2]) <= cell_depth + step.at(cell_depth) {
             out.keep[i] = false;
             out.removed += 1;
         }

@@ -7,9 +7,11 @@
 //! looks for **steps**, depth discontinuities smaller than the jump ratio:
 //!
 //! 1. A pixel is **cut** when a pixel of the component within [`STEP_REACH`] of it (a 5x5
-//!    window) is nearer by more than [`STEP_RATIO`] of its depth (8 mm at 1 m, the ratio of
-//!    the occlusion contours and hidden vertices). The component without its cut pixels falls
-//!    into 4-connected **parts**; the largest is the sheet's.
+//!    window) is nearer by more than the step ratio of its depth ([`step_ratio`]: 0.8 %, 8 mm
+//!    at 1 m, the ratio of the occlusion contours and hidden vertices, on a camera of focal
+//!    length [`STEP_FOCAL`] or longer; as many pixel footprints, 4.2, on a wider one). The
+//!    component without its cut pixels falls into 4-connected **parts**; the largest is the
+//!    sheet's.
 //! 2. Another part of at least [`MIN_OCCLUDER_PIXELS`], and at least [`MIN_THICKNESS`] times
 //!    as many pixels as it has on its silhouette against the background (not the one- or
 //!    two-pixel rim of an edge that curls towards the sensor), is an **attached occluder** when it
@@ -40,8 +42,18 @@
 use super::runs::Runs;
 
 /// A pixel is cut when a pixel within [`STEP_REACH`] is nearer by more than this share of its
-/// depth.
+/// depth (at least: see [`step_ratio`]).
 pub const STEP_RATIO: f64 = 0.008;
+/// ... and, on a camera wider than this focal length (pixels), by more than the same number of
+/// pixel footprints (the depth over the focal length, `z / f`) as [`STEP_RATIO`] is at this
+/// one: 4.2. A smooth surface rises by `2 tan(a)` footprints over the reach of two pixels at a
+/// tilt `a` from the image plane, so the step is a slope of 64 degrees on every camera of this
+/// focal length or wider. A plain ratio would cut the steep flank of a bent sheet at 56 degrees
+/// on a camera of 365 px (a Kinect v2's depth camera, whose pixel is 2.7 mm wide at 1 m) and
+/// take it for an object in front (measured: a 484-pixel "occluder" on frame 22 of a generated
+/// `bend` at 512x424 px, 13 mm of drift). Longer focal lengths keep [`STEP_RATIO`]: the sensor's
+/// noise, not the slope, bounds the step there.
+pub const STEP_FOCAL: f64 = 525.0;
 /// ... and by more than this many times the sensor's depth noise (its standard deviation, as
 /// `super::depth_noise` measures it): the nearest of a window's 24 neighbours is about 2 sigma
 /// nearer by chance, so a step of 6 sigma is rare noise (at the default 1 mm at 1 m, the 0.8 %
@@ -62,23 +74,45 @@ pub const FRONT_FACTOR: usize = 4;
 
 /// Flags (1) of the pixels of attached occluders (module docs) in the region whose raw depths
 /// are `z` (`h` x `w`, 0 outside the region: best its bounding box), or `None` when there is
-/// none. `noise` is the sensor's depth noise in the same raw units (0 when unknown).
-pub fn attached_occluders(z: &[u16], w: usize, h: usize, noise: f64) -> Option<Vec<u8>> {
+/// none. `step` holds the step's share of the depth ([`step_ratio`] of the camera) and the
+/// sensor's depth noise in the same raw units (0 when unknown).
+pub fn attached_occluders(z: &[u16], w: usize, h: usize, step: Step) -> Option<Vec<u8>> {
     if w == 0 || h == 0 || z.len() != w * h {
         return None;
     }
-    occluders_in(z, w, h, noise)
+    occluders_in(z, w, h, step)
 }
 
-/// The smallest depth step at depth `z` for a sensor noise `noise` (both in the same units):
-/// [`STEP_RATIO`] of the depth and [`STEP_NOISE`] times the noise.
-pub fn min_step(z: f64, noise: f64) -> f64 {
-    (STEP_RATIO * z).max(STEP_NOISE * noise)
+/// What counts as a depth step: a share of the depth, and a multiple of the sensor's noise.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Step {
+    /// Share of the depth ([`step_ratio`]).
+    pub ratio: f64,
+    /// The sensor's depth noise, raw units (0 when unknown).
+    pub noise: f64,
+}
+
+impl Step {
+    /// The smallest step at depth `z` (raw units): [`Step::ratio`] of the depth and
+    /// [`STEP_NOISE`] times the noise.
+    pub fn at(self, z: f64) -> f64 {
+        (self.ratio * z).max(STEP_NOISE * self.noise)
+    }
+}
+
+/// The step's share of the depth on a camera of focal length `focal` (pixels; the smaller of
+/// `fx` and `fy`): [`STEP_RATIO`], scaled up by `STEP_FOCAL / focal` on a wider camera.
+pub fn step_ratio(focal: f64) -> f64 {
+    if focal > 0.0 && focal.is_finite() {
+        STEP_RATIO * (STEP_FOCAL / focal).max(1.0)
+    } else {
+        STEP_RATIO
+    }
 }
 
 /// [`attached_occluders`] past the argument checks.
-fn occluders_in(z: &[u16], w: usize, h: usize, noise: f64) -> Option<Vec<u8>> {
-    let cut = cut_pixels(z, w, h, noise);
+fn occluders_in(z: &[u16], w: usize, h: usize, step: Step) -> Option<Vec<u8>> {
+    let cut = cut_pixels(z, w, h, step);
     if !cut.iter().any(|&c| c != 0) {
         return None;
     }
@@ -88,7 +122,7 @@ fn occluders_in(z: &[u16], w: usize, h: usize, noise: f64) -> Option<Vec<u8>> {
         // One part only (the cut pixels are the rings around noise spikes): nothing in front.
         return None;
     }
-    let (front, behind) = step_sides(z, &cut, &part, sizes.len(), (w, h), noise);
+    let (front, behind) = step_sides(z, &cut, &part, sizes.len(), (w, h), step);
     let rims = rim_pixels(z, &part, sizes.len(), w, h);
     let occluder: Vec<bool> = (0..sizes.len())
         .map(|i| {
@@ -106,7 +140,7 @@ fn occluders_in(z: &[u16], w: usize, h: usize, noise: f64) -> Option<Vec<u8>> {
         .iter()
         .map(|&p| (p != NO_PART && occluder[p as usize]) as u8)
         .collect();
-    grow_into_flanks(z, (&part, &sizes, main), &mut flags, (w, h), noise);
+    grow_into_flanks(z, (&part, &sizes, main), &mut flags, (w, h), step);
     Some(flags)
 }
 
@@ -115,7 +149,7 @@ const NO_PART: u32 = u32::MAX;
 
 /// Step 1: 1 for the region's pixels with a pixel of the region within [`STEP_REACH`] nearer by
 /// more than the step.
-fn cut_pixels(z: &[u16], w: usize, h: usize, noise: f64) -> Vec<u8> {
+fn cut_pixels(z: &[u16], w: usize, h: usize, step: Step) -> Vec<u8> {
     let far: Vec<u16> = z
         .iter()
         .map(|&d| if d == 0 { u16::MAX } else { d })
@@ -123,7 +157,7 @@ fn cut_pixels(z: &[u16], w: usize, h: usize, noise: f64) -> Vec<u8> {
     let nearest = window_min(&far, w, h, STEP_REACH);
     z.iter()
         .zip(&nearest)
-        .map(|(&d, &n)| (d != 0 && (d - n.min(d)) as f64 > min_step(d as f64, noise)) as u8)
+        .map(|(&d, &n)| (d != 0 && (d - n.min(d)) as f64 > step.at(d as f64)) as u8)
         .collect()
 }
 
@@ -212,7 +246,7 @@ fn step_sides(
     part: &[u32],
     count: usize,
     (w, h): (usize, usize),
-    noise: f64,
+    step: Step,
 ) -> (Vec<usize>, Vec<usize>) {
     let (mut front, mut behind) = (vec![0usize; count], vec![0usize; count]);
     let r = STEP_REACH as isize;
@@ -236,7 +270,7 @@ fn step_sides(
             let rise = zq - z[n] as f64;
             let beyond = at(qu - du.signum(), qv - dv.signum()).map(|b| z[b]);
             let reach = du.abs().max(dv.abs()) as f64;
-            if rise > min_step(zq, noise) {
+            if rise > step.at(zq) {
                 if let Some(zb) = beyond.filter(|&zb| zb != 0) {
                     if 2.0 * (zb as f64 - zq).abs() * reach <= rise {
                         front[part[n] as usize] += 1;
@@ -245,7 +279,7 @@ fn step_sides(
             }
         }
         for p in neighbours(q, w, h) {
-            if part[p] != NO_PART && z[p] as f64 - zq > 0.5 * min_step(z[p] as f64, noise) {
+            if part[p] != NO_PART && z[p] as f64 - zq > 0.5 * step.at(z[p] as f64) {
                 behind[part[p] as usize] += 1;
             }
         }
@@ -263,7 +297,7 @@ fn grow_into_flanks(
     (part, sizes, main): (&[u32], &[usize], usize),
     flags: &mut [u8],
     (w, h): (usize, usize),
-    noise: f64,
+    step: Step,
 ) {
     let r = STEP_REACH as isize + 1;
     let continues_sheet = |j: usize| {
@@ -272,7 +306,7 @@ fn grow_into_flanks(
         (-r..=r).any(|dv| {
             (-r..=r).any(|du| {
                 pixel_index(u + du, v + dv, w, h).is_some_and(|m| {
-                    part[m] == main as u32 && (z[m] as f64 - zj).abs() <= min_step(zj, noise)
+                    part[m] == main as u32 && (z[m] as f64 - zj).abs() <= step.at(zj)
                 })
             })
         })
@@ -302,6 +336,14 @@ mod tests {
     const W: usize = 80;
     const H: usize = 60;
 
+    /// The step of a 525 px camera at a sensor noise of `noise` raw units.
+    fn step(noise: f64) -> Step {
+        Step {
+            ratio: STEP_RATIO,
+            noise,
+        }
+    }
+
     /// A sheet at 1 m (1 mm per pixel across, a gentle slope down the rows) with `extra` drawn
     /// over it: `(u, v)` -> a raw depth replacing the sheet's, or 0 for none.
     fn image(extra: impl Fn(usize, usize) -> u16) -> Vec<u16> {
@@ -327,7 +369,7 @@ mod tests {
             }
         };
         let z = image(finger);
-        let flags = attached_occluders(&z, W, H, 1.0).expect("the finger is found");
+        let flags = attached_occluders(&z, W, H, step(1.0)).expect("the finger is found");
         for v in 0..H {
             for u in 0..W {
                 let on_finger = z[v * W + u] != 0 && finger(u, v) != 0;
@@ -340,9 +382,9 @@ mod tests {
             (50..=52, 40..=42) => 1007,
             _ => 0,
         });
-        assert_eq!(attached_occluders(&plain, W, H, 1.0), None);
+        assert_eq!(attached_occluders(&plain, W, H, step(1.0)), None);
         // At a noise of 4 mm the 20 mm step is within 6 sigma: not a step.
-        assert_eq!(attached_occluders(&z, W, H, 4.0), None);
+        assert_eq!(attached_occluders(&z, W, H, step(4.0)), None);
     }
 
     #[test]
@@ -354,7 +396,7 @@ mod tests {
             45.. => 1060,
             _ => 0,
         });
-        assert_eq!(attached_occluders(&z, W, H, 1.0), None);
+        assert_eq!(attached_occluders(&z, W, H, step(1.0)), None);
         // The same band rising towards the sensor ends on a ledge in front: a step, but the
         // surface beyond each cut pixel falls as steeply as the step, so it is not an occluder.
         let ledge = image(|u, _| match u {
@@ -362,7 +404,25 @@ mod tests {
             45.. => 940,
             _ => 0,
         });
-        assert_eq!(attached_occluders(&ledge, W, H, 1.0), None);
+        assert_eq!(attached_occluders(&ledge, W, H, step(1.0)), None);
+    }
+
+    #[test]
+    fn the_step_is_as_many_footprints_on_a_wider_camera() {
+        // 8 mm at 1 m on a 525 px camera and longer ones; on a 365 px one (2.74 mm per pixel at
+        // 1 m) the same 4.2 footprints, 11.5 mm.
+        assert_eq!(step_ratio(525.0), STEP_RATIO);
+        assert_eq!(step_ratio(1050.0), STEP_RATIO);
+        assert!((step_ratio(365.0) * 1000.0 - 11.507).abs() < 1e-3);
+        assert!((step_ratio(365.0) * 365.0 - 4.2).abs() < 1e-12);
+        assert_eq!(step_ratio(0.0), STEP_RATIO);
+        assert_eq!(step_ratio(f64::NAN), STEP_RATIO);
+        // The noise bound still applies: 6 sigma of 3 mm is 18 mm.
+        let stereo = Step {
+            ratio: step_ratio(365.0),
+            noise: 3.0,
+        };
+        assert_eq!(stereo.at(1000.0), 18.0);
     }
 
     #[test]
@@ -375,7 +435,7 @@ mod tests {
             _ => 0,
         };
         let z = image(hand);
-        let flags = attached_occluders(&z, W, H, 1.0).expect("the hand is found");
+        let flags = attached_occluders(&z, W, H, step(1.0)).expect("the hand is found");
         let taken = (0..W * H).filter(|&i| flags[i] != 0).count();
         let drawn = (0..W * H).filter(|&i| hand(i % W, i / W) != 0).count();
         assert_eq!(taken, drawn);

@@ -99,7 +99,10 @@ pub fn range_frame(
         h,
         (candidates, chosen),
         opts.jump_ratio as f32,
-        raw_noise,
+        occluder::Step {
+            ratio: occluder::step_ratio(k.fx.min(k.fy)),
+            noise: raw_noise,
+        },
     );
     if occluder_pixels > 0 {
         // (The noise stays the one measured with the object: a robust figure that it barely
@@ -434,8 +437,8 @@ fn choose_component(
 }
 
 /// Step 3b: the component `chosen` of `runs` without the objects held against it
-/// ([`occluder`]; `z` holds the candidates' raw depths, `noise` the sensor's noise in raw
-/// units): the runs of what is left, the root of
+/// ([`occluder`]; `z` holds the candidates' raw depths, `step` the camera's step ratio and the
+/// sensor's noise in raw units): the runs of what is left, the root of
 /// its largest component, and the number of occluder pixels taken out. Unchanged (0) when there
 /// is no such object.
 fn without_attached_occluders(
@@ -444,7 +447,7 @@ fn without_attached_occluders(
     h: usize,
     (runs, chosen): (Runs, usize),
     jump: f32,
-    noise: f64,
+    step: occluder::Step,
 ) -> (Runs, usize, usize) {
     // The component's bounding box, as its own image.
     let spans = || runs.iter().filter(|&(_, r, _)| r == chosen);
@@ -461,7 +464,7 @@ fn without_attached_occluders(
         let row = (v - y0) * bw;
         crop[row + s - x0..row + e - x0].copy_from_slice(&z[v * w + s..v * w + e]);
     }
-    let Some(flags) = occluder::attached_occluders(&crop, bw, y1 - y0, noise) else {
+    let Some(flags) = occluder::attached_occluders(&crop, bw, y1 - y0, step) else {
         return (runs, chosen, 0);
     };
     let mut region = vec![0u16; w * h];
@@ -980,5 +983,36 @@ mod tests {
         assert_eq!(range_frame(&short, None, &k, &full()).candidate_pixels, 10);
         let empty = DepthImage::new(0, 0);
         assert!(range_frame(&empty, None, &k, &full()).frame.is_empty());
+    }
+
+    #[test]
+    fn a_bent_sheet_on_a_wide_camera_has_no_occluder() {
+        // Frame 22 of a generated `bend` seen by a 512x424 camera of 365 px (a Kinect v2's
+        // depth camera): its flank tilts past 56 degrees, which a step of 0.8 % of the depth
+        // cuts on this camera; the step ratio scaled to the pixel footprint does not (before
+        // it, 347 pixels of the sheet were taken out as an occluder, 13 mm of drift).
+        use crate::synth::{generate_frame, SynthKind, SynthOptions};
+        let k = Intrinsics {
+            width: 512,
+            height: 424,
+            fx: 365.0,
+            fy: 365.0,
+            cx: 255.5,
+            cy: 211.5,
+        };
+        let opts = SynthOptions {
+            camera: k,
+            ..SynthOptions::default()
+        };
+        let f = generate_frame(SynthKind::Bend, &opts, 22).expect("the frame");
+        let depth = DepthImage {
+            width: k.width,
+            height: k.height,
+            data: f.depth,
+        };
+        let seg = range_frame(&depth, Some(&f.mask), &k, &ReadOptions::default());
+        let region = seg.region.expect("the sheet's region");
+        assert_eq!(region.occluder, 0);
+        assert!(region.size > 8000, "{} pixels", region.size);
     }
 }
