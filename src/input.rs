@@ -72,7 +72,7 @@ pub fn range_image_frame(
         depth.height,
         opts.depth_scale,
         k,
-        opts.stride,
+        seg.stride.max(1),
         crate::boundary::range::view_window(opts, depth.width, depth.height),
         seg.frame.all_points().copied(),
     );

@@ -28,17 +28,13 @@ fn a_grid_denser_than_the_data_is_warned_about() {
     assert_eq!(report["warnings"].as_array().unwrap().len(), 0);
     assert!(report["data_density"]["median"].as_f64().unwrap() > 5.0);
 
-    // Every 6th pixel on a 48x64 grid: about 0.2 points per inner vertex.
+    // A 96x128 grid on the default stride's 4,000-5,000 points: about 0.4 per inner vertex.
     let out = dir.path().join("dense");
-    let (o, report) = capture(
-        seq,
-        out.to_str().unwrap(),
-        &["--grid", "48x64", "--stride", "6"],
-    );
+    let (o, report) = capture(seq, out.to_str().unwrap(), &["--grid", "96x128"]);
     let stderr = String::from_utf8_lossy(&o.stderr);
     let stdout = String::from_utf8_lossy(&o.stdout);
     assert!(
-        stderr.contains("warning: the 48x64 grid is denser than the data"),
+        stderr.contains("warning: the 96x128 grid is denser than the data"),
         "{stderr}"
     );
     assert!(
@@ -51,11 +47,7 @@ fn a_grid_denser_than_the_data_is_warned_about() {
 
     // Quiet: no summary, the warning still goes to stderr.
     let out = dir.path().join("quiet");
-    let (o, _) = capture(
-        seq,
-        out.to_str().unwrap(),
-        &["--grid", "48x64", "--stride", "6", "-q"],
-    );
+    let (o, _) = capture(seq, out.to_str().unwrap(), &["--grid", "96x128", "-q"]);
     assert!(String::from_utf8_lossy(&o.stderr).contains("denser than the data"));
     assert!(o.stdout.is_empty());
 }

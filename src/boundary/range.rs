@@ -26,7 +26,9 @@
 //!    (the sheet continues beyond the view). Every boundary point is a surface pixel at its own
 //!    measured depth.
 //! 6. **Points**: boundary pixels are all kept; the other surface pixels are kept when
-//!    `u % stride == 0 && v % stride == 0`. Pixel (u, v) of raw depth d becomes
+//!    `u % stride == 0 && v % stride == 0`, the stride lowered on a frame where it would keep
+//!    fewer than [`MIN_THINNED_POINTS`] of the surface's pixels ([`thinned_stride`]: a small
+//!    or distant sheet, a low-resolution sensor). Pixel (u, v) of raw depth d becomes
 //!    `Intrinsics::back_project(u, v, d / depth_scale)`, in metres.
 //!
 //! Components are built from horizontal runs of pixels joined across rows by a union-find over
@@ -58,6 +60,9 @@ pub struct RangeSegmentation {
     pub region: Option<Region>,
     /// Contour pixels dropped as mixed (flying) pixels ([`ContourClass::Mixed`]).
     pub mixed_pixels: usize,
+    /// The stride the interior points were kept on ([`thinned_stride`] of the options'); 0
+    /// when there was no surface.
+    pub stride: usize,
 }
 
 /// Finds the sheet in `depth` and returns its interior and boundary points (rules in the module
@@ -88,9 +93,10 @@ pub fn range_frame(
     // 3. The surface component: the largest foreground component.
     let (chosen, region) = choose_component(&z, &valid, w, h, &candidates, &sizes, opts);
     // 4. The surface without speckle, and the sensor's noise on it (raw units).
-    let stride = opts.stride.max(1);
     let images = (&valid[..], &z[..], w, h);
     let mut surface = surface_without_speckle(&candidates, chosen, w, h);
+    let stride = thinned_stride(opts.stride, surface.iter().map(|&s| s as usize).sum());
+    out.stride = stride;
     let raw_noise = depth_noise::noise_estimate(&context(images, &surface, k, opts), stride);
     // 3b. Objects held against the sheet (a hand) leave its region; step 4 again without them.
     let (candidates, chosen, occluder_pixels) = without_attached_occluders(
@@ -486,6 +492,27 @@ fn without_attached_occluders(
     (rest, root.unwrap_or(0), removed)
 }
 
+/// A frame's interior keeps at least this many points: the stride is lowered on a frame whose
+/// surface would keep fewer ([`thinned_stride`]). A 0.32 x 0.24 m sheet at 1 m on a 640x480
+/// camera of 525 px covers 16,000-26,000 pixels, 4,000 and more at the default stride of 2,
+/// and keeps it; the same sheet on a 320x240 camera (or at 2 m), about 5,000 pixels, or a
+/// 0.16 x 0.12 m card at 1 m, keeps every pixel. Measured on generated 60-frame `bend`
+/// sequences, seeds 1-3 (mean drift with the stride of 2 -> with every pixel): 320x240 2.24 ->
+/// 1.58, 2.37 -> 1.78 and 2.72 -> 1.86 mm; with a hand at a corner 3.37 -> 2.76, 2.76 -> 2.20,
+/// 3.20 -> 2.38 mm (RMS 0.89 -> 0.61, 0.96 -> 0.74, 0.79 -> 0.63 mm); the card 1.65 -> 1.51,
+/// 1.52 -> 1.31, 1.48 -> 1.30 mm.
+pub const MIN_THINNED_POINTS: usize = 2500;
+
+/// The stride used on a surface of `pixels` pixels: `stride`, lowered (down to 1) while it
+/// would keep fewer than [`MIN_THINNED_POINTS`] of them.
+pub fn thinned_stride(stride: usize, pixels: usize) -> usize {
+    let mut s = stride.max(1);
+    while s > 1 && pixels / (s * s) < MIN_THINNED_POINTS {
+        s -= 1;
+    }
+    s
+}
+
 /// Label of a pixel outside every component in [`component_labels`].
 const NO_COMPONENT: u32 = u32::MAX;
 
@@ -872,14 +899,15 @@ mod tests {
         let s = scene();
         let k = camera();
         let all = range_frame(&s.depth, Some(&s.mask), &k, &full());
+        // (At 3 this surface would keep fewer than MIN_THINNED_POINTS: see the test below.)
         let opts = ReadOptions {
-            stride: 3,
+            stride: 2,
             ..full()
         };
         let thin = range_frame(&s.depth, Some(&s.mask), &k, &opts);
         assert_eq!(thin.boundary_pixels, all.boundary_pixels);
         let ratio = thin.frame.interior.len() as f64 / all.frame.interior.len() as f64;
-        assert!((ratio - 1.0 / 9.0).abs() < 0.02, "{ratio}");
+        assert!((ratio - 1.0 / 4.0).abs() < 0.02, "{ratio}");
     }
 
     /// A 60x40 image of a sheet at 1 m over `columns` and rows 5-34, a wall at 2 m elsewhere,
@@ -1014,5 +1042,31 @@ mod tests {
         let region = seg.region.expect("the sheet's region");
         assert_eq!(region.occluder, 0);
         assert!(region.size > 8000, "{} pixels", region.size);
+    }
+
+    #[test]
+    fn the_stride_keeps_a_small_surface_whole() {
+        assert_eq!(thinned_stride(2, 20_000), 2);
+        assert_eq!(thinned_stride(2, 4 * MIN_THINNED_POINTS), 2);
+        assert_eq!(thinned_stride(2, 4 * MIN_THINNED_POINTS - 1), 1);
+        assert_eq!(thinned_stride(3, 5 * MIN_THINNED_POINTS), 2);
+        assert_eq!(thinned_stride(3, 100), 1);
+        assert_eq!(thinned_stride(0, 100_000), 1);
+        // The surface of the test scene (about 21,000 pixels) at a stride of 4 would keep about
+        // 1,300 points: it is kept at 2, and every kept interior pixel is on that stride.
+        let s = scene();
+        let opts = ReadOptions {
+            stride: 4,
+            ..ReadOptions::default()
+        };
+        let seg = range_frame(&s.depth, Some(&s.mask), &camera(), &opts);
+        assert_eq!(seg.stride, 2);
+        let k = camera();
+        let interior = seg.frame.interior.len();
+        assert!(interior >= MIN_THINNED_POINTS, "{interior} interior points");
+        for p in &seg.frame.interior {
+            let (u, v) = k.pixel(*p).expect("in view");
+            assert!(u % 2 == 0 && v % 2 == 0, "({u}, {v}) off the stride");
+        }
     }
 }

@@ -55,7 +55,8 @@ pub struct ReadOptions {
     /// Use `mask/` when it exists (default true).
     pub use_mask: bool,
     /// Keep every `stride`-th pixel in x and y for interior points; boundary points are all
-    /// kept (default 2).
+    /// kept (default 2). Lowered on a frame whose surface would keep fewer than
+    /// [`crate::boundary::range::MIN_THINNED_POINTS`] points.
     pub stride: usize,
     /// Pixels farther than this, in metres, are ignored (default: none). For clouds: points whose
     /// z coordinate is larger, in the file's units.

@@ -40,7 +40,9 @@ pub struct Args {
     /// taken from local planes).
     #[arg(long)]
     pub no_depth_smoothing: bool,
-    /// Keep every N-th pixel (in x and y) as a non-boundary data point.
+    /// Keep every N-th pixel (in x and y) as a non-boundary data point; lowered on a frame
+    /// whose sheet would keep fewer than 2,500 such points (a small or distant sheet, a
+    /// low-resolution sensor).
     #[arg(long, default_value_t = ReadOptions::default().stride)]
     pub stride: usize,
     /// Ignore depths farther than this, metres (clouds: z in the file's units).
