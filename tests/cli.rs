@@ -144,3 +144,66 @@ fn bad_input_gives_clear_errors() {
     assert!(!o.status.success());
     assert!(text(&o).contains("temporal-weight"), "{}", text(&o));
 }
+
+#[test]
+fn synth_sets_the_camera_and_the_sheet() {
+    let tmp = tempfile::tempdir().unwrap();
+    let seq = tmp.path().join("small");
+    let path = seq.to_str().unwrap();
+    let o = drape(&[
+        "synth", "bend", path, "--frames", "2", "--camera", "320x240",
+    ]);
+    assert!(o.status.success(), "{}", text(&o));
+    let k: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(seq.join("intrinsics.json")).unwrap())
+            .unwrap();
+    assert_eq!(
+        (k["width"].as_u64(), k["height"].as_u64()),
+        (Some(320), Some(240))
+    );
+    // The focal length and principal point scale with the image: the same field of view.
+    let m: Vec<f64> = serde_json::from_value(k["intrinsic_matrix"].clone()).unwrap();
+    assert_eq!((m[0], m[4], m[6], m[7]), (262.5, 262.5, 159.5, 119.5));
+    let depth = image::open(seq.join("depth/000000.png")).unwrap();
+    assert_eq!((depth.width(), depth.height()), (320, 240));
+    // A card on a wider lens; its truth grid keeps the 5 mm spacing.
+    let o = drape(&[
+        "synth",
+        "bend",
+        path,
+        "--frames",
+        "2",
+        "--sheet",
+        "0.16x0.12",
+        "--focal",
+        "400",
+        "--force",
+    ]);
+    assert!(o.status.success(), "{}", text(&o));
+    let truth: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(seq.join("truth.json")).unwrap()).unwrap();
+    assert_eq!(truth["sheet_width"], 0.16);
+    assert_eq!(
+        (truth["truth_cols"].as_u64(), truth["truth_rows"].as_u64()),
+        (Some(33), Some(25))
+    );
+    let k: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(seq.join("intrinsics.json")).unwrap())
+            .unwrap();
+    assert_eq!(k["width"], 640);
+    assert_eq!(k["intrinsic_matrix"][0], 400.0);
+    // Bad values: a clear error and a non-zero exit.
+    for (flag, value, message) in [
+        ("--camera", "320", "is not WIDTHxHEIGHT"),
+        ("--sheet", "2x1", "sheet-width: 2 m is not in (0, 1] m"),
+        ("--focal=-5", "", "focal length -5 must be positive"),
+    ] {
+        let mut args = vec!["synth", "bend", path, "--force", flag];
+        if !value.is_empty() {
+            args.push(value);
+        }
+        let o = drape(&args);
+        assert!(!o.status.success(), "{flag} {value}");
+        assert!(text(&o).contains(message), "{flag} {value}: {}", text(&o));
+    }
+}

@@ -42,6 +42,9 @@ pub fn run(args: Args) -> Result<()> {
         near_box: false,
         scene_clouds: false,
         sparse_cloud: None,
+        camera: None,
+        focal: None,
+        sheet: None,
     })?;
     use clap::Parser;
     #[derive(Parser)]
