@@ -264,7 +264,11 @@ pub fn run_with(
     let threaded = options.rows * options.cols <= finisher::MAX_THREADED_VERTICES;
     let frames_out = &mut report.frames;
     let outcome = std::thread::scope(|scope| -> Result<()> {
-        let frames = read_ahead(scope, seq, first, run.checkpoint.is_some());
+        // Two readers where the frame's second half has its own thread too (the reader is then
+        // as slow as the fit on large images: 15 ms a frame at 1280x960), one on dense grids
+        // (the fit dominates, and a frame in flight costs memory).
+        let readers = if threaded { 2 } else { 1 };
+        let frames = read_ahead(scope, seq, first, run.checkpoint.is_some(), readers);
         let checkpoint = run.checkpoint.map(|c| c.dir);
         let mut finisher = Finisher::start(scope, sinks, checkpoint, threaded);
         let identity = SequenceIdentity::of(seq);
@@ -341,28 +345,38 @@ fn empty_report(seq: &Sequence, options: CaptureOptions) -> CaptureReport {
 /// fingerprint (with a checkpoint).
 type Loaded = (usize, Result<LoadedFrame>, Option<String>);
 
-/// Frames `first..` of `seq`, read (and their boundaries found) on a second thread one frame
-/// ahead of the fit; with `fingerprints`, each frame's input fingerprint too.
+/// Frames `first..` of `seq`, in order, read (and their boundaries found) ahead of the fit on
+/// `readers` threads, reader `j` taking every `readers`-th frame from `first + j`; with
+/// `fingerprints`, each frame's input fingerprint too. One reader keeps up to two frames
+/// ready, more readers one each.
 fn read_ahead<'scope>(
     scope: &'scope std::thread::Scope<'scope, '_>,
     seq: &'scope Sequence,
     first: usize,
     fingerprints: bool,
-) -> std::sync::mpsc::Receiver<Loaded> {
-    let (tx, rx) = std::sync::mpsc::sync_channel::<Loaded>(2);
-    scope.spawn(move || {
-        for k in first..seq.len() {
-            let fingerprint = if fingerprints {
-                frame_fingerprint(seq, k)
-            } else {
-                None
-            };
-            if tx.send((k, seq.load(k), fingerprint)).is_err() {
-                break;
-            }
-        }
-    });
-    rx
+    readers: usize,
+) -> impl Iterator<Item = Loaded> + 'scope {
+    let readers = readers.max(1);
+    let ready = if readers == 1 { 2 } else { 1 };
+    let channels: Vec<std::sync::mpsc::Receiver<Loaded>> = (0..readers)
+        .map(|j| {
+            let (tx, rx) = std::sync::mpsc::sync_channel::<Loaded>(ready);
+            scope.spawn(move || {
+                for k in (first + j..seq.len()).step_by(readers) {
+                    let fingerprint = if fingerprints {
+                        frame_fingerprint(seq, k)
+                    } else {
+                        None
+                    };
+                    if tx.send((k, seq.load(k), fingerprint)).is_err() {
+                        break;
+                    }
+                }
+            });
+            rx
+        })
+        .collect();
+    (first..seq.len()).map_while(move |k| channels[(k - first) % readers].recv().ok())
 }
 
 /// Pushes a frame's result to every sink; returns its summary with the write time and the
