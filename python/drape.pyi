@@ -137,9 +137,11 @@ def synth(
     or "roll") with exact ground truth, as ``drape synth``. A folder holding a sequence is
     refused unless ``force``. Options are ``drape synth``'s long options with underscores:
     seed, clean, noise_mm, sensor ("standard", "stereo", "light"), color, color_noise,
-    color_blur, no_background, hand, box_mask, near_box, scene_clouds, sparse_cloud; and the
-    generator's other fields by name: width, height, fx, fy, cx, cy (the camera),
-    sheet_width, sheet_height (metres), truth_rows, truth_cols."""
+    color_blur, no_background, hand, box_mask, near_box, scene_clouds, sparse_cloud, camera
+    ("320x240" or (320, 240): the image size, the focal length scaled with it), focal
+    (pixels), sheet ("0.16x0.12" or (0.16, 0.12) metres); and the generator's other fields by
+    name: width, height, fx, fy, cx, cy (the camera), sheet_width, sheet_height (metres),
+    truth_rows, truth_cols."""
 
 def evaluate(seq: _Path, out: _Path) -> dict[str, Any]:
     """Scores the capture in ``out`` against the ground truth of ``seq``, as ``drape eval``."""

@@ -243,6 +243,18 @@ def test_tracker_with_colour_equals_cli(tmp_path):
         tracker.track(depth, mask, color=color[:, :-1])
 
 
+def test_synth_camera_and_sheet_as_on_the_command_line(tmp_path):
+    run = cli("synth", "flat", tmp_path / "cli", "--frames", 2, "--camera", "320x240",
+              "--focal", 300, "--sheet", "0.2x0.15")
+    assert run.returncode == 0, run.stderr
+    drape.synth("flat", tmp_path / "py", frames=2, camera=(320, 240), focal=300.0,
+                sheet="0.2x0.15")
+    for name in ["intrinsics.json", "truth.json", "depth/000001.png", "mask/000001.png"]:
+        assert (tmp_path / "cli" / name).read_bytes() == (tmp_path / "py" / name).read_bytes()
+    with pytest.raises(ValueError, match="camera"):
+        drape.synth("flat", tmp_path / "bad", frames=2, camera="320")
+
+
 def test_synth_takes_the_cli_options_and_writes_the_same_files(tmp_path):
     flags = ["--sensor", "stereo", "--color", "--color-noise", "1.5", "--hand", "--box-mask",
              "30", "--seed", "4"]

@@ -4,12 +4,17 @@
 //! Names: `frames`, `seed`, `clean`, `noise-mm`, `sensor` (a noise preset: `standard`, `stereo`,
 //! `light`), `color`, `color-noise`, `color-blur`, `color-gain`, `color-offset`,
 //! `no-background`, the scene's `hand`, `second-hand`, `box-mask`, `near-box`, `scene-clouds`,
-//! `sparse-cloud`, and every other field of [`SynthOptions`] by its name (`width`, `fx`, ...,
-//! `sheet-width`, `truth-rows`). A colour option without `color` is an error, not ignored.
+//! `sparse-cloud`, the conveniences `camera` (`"WxH"` pixels or `[w, h]`: the image size, with
+//! the focal length and principal point scaled from the default 640x480 at 525 px, the same
+//! field of view), `focal` (pixels, `fx` and `fy`) and `sheet` (`"WxH"` metres or `[w, h]`: the
+//! sheet's size, its truth grid keeping the default's 5 mm spacing), and every other field of
+//! [`SynthOptions`] by its name (`width`, `fx`, ..., `sheet-width`, `truth-rows`). A colour
+//! option without `color` is an error, not ignored.
 
 use super::color::ColorOptions;
 use super::SynthOptions;
 use crate::error::{DrapeError, Result};
+use crate::io::intrinsics::Intrinsics;
 use crate::settings::{from_object, replace, to_object};
 use serde_json::Value;
 
@@ -54,13 +59,14 @@ impl Sensor {
 
 /// Options from `(name, value)` pairs over the defaults (not validated: see
 /// [`SynthOptions::validate`]): `color` first, then `sensor` (so that it sets the colour noise
-/// too), then the others in order, so that `noise-mm` and `color-noise` override the preset
-/// whatever their place.
+/// too), then `camera` and `sheet`, then the others in order, so that `noise-mm` and
+/// `color-noise` override the preset, and `focal` or `fx` the camera's, whatever their place.
 pub fn from_pairs<'a>(pairs: impl IntoIterator<Item = (&'a str, Value)>) -> Result<SynthOptions> {
     let rank = |name: &str| match name.replace('_', "-").as_str() {
         "color" => 0,
         "sensor" => 1,
-        _ => 2,
+        "camera" | "sheet" => 2,
+        _ => 3,
     };
     let mut pairs: Vec<(&str, Value)> = pairs.into_iter().collect();
     pairs.sort_by_key(|(name, _)| rank(name));
@@ -110,6 +116,37 @@ pub fn set(opts: &mut SynthOptions, name: &str, value: Value) -> Result<()> {
             opts.background = !flag(&value)?;
             return Ok(());
         }
+        "camera" => {
+            let (w, h) = size::<usize>(&value).map_err(bad)?;
+            let default = SynthOptions::default().camera;
+            let focal = default.fx * w as f64 / default.width as f64;
+            opts.camera = Intrinsics {
+                width: w,
+                height: h,
+                fx: focal,
+                fy: focal,
+                cx: (w as f64 - 1.0) / 2.0,
+                cy: (h as f64 - 1.0) / 2.0,
+            };
+            return Ok(());
+        }
+        "focal" => {
+            let f = value
+                .as_f64()
+                .ok_or_else(|| bad(format!("expected a number of pixels, got {value}")))?;
+            (opts.camera.fx, opts.camera.fy) = (f, f);
+            return Ok(());
+        }
+        "sheet" => {
+            let (w, h) = size::<f64>(&value).map_err(bad)?;
+            let default = SynthOptions::default();
+            let spacing = default.sheet_width / (default.truth_cols - 1) as f64;
+            // Out-of-range sizes are left to `SynthOptions::validate`, which names them.
+            let vertices = |len: f64| ((len / spacing).round().clamp(1.0, 1024.0)) as usize + 1;
+            (opts.sheet_width, opts.sheet_height) = (w, h);
+            (opts.truth_cols, opts.truth_rows) = (vertices(w), vertices(h));
+            return Ok(());
+        }
         _ => {}
     }
     if let Some(field) = cli.strip_prefix("color-") {
@@ -152,6 +189,25 @@ pub fn set(opts: &mut SynthOptions, name: &str, value: Value) -> Result<()> {
     Ok(())
 }
 
+/// A `"WxH"` string (or `"WXH"`) or a `[w, h]` array as two numbers.
+fn size<T: std::str::FromStr + serde::de::DeserializeOwned>(
+    value: &Value,
+) -> std::result::Result<(T, T), String> {
+    if let Value::String(s) = value {
+        let (a, b) = s
+            .split_once(['x', 'X'])
+            .ok_or_else(|| format!("'{s}' is not WIDTHxHEIGHT, e.g. 320x240"))?;
+        let number = |t: &str| {
+            t.trim()
+                .parse::<T>()
+                .map_err(|_| format!("bad number '{t}' in '{s}'"))
+        };
+        return Ok((number(a)?, number(b)?));
+    }
+    serde_json::from_value::<(T, T)>(value.clone())
+        .map_err(|_| format!("expected \"WIDTHxHEIGHT\" or [width, height], got {value}"))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -179,6 +235,44 @@ mod tests {
         let s = o.scene;
         assert!(s.hand && s.second_hand && s.near_box && s.scene_clouds);
         assert_eq!((s.box_mask, s.sparse_cloud), (Some(40), Some(1500)));
+    }
+
+    #[test]
+    fn camera_focal_and_sheet_set_their_fields_whatever_the_order() {
+        let o = from_pairs([("focal", json!(300.0)), ("camera", json!("320x240"))]).unwrap();
+        let k = o.camera;
+        assert_eq!((k.width, k.height, k.fx, k.fy), (320, 240, 300.0, 300.0));
+        assert_eq!((k.cx, k.cy), (159.5, 119.5));
+        // Without a focal length it scales with the image: the default's field of view.
+        let o = from_pairs([("camera", json!([1280, 960]))]).unwrap();
+        assert_eq!((o.camera.fx, o.camera.cx), (1050.0, 639.5));
+        let o = from_pairs([("fx", json!(400.0)), ("camera", json!("320X240"))]).unwrap();
+        assert_eq!((o.camera.fx, o.camera.fy), (400.0, 262.5));
+        let o = from_pairs([("sheet", json!("0.16x0.12"))]).unwrap();
+        assert_eq!((o.sheet_width, o.sheet_height), (0.16, 0.12));
+        assert_eq!((o.truth_cols, o.truth_rows), (33, 25));
+        let o = from_pairs([("sheet", json!([0.64, 0.48]))]).unwrap();
+        assert_eq!((o.truth_cols, o.truth_rows), (129, 97));
+        for (name, value, message) in [
+            ("camera", json!("320"), "is not WIDTHxHEIGHT"),
+            (
+                "camera",
+                json!([320]),
+                "expected \"WIDTHxHEIGHT\" or [width, height]",
+            ),
+            ("sheet", json!("0.1xfoo"), "bad number 'foo'"),
+            ("focal", json!("wide"), "expected a number of pixels"),
+        ] {
+            let e = from_pairs([(name, value)]).unwrap_err().to_string();
+            assert!(e.contains(name) && e.contains(message), "{e}");
+        }
+        // Out of range: the validation names the field.
+        let o = from_pairs([("sheet", json!("2x1"))]).unwrap();
+        assert!(o
+            .validate()
+            .unwrap_err()
+            .to_string()
+            .contains("sheet-width"));
     }
 
     #[test]

@@ -65,16 +65,16 @@ pub struct Args {
     /// The simulated camera's image size, WIDTHxHEIGHT pixels (default 640x480). Its focal
     /// length and principal point scale with it (525 px at 640 wide: the same field of view)
     /// unless `--focal` is given.
-    #[arg(long, value_name = "WxH", value_parser = parse_size::<usize>)]
-    pub camera: Option<(usize, usize)>,
+    #[arg(long, value_name = "WxH")]
+    pub camera: Option<String>,
     /// The simulated camera's focal length, pixels (fx = fy; default 525, or scaled with
     /// `--camera`).
     #[arg(long, value_name = "PX")]
     pub focal: Option<f64>,
     /// The sheet's size, WIDTHxHEIGHT metres, the long side first (default 0.32x0.24); its
     /// truth grid keeps a 5 mm spacing.
-    #[arg(long, value_name = "WxH", value_parser = parse_size::<f64>)]
-    pub sheet: Option<(f64, f64)>,
+    #[arg(long, value_name = "WxH")]
+    pub sheet: Option<String>,
     /// Replace the sequence already in SEQ (its files are deleted first); without it, a folder
     /// holding a sequence is refused.
     #[arg(long)]
@@ -142,53 +142,16 @@ impl Args {
                 pairs.push((name, json!(n)));
             }
         }
-        let default = SynthOptions::default();
-        let k = default.camera;
-        let (width, height) = self.camera.unwrap_or((k.width, k.height));
-        if self.camera.is_some() || self.focal.is_some() {
-            let scale = width as f64 / k.width as f64;
-            let focal = self.focal.unwrap_or(k.fx * scale);
-            pairs.extend([
-                ("width", json!(width)),
-                ("height", json!(height)),
-                ("fx", crate::capture::number("focal", focal)?),
-                ("fy", crate::capture::number("focal", focal)?),
-                ("cx", json!((width as f64 - 1.0) / 2.0)),
-                ("cy", json!((height as f64 - 1.0) / 2.0)),
-            ]);
+        for (name, text) in [("camera", &self.camera), ("sheet", &self.sheet)] {
+            if let Some(text) = text {
+                pairs.push((name, json!(text)));
+            }
         }
-        if let Some((w, h)) = self.sheet {
-            // The truth grid's spacing of the default sheet (5 mm), capped at the grid's limit.
-            let spacing = default.sheet_width / (default.truth_cols - 1) as f64;
-            let vertices = |len: f64| {
-                if len.is_finite() && len > 0.0 {
-                    ((len / spacing).round() as usize + 1).clamp(2, 1025)
-                } else {
-                    2
-                }
-            };
-            pairs.extend([
-                ("sheet-width", crate::capture::number("sheet", w)?),
-                ("sheet-height", crate::capture::number("sheet", h)?),
-                ("truth-cols", json!(vertices(w))),
-                ("truth-rows", json!(vertices(h))),
-            ]);
+        if let Some(f) = self.focal {
+            pairs.push(("focal", crate::capture::number("focal", f)?));
         }
         synth::named::from_pairs(pairs)
     }
-}
-
-/// `WxH` (or `WXH`) as two numbers.
-fn parse_size<T: std::str::FromStr>(s: &str) -> std::result::Result<(T, T), String> {
-    let (a, b) = s
-        .split_once(['x', 'X'])
-        .ok_or_else(|| format!("'{s}' is not WIDTHxHEIGHT, e.g. 320x240"))?;
-    let number = |t: &str| {
-        t.trim()
-            .parse::<T>()
-            .map_err(|_| format!("bad number '{t}' in '{s}'"))
-    };
-    Ok((number(a)?, number(b)?))
 }
 
 /// Generates and writes the sequence.
