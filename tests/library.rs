@@ -165,7 +165,7 @@ fn tracker_with_colour_equals_folder_capture_with_color() {
         color: Some(drape::synth::color::ColorOptions::default()),
         ..SynthOptions::quarter_resolution(6)
     };
-    let (dir, seq_dir, generated) = written(SynthKind::Blanket, &opts);
+    let (_dir, seq_dir, generated) = written(SynthKind::Blanket, &opts);
     assert!(seq_dir.join("color").is_dir());
     let captured = Capture::new(&seq_dir)
         .grid(9, 12)
