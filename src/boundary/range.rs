@@ -95,7 +95,9 @@ pub fn range_frame(
     // 4. The surface without speckle, and the sensor's noise on it (raw units).
     let images = (&valid[..], &z[..], w, h);
     let mut surface = surface_without_speckle(&candidates, chosen, w, h);
-    let stride = thinned_stride(opts.stride, surface.iter().map(|&s| s as usize).sum());
+    let count = |surface: &[u8]| surface.iter().map(|&s| s as usize).sum();
+    out.surface_pixels = count(&surface);
+    let stride = thinned_stride(opts.stride, out.surface_pixels);
     out.stride = stride;
     let raw_noise = depth_noise::noise_estimate(&context(images, &surface, k, opts), stride);
     // 3b. Objects held against the sheet (a hand) leave its region; step 4 again without them.
@@ -114,10 +116,10 @@ pub fn range_frame(
         // (The noise stays the one measured with the object: a robust figure that it barely
         // moves, and a second estimate would cost as much as the first.)
         surface = surface_without_speckle(&candidates, chosen, w, h);
+        out.surface_pixels = count(&surface);
     }
     // 5. The region outside the surface.
     let outside = outside_region(&surface, w, h);
-    out.surface_pixels = surface.iter().map(|&s| s as usize).sum();
     // 6. Boundary and interior points.
     let classes = context(images, &surface, k, opts);
     // The sensor's noise, and the averaging of the interior depths it calls for.
