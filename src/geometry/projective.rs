@@ -15,7 +15,7 @@
 //! no two points share a pixel, which holds for points back-projected from one range image;
 //! otherwise the set is queried with the k-d tree alone.
 
-use crate::io::intrinsics::Intrinsics;
+use crate::io::intrinsics::{round, Intrinsics};
 
 /// Window half-widths tried in turn, in pixels.
 pub const WINDOWS: [usize; 2] = [3, 8];
@@ -24,11 +24,16 @@ pub const WINDOWS: [usize; 2] = [3, 8];
 #[derive(Debug, Clone)]
 pub struct ProjectiveMap {
     camera: Intrinsics,
-    /// Per pixel of the points' bounding box `[u0, u1] x [v0, v1]`, row-major: index of the
-    /// point seen there plus one, 0 when none (no point is seen outside the box).
+    /// Per pixel of the points' lattice within their bounding box `[u0, u1] x [v0, v1]`,
+    /// row-major: index of the point seen there plus one, 0 when none (no point is seen outside
+    /// the box or off the lattice).
     pixel: Vec<u32>,
     /// The bounding box `[u0, v0, u1, v1]` of the points' pixels (inclusive).
     bbox: [isize; 4],
+    /// The lattice's steps `[su, sv]` in pixels: every point's pixel is `(u0 + i su, v0 + j
+    /// sv)` (a range image thinned by a stride of 2 has steps of 2: a window then reads a
+    /// quarter of its pixels).
+    step: [isize; 2],
     /// `1 / (max(fx, fy) R)`: the bound per pixel of window margin and unit depth.
     bound_scale: f64,
 }
@@ -83,11 +88,12 @@ impl ProjectiveMap {
         if points.is_empty() {
             bbox = [0, 0, -1, -1];
         }
-        let bw = (bbox[2] - bbox[0] + 1).max(0) as usize;
-        let bh = (bbox[3] - bbox[1] + 1).max(0) as usize;
+        let step = lattice_steps(&at, [bbox[0], bbox[1]]);
+        let bw = ((bbox[2] - bbox[0]) / step[0] + 1).max(0) as usize;
+        let bh = ((bbox[3] - bbox[1]) / step[1] + 1).max(0) as usize;
         let mut pixel = vec![0u32; bw * bh];
         for (i, &(u, v)) in at.iter().enumerate() {
-            let k = (v - bbox[1]) as usize * bw + (u - bbox[0]) as usize;
+            let k = ((v - bbox[1]) / step[1]) as usize * bw + ((u - bbox[0]) / step[0]) as usize;
             if pixel[k] != 0 {
                 return None;
             }
@@ -106,6 +112,7 @@ impl ProjectiveMap {
             camera,
             pixel,
             bbox,
+            step,
             bound_scale: 1.0 / (camera.fx.max(camera.fy) * radius),
         })
     }
@@ -118,36 +125,48 @@ impl ProjectiveMap {
         if !(q[2] > 0.0) {
             return WindowResult::Unknown;
         }
-        let u = (c.fx * q[0] / q[2] + c.cx).round();
-        let v = (c.fy * q[1] / q[2] + c.cy).round();
+        let u = c.fx * q[0] / q[2] + c.cx;
+        let v = c.fy * q[1] / q[2] + c.cy;
         if !(u.is_finite() && v.is_finite()) {
             return WindowResult::Unknown;
         }
         let [u0, v0, u1, v1] = self.bbox;
-        let bw = (u1 - u0 + 1).max(0) as usize;
+        let [su, sv] = self.step;
+        let bw = ((u1 - u0) / su + 1).max(0) as usize;
         // Queries far outside the image: clamp far enough that no window reaches the image.
         let limit = 1 << 30;
         let (u, v) = (
-            u.clamp(-limit as f64, limit as f64) as isize,
-            v.clamp(-limit as f64, limit as f64) as isize,
+            round(u.clamp(-limit as f64, limit as f64)) as isize,
+            round(v.clamp(-limit as f64, limit as f64)) as isize,
         );
+        // The lattice indices `lo..=hi` of the pixels within `[a, b]` along an axis whose lattice
+        // starts at `origin` with `step` (a few divisions a window, none a pixel).
+        let span = |a: isize, b: isize, origin: isize, step: isize| {
+            (
+                floor_div(a - origin + step - 1, step),
+                floor_div(b - origin, step),
+            )
+        };
         let mut best: Option<(usize, f64)> = None;
         let mut done = 0isize;
         for &radius in &WINDOWS {
             let r = radius as isize;
-            // Scan only the pixels not scanned by the smaller window.
-            // Only the box's pixels can hold a point.
-            for row in (v - r).max(v0)..=(v + r).min(v1) {
-                let inner_row = (row - v).abs() <= done && done > 0;
-                let start = (row - v0) as usize * bw;
+            // Only the box's pixels can hold a point; on the rows of the smaller window, its
+            // columns were scanned already.
+            let (r0, r1) = span((v - r).max(v0), (v + r).min(v1), v0, sv);
+            let (c0, c1) = span((u - r).max(u0), (u + r).min(u1), u0, su);
+            let (s0, s1) = span(u - done, u + done, u0, su);
+            for jr in r0..=r1 {
+                let inner_row = done > 0 && (v0 + jr * sv - v).abs() <= done;
+                let start = jr as usize * bw;
                 let line = &self.pixel[start..start + bw];
-                let mut col = (u - r).max(u0);
-                while col <= (u + r).min(u1) {
-                    if inner_row && (col - u).abs() <= done {
-                        col = u + done + 1;
+                let mut jc = c0;
+                while jc <= c1 {
+                    if inner_row && jc >= s0 && jc <= s1 {
+                        jc = s1 + 1;
                         continue;
                     }
-                    let k = line[(col - u0) as usize];
+                    let k = line[jc as usize];
                     if k != 0 {
                         let i = (k - 1) as usize;
                         let p = &points[i];
@@ -157,7 +176,7 @@ impl ProjectiveMap {
                             best = Some((i, d));
                         }
                     }
-                    col += 1;
+                    jc += 1;
                 }
             }
             done = r;
@@ -170,6 +189,33 @@ impl ProjectiveMap {
         }
         WindowResult::Unknown
     }
+}
+
+/// `floor(a / b)` for `b > 0`; a shift for the steps of 1 and 2 (a thinned range image's).
+#[inline]
+fn floor_div(a: isize, b: isize) -> isize {
+    match b {
+        1 => a,
+        2 => a >> 1,
+        _ => a.div_euclid(b),
+    }
+}
+
+/// The largest steps `[su, sv]` such that every pixel of `at` is `origin + (i su, j sv)`: the
+/// greatest common divisors of the offsets from `origin` (1 along an axis with no offset).
+fn lattice_steps(at: &[(isize, isize)], origin: [isize; 2]) -> [isize; 2] {
+    fn gcd(mut a: isize, mut b: isize) -> isize {
+        while b != 0 {
+            (a, b) = (b, a % b);
+        }
+        a
+    }
+    let (mut su, mut sv) = (0, 0);
+    for &(u, v) in at {
+        su = gcd(su, u - origin[0]);
+        sv = gcd(sv, v - origin[1]);
+    }
+    [su.max(1), sv.max(1)]
 }
 
 #[cfg(test)]
@@ -226,6 +272,23 @@ mod tests {
         window_queries_on(|stride| disc_points(stride, [18.0, 100.0], 14.0));
     }
 
+    /// A lattice that starts off the image's first pixel: the points of `range_points(1)` on
+    /// odd columns and rows of `stride`.
+    #[test]
+    fn window_queries_are_exact_on_an_offset_lattice() {
+        window_queries_on(|stride| {
+            let c = camera();
+            range_points(1)
+                .into_iter()
+                .filter(|p| {
+                    let u = (c.fx * p[0] / p[2] + c.cx).round() as usize;
+                    let v = (c.fy * p[1] / p[2] + c.cy).round() as usize;
+                    u % stride == 1 % stride && v % stride == 1 % stride
+                })
+                .collect()
+        });
+    }
+
     fn window_queries_on(points: impl Fn(usize) -> Vec<[f64; 3]>) {
         let mut s = 777u64;
         let mut rnd = || {
@@ -264,6 +327,19 @@ mod tests {
                 "stride {stride}: {by_window} of {queries} by the window"
             );
         }
+    }
+
+    #[test]
+    fn a_thinned_image_is_mapped_on_its_lattice() {
+        let map = ProjectiveMap::new(camera(), &range_points(2)).unwrap();
+        assert_eq!(map.step, [2, 2]);
+        assert_eq!(
+            ProjectiveMap::new(camera(), &range_points(1)).unwrap().step,
+            [1, 1]
+        );
+        // Offsets from the box's corner of 3 and 6 columns, 4 and 10 rows: steps 3 and 2.
+        assert_eq!(lattice_steps(&[(5, 7), (8, 11), (11, 17)], [5, 7]), [3, 2]);
+        assert_eq!(lattice_steps(&[(5, 7)], [5, 7]), [1, 1]);
     }
 
     #[test]

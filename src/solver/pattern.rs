@@ -22,6 +22,9 @@ pub struct Pattern {
     /// For vertex j and half-stencil entry o: position of that neighbour in j's block column,
     /// or `usize::MAX` when it falls outside the grid. Shape (R*C, 7).
     block_pos: Vec<usize>,
+    /// Index offset `dr * cols + dc` of each half-stencil entry; `None` when two coincide
+    /// (fewer than 4 columns).
+    deltas: Option<[usize; 7]>,
 }
 
 impl Pattern {
@@ -60,12 +63,15 @@ impl Pattern {
                 col_ptr.push(row_idx.len());
             }
         }
+        let deltas = HALF_STENCIL.map(|(dr, dc)| (dr * cols as isize + dc) as usize);
+        let distinct = (0..7).all(|a| (0..a).all(|b| deltas[a] != deltas[b]));
         Pattern {
             rows,
             cols,
             col_ptr,
             row_idx,
             block_pos,
+            deltas: distinct.then_some(deltas),
         }
     }
 
@@ -84,11 +90,21 @@ impl Pattern {
     #[inline]
     pub fn slot(&self, p: usize, q: usize) -> Option<BlockSlot> {
         let (i, j) = if p >= q { (p, q) } else { (q, p) };
-        let (ri, ci) = ((i / self.cols) as isize, (i % self.cols) as isize);
-        let (rj, cj) = ((j / self.cols) as isize, (j % self.cols) as isize);
-        let o = HALF_STENCIL
-            .iter()
-            .position(|&(dr, dc)| dr == ri - rj && dc == ci - cj)?;
+        // The index offset `i - j` names the stencil entry when the entries' offsets differ:
+        // where that neighbour of `j` is in the grid, it is `j + (i - j)` itself, and where it
+        // is not (`j` on the last column, `i` on the next row's first), they are not coupled.
+        // This saves the four divisions of the row and column arithmetic, which assembly runs
+        // for every block it adds.
+        let o = match &self.deltas {
+            Some(deltas) => deltas.iter().position(|&d| d == i - j)?,
+            None => {
+                let (ri, ci) = ((i / self.cols) as isize, (i % self.cols) as isize);
+                let (rj, cj) = ((j / self.cols) as isize, (j % self.cols) as isize);
+                HALF_STENCIL
+                    .iter()
+                    .position(|&(dr, dc)| dr == ri - rj && dc == ci - cj)?
+            }
+        };
         let pos = self.block_pos[j * HALF_STENCIL.len() + o];
         if pos == usize::MAX {
             return None;
@@ -177,6 +193,26 @@ mod tests {
                         let k = p.value_index(s, a, b);
                         assert_eq!(p.row_idx[k], 3 * s.i + a);
                         assert!(k >= p.col_ptr[3 * s.j + b] && k < p.col_ptr[3 * s.j + b + 1]);
+                    }
+                }
+            }
+        }
+        // Both ways of finding a slot (index offsets from 4 columns on, rows and columns below)
+        // agree with the stencil itself on every pair.
+        for (rows, cols) in [(4, 5), (5, 4), (6, 3), (3, 2), (2, 7), (1, 6)] {
+            let p = Pattern::new(rows, cols);
+            assert_eq!(p.deltas.is_some(), cols >= 4);
+            for i in 0..rows * cols {
+                for j in 0..rows * cols {
+                    let (a, b) = (i.max(j), i.min(j));
+                    let (dr, dc) = (
+                        (a / cols) as isize - (b / cols) as isize,
+                        (a % cols) as isize - (b % cols) as isize,
+                    );
+                    let coupled = HALF_STENCIL.contains(&(dr, dc));
+                    assert_eq!(p.slot(i, j).is_some(), coupled, "{rows}x{cols} {i} {j}");
+                    if let Some(s) = p.slot(i, j) {
+                        assert_eq!((s.i, s.j), (a, b));
                     }
                 }
             }
