@@ -1,12 +1,18 @@
 //! Coarse-to-fine fitting (`drape::fit::coarse`) finds the same surface as the plain fine fit:
-//! a generated `bend` sequence fitted at 64x64 both ways, vertex by vertex on every frame,
-//! within the sensor noise (the first frame, fitted on the grid alone either way, identical);
-//! and both are as close to the true surface.
+//! a generated `bend` sequence fitted at 64x64 both ways. On every frame each vertex of one lies
+//! within a fraction of the sensor noise of the other's surface, and the two agree vertex by
+//! vertex within the sensor noise plus half of it along the surface (the first frame, fitted on
+//! the grid alone either way, identical): two fits of the same data slide apart along the
+//! sheet by about what each drifts from the true material points (measured: 0.04-0.16 mm RMS to
+//! the other's surface; 0.14-1.07 mm RMS vertex by vertex, while each fit is 0.35-1.02 mm RMS
+//! from the true points on frames 2 and 3). Both are as close to the true surface, and as
+//! registered.
 
 mod common;
 
 use common::*;
 use drape::fit::coarse::CoarseToFine;
+use drape::fit::quality::SurfaceDistance;
 use drape::fit::CaptureOptions;
 use drape::grid::vec3;
 use drape::io::obj::read_grid;
@@ -16,6 +22,12 @@ use std::path::Path;
 
 /// The sensor's depth noise at the sheet's distance (about 1 m): 1 mm standard deviation.
 const SENSOR_NOISE: f64 = 0.001;
+
+/// RMS distance allowed from one fit's vertices to the other's surface (module docs).
+const SURFACE_APART: f64 = 0.5 * SENSOR_NOISE;
+
+/// RMS distance allowed between the two fits' vertices (module docs).
+const VERTICES_APART: f64 = 1.5 * SENSOR_NOISE;
 
 /// Frames of the sequence: the first (initialisation), one without and two with prediction.
 const FRAMES: usize = 4;
@@ -51,25 +63,43 @@ fn coarse_to_fine_agrees_with_the_fine_fit() {
             .collect();
         let rms = (d.iter().map(|v| v * v).sum::<f64>() / d.len() as f64).sqrt();
         let worst = d.iter().fold(0.0f64, |m, &v| m.max(v));
+        let surface = SurfaceDistance::new(&a);
+        let to_surface = (b
+            .positions
+            .iter()
+            .map(|p| surface.distance(*p).powi(2))
+            .sum::<f64>()
+            / b.positions.len() as f64)
+            .sqrt();
         eprintln!(
-            "frame {k}: coarse-to-fine against the plain 64x64 fit: RMS {:.3} mm, largest {:.3} mm",
+            "frame {k}: coarse-to-fine against the plain 64x64 fit: RMS {:.3} mm, largest {:.3} mm \
+             vertex by vertex; RMS {:.3} mm to its surface",
             rms * 1e3,
-            worst * 1e3
+            worst * 1e3,
+            to_surface * 1e3
         );
         if k == 0 {
             assert_eq!(a, b, "the first frame is fitted on the grid alone");
         }
-        assert!(rms < SENSOR_NOISE, "frame {k}: {rms} m RMS apart");
+        assert!(
+            to_surface < SURFACE_APART,
+            "frame {k}: {to_surface} m RMS from the other's surface"
+        );
+        assert!(rms < VERTICES_APART, "frame {k}: {rms} m RMS apart");
         assert!(
             worst < 3.0 * SENSOR_NOISE,
             "frame {k}: up to {worst} m apart"
         );
     }
-    let (rms_plain, completeness_plain, ..) = figures("plain", &score(&seq, &plain));
-    let (rms_c2f, completeness_c2f, ..) = figures("coarse-to-fine", &score(&seq, &c2f));
+    let (rms_plain, completeness_plain, drift_plain, _) = figures("plain", &score(&seq, &plain));
+    let (rms_c2f, completeness_c2f, drift_c2f, _) = figures("coarse-to-fine", &score(&seq, &c2f));
     assert!(
         rms_c2f < rms_plain + 0.1 * SENSOR_NOISE,
         "{rms_c2f} vs {rms_plain}"
     );
     assert!(completeness_c2f >= completeness_plain - 0.005);
+    assert!(
+        drift_c2f < drift_plain + 0.2 * SENSOR_NOISE,
+        "drift {drift_c2f} vs {drift_plain}"
+    );
 }
