@@ -63,18 +63,10 @@ pub fn prealign(
     border_factors: Option<&[f64]>,
     spacing: f64,
 ) -> f64 {
-    let Some((rows, cols)) = corr.layout.filter(|&(r, c)| r * c == x.len()) else {
-        return align_rigidly(
-            x,
-            None,
-            data,
-            corr,
-            boundary_weight,
-            border_factors,
-            spacing,
-        );
-    };
-    let Some((sub_rows, sub_cols)) = subgrid(rows, cols, PREALIGN_VERTICES) else {
+    let layout = corr.layout.filter(|&(r, c)| r * c == x.len());
+    let Some((cols, (sub_rows, sub_cols))) = layout
+        .and_then(|(rows, cols)| subgrid(rows, cols, PREALIGN_VERTICES).map(|sub| (cols, sub)))
+    else {
         return align_rigidly(
             x,
             None,
