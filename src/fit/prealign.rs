@@ -148,20 +148,21 @@ fn align_rigidly(
         let Some(motion) = align(&src, &dst, &w) else {
             break;
         };
-        let mut moved = 0.0f64;
-        for p in x.iter_mut() {
-            let q = motion.apply(*p);
-            moved = moved.max(vec3::dist(q, *p));
-            *p = q;
-        }
-        if let Some(all) = all.as_deref_mut() {
-            moved = 0.0;
-            for p in all.iter_mut() {
+        // Moves `points` by the motion; returns the farthest any of them moved.
+        let apply = |points: &mut [[f64; 3]]| {
+            let mut moved = 0.0f64;
+            for p in points.iter_mut() {
                 let q = motion.apply(*p);
                 moved = moved.max(vec3::dist(q, *p));
                 *p = q;
             }
-        }
+            moved
+        };
+        let moved_here = apply(x);
+        let moved = match all.as_deref_mut() {
+            Some(all) => apply(all),
+            None => moved_here,
+        };
         if moved < PREALIGN_STOP_STEP * spacing {
             break;
         }
