@@ -33,7 +33,19 @@
 //! **The fine steps.** After a coarse correction, the multigrid CG of each LM step stops at
 //! a relative residual of [`FINE_CG_TOLERANCE`] instead of 1e-3 (on 60 `bend` frames at 64x64:
 //! the solve stage 99 -> 56 ms a frame, RMS 0.181 -> 0.185 mm, mean drift 0.94 -> 0.92 mm), and
-//! the fine LM at half the cost tolerance ([`FINE_COST_TOLERANCE`]).
+//! the fine LM at half the cost tolerance ([`FINE_COST_TOLERANCE`]), its initial damping scaled
+//! by [`fine_damping`].
+//!
+//! **The fine LM's damping.** LM damps each vertex's step by `mu` times its diagonal of the
+//! normal equations (`crate::solver::lm`). The terms' discretisation (`crate::cost::scale`)
+//! makes that diagonal resolution-dependent: relative to a vertex's data weight (`a/h0^2`),
+//! the inextensibility's grows as `(h0/h)^2` and the bending's as `(h0/h)^4`, where `h` is the
+//! grid's spacing and `h0` the 15x20 grid's. The damping of the default `mu` (1e-3, chosen at
+//! 15x20) therefore stiffens the smooth parts of the step, which only the data and temporal
+//! terms resist, more and more as the grid refines: LM then takes many short steps. After a
+//! coarse correction the fine start is near the minimum, so the fine LM starts from
+//! `mu * (h/h0)^3` ([`FINE_DAMPING_EXPONENT`], between the two growth rates; never above `mu`):
+//! 1.7e-2 of `mu` at 64x64, 2.1e-3 at 128x128.
 //!
 //! Measured (README, Speed): on 60 `bend` frames at 64x64 the fine LM steps fall from 8.1 to
 //! 6.4 a frame (4.2 at the full cost tolerance, with a larger worst drift), with 8 coarse steps;
@@ -46,7 +58,7 @@
 
 use super::init::regular_rest_lengths;
 use super::problem::{build_cost, FrameProblem, StageTimes};
-use crate::cost::scale::Discretisation;
+use crate::cost::scale::{Discretisation, REFERENCE_GRID};
 use crate::cost::{Correspondences, DataIndex, Weights};
 use crate::error::Result;
 use crate::grid::Grid;
@@ -71,6 +83,20 @@ pub const FINE_CG_TOLERANCE: f64 = 3e-2;
 /// The fine LM after a coarse correction stops at this fraction of the cost tolerance
 /// (`LmOptions::cost_tolerance`): its steps are cheaper, and the extra ones lower the drift.
 pub const FINE_COST_TOLERANCE: f64 = 0.5;
+
+/// The fine LM after a coarse correction starts at its initial damping times `(h/h0)^e` with
+/// this `e` ([`fine_damping`]). Measured in README, Speed ("The fine LM's damping").
+pub const FINE_DAMPING_EXPONENT: f64 = 3.0;
+
+/// The factor on the initial damping of the fine LM of a `rows x cols` grid after a coarse
+/// correction: `(h/h0)^FINE_DAMPING_EXPONENT`, `h` the grid's spacing and `h0` that of the
+/// 15x20 reference grid on the same sheet (`crate::cost::scale`; the ratio depends only on the
+/// grid sizes), at most 1.
+pub fn fine_damping(rows: usize, cols: usize) -> f64 {
+    let (r0, c0) = REFERENCE_GRID;
+    let h_squared = ((r0 - 1) * (c0 - 1)) as f64 / ((rows - 1) * (cols - 1)) as f64;
+    h_squared.powf(0.5 * FINE_DAMPING_EXPONENT).min(1.0)
+}
 
 /// Whether dense grids are fitted coarse-to-fine.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
@@ -287,6 +313,7 @@ impl CoarseLevel {
         );
         let mut fine = *lm;
         fine.cost_tolerance *= FINE_COST_TOLERANCE;
+        fine.initial_damping *= fine_damping(workspace.pattern.rows, workspace.pattern.cols);
         let tolerance = workspace.cg_tolerance();
         workspace.set_cg_tolerance(FINE_CG_TOLERANCE);
         let s = workspace.minimize(problem, x, &fine, spacing);
@@ -402,6 +429,27 @@ mod tests {
         assert_eq!(coarse_size(22, 22), None);
         let (r, c) = coarse_size(24, 32).unwrap();
         assert!(r * c <= MAX_COARSE_VERTICES && r < c, "{r}x{c}");
+    }
+
+    #[test]
+    fn fine_damping_follows_the_spacing() {
+        // (h/h0)^2 = (14 * 19) / ((R - 1) (C - 1)).
+        assert_eq!(fine_damping(15, 20), 1.0);
+        assert_eq!(fine_damping(10, 12), 1.0);
+        let expected =
+            |rows: usize, cols: usize| (266.0 / ((rows - 1) * (cols - 1)) as f64).powf(1.5);
+        for (rows, cols) in [(32, 32), (64, 64), (96, 128), (128, 128)] {
+            let f = fine_damping(rows, cols);
+            assert!(
+                (f / expected(rows, cols) - 1.0).abs() < 1e-12,
+                "{rows}x{cols}: {f}"
+            );
+        }
+        assert!((fine_damping(64, 64) - 1.735e-2).abs() < 1e-5);
+        assert!((fine_damping(128, 128) - 2.118e-3).abs() < 1e-6);
+        // Halving the spacing divides it by 2^3.
+        let ratio = fine_damping(65, 65) / fine_damping(129, 129);
+        assert!((ratio - 8.0).abs() < 1e-9, "{ratio}");
     }
 
     #[test]
