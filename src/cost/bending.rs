@@ -101,6 +101,12 @@ impl Term for Bending {
         "bending"
     }
 
+    /// Every residual is linear in the positions with fixed coefficients and weights; the
+    /// targets under occluders only shift it (module docs).
+    fn constant_hessian(&self) -> bool {
+        true
+    }
+
     fn evaluate(&self, x: &[[f64; 3]], c: &Correspondences, sink: &mut dyn ResidualSink) {
         let (rows, cols) = (self.rows, self.cols);
         let id = |r: usize, c: usize| r * cols + c;

@@ -75,6 +75,13 @@ pub(crate) trait Term: Send + Sync {
         correspondences: &Correspondences,
         sink: &mut dyn ResidualSink,
     );
+    /// Whether the term's part of `H = J^T W J` is the same at every `x` and for every set of
+    /// correspondences (a fixed quadratic, as bending is): the parallel assembly of dense grids
+    /// (`crate::fit::problem`) then writes it once per problem and, at later evaluations, sums
+    /// only the term's cost and gradient.
+    fn constant_hessian(&self) -> bool {
+        false
+    }
 }
 
 /// A sink that only sums the cost.

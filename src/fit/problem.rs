@@ -9,7 +9,7 @@ use crate::cost::scale::Discretisation;
 use crate::cost::temporal::Temporal;
 use crate::cost::{Correspondences, Cost, CostSink, DataIndex, Term, Weights};
 use crate::solver::lm::Problem;
-use crate::solver::normal::{NormalEquations, NormalSink};
+use crate::solver::normal::{GradientSink, NormalEquations, NormalSink};
 use crate::solver::pattern::Pattern;
 use std::time::Instant;
 
@@ -108,6 +108,9 @@ pub(crate) struct FrameProblem<'a> {
     pub assembly_seconds: f64,
     /// Second buffer of the parallel assembly (see [`assemble_in_parallel`]).
     spare: Option<NormalEquations>,
+    /// Whether `spare.h` holds the parallel assembly's second term's part of `H`, constant
+    /// ([`Term::constant_hessian`]) and written at the first evaluation.
+    fixed_hessian: bool,
 }
 
 /// Grids with at least this many vertices assemble the normal equations on two threads.
@@ -115,7 +118,11 @@ pub(crate) const PARALLEL_ASSEMBLY_VERTICES: usize = 2048;
 
 /// Assembles the normal equations with the bending term (the largest) on one thread and the
 /// other terms on another, each into its own buffer, then sums the buffers. Fills `per_term`
-/// in term order, as [`Cost::evaluate_into`] does.
+/// in term order, as [`Cost::evaluate_into`] does. Bending's part of `H` is the same at every
+/// evaluation ([`Term::constant_hessian`]): `spare.h` keeps the one written at the first (then
+/// `fixed` is set), and later the bending thread sums only its cost and gradient, the same
+/// sums as before, so the normal equations are the same bit for bit.
+#[allow(clippy::too_many_arguments)]
 fn assemble_in_parallel(
     cost: &Cost,
     x: &[[f64; 3]],
@@ -123,6 +130,7 @@ fn assemble_in_parallel(
     pattern: &Pattern,
     normal: &mut NormalEquations,
     spare: &mut NormalEquations,
+    fixed: &mut bool,
     per_term: &mut Vec<f64>,
 ) {
     use rayon::prelude::*;
@@ -138,7 +146,8 @@ fn assemble_in_parallel(
         cost.terms[k].evaluate(x, correspondences, &mut NormalSink { pattern, normal });
         normal.cost
     };
-    spare.clear();
+    let reuse = *fixed;
+    *fixed = cost.terms[split].constant_hessian();
     let (others, alone) = rayon::join(
         || {
             (0..cost.terms.len())
@@ -146,7 +155,18 @@ fn assemble_in_parallel(
                 .map(|k| (k, run(k, normal)))
                 .collect::<Vec<_>>()
         },
-        || run(split, spare),
+        || {
+            if reuse {
+                spare.g.fill(0.0);
+                spare.cost = 0.0;
+                let sink = &mut GradientSink { normal: spare };
+                cost.terms[split].evaluate(x, correspondences, sink);
+                spare.cost
+            } else {
+                spare.clear();
+                run(split, spare)
+            }
+        },
     );
     per_term.clear();
     per_term.resize(cost.terms.len(), 0.0);
@@ -180,6 +200,7 @@ impl<'a> FrameProblem<'a> {
             closest_seconds: 0.0,
             assembly_seconds: 0.0,
             spare: None,
+            fixed_hessian: false,
         }
     }
 
@@ -209,6 +230,7 @@ impl Problem for FrameProblem<'_> {
                     pattern,
                     normal,
                     spare,
+                    &mut self.fixed_hessian,
                     &mut self.per_term,
                 );
                 normal.cost

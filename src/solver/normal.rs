@@ -54,6 +54,76 @@ impl NormalEquations {
     }
 }
 
+/// A [`ResidualSink`] summing only the cost and the gradient `g` of [`NormalSink`], by the
+/// same operations in the same order, for a term whose part of `H` is already known
+/// ([`crate::cost::Term::constant_hessian`]). `H` is left as it is.
+pub struct GradientSink<'a> {
+    /// The buffers whose `g` and `cost` are being filled.
+    pub normal: &'a mut NormalEquations,
+}
+
+impl ResidualSink for GradientSink<'_> {
+    fn linear(&mut self, weight: f64, vertices: &[usize], coeffs: &[f64], r: [f64; 3]) {
+        self.normal.cost += weight * (r[0] * r[0] + r[1] * r[1] + r[2] * r[2]);
+        for (&p, &cp) in vertices.iter().zip(coeffs) {
+            for k in 0..3 {
+                self.normal.g[3 * p + k] += weight * cp * r[k];
+            }
+        }
+    }
+
+    fn scalar(&mut self, weight: f64, vertices: [usize; 2], grads: [[f64; 3]; 2], r: f64) {
+        self.normal.cost += weight * r * r;
+        for (x, &p) in vertices.iter().enumerate() {
+            for k in 0..3 {
+                self.normal.g[3 * p + k] += weight * grads[x][k] * r;
+            }
+        }
+    }
+
+    fn scalar_at_point(
+        &mut self,
+        weight: f64,
+        vertices: &[usize],
+        coeffs: &[f64],
+        grad: [f64; 3],
+        r: f64,
+    ) {
+        self.normal.cost += weight * r * r;
+        for (&p, &cp) in vertices.iter().zip(coeffs) {
+            for k in 0..3 {
+                self.normal.g[3 * p + k] += weight * cp * grad[k] * r;
+            }
+        }
+    }
+
+    fn scalars_at_points(
+        &mut self,
+        weight: f64,
+        vertices: &[usize; 4],
+        coeffs: &[[f64; 4]],
+        grads: &[[f64; 3]],
+        r: &[f64],
+    ) {
+        // As `NormalSink`: per vertex, the residuals' gradient parts summed first.
+        let mut grad = [[0.0f64; 3]; 4];
+        for ((c, g), &ri) in coeffs.iter().zip(grads).zip(r) {
+            self.normal.cost += weight * ri * ri;
+            let wc = [weight * c[0], weight * c[1], weight * c[2], weight * c[3]];
+            for a in 0..4 {
+                for k in 0..3 {
+                    grad[a][k] += wc[a] * g[k] * ri;
+                }
+            }
+        }
+        for a in 0..4 {
+            for k in 0..3 {
+                self.normal.g[3 * vertices[a] + k] += grad[a][k];
+            }
+        }
+    }
+}
+
 /// A [`ResidualSink`] writing into [`NormalEquations`] over a [`Pattern`].
 pub struct NormalSink<'a> {
     /// The pattern the values follow.
