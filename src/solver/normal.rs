@@ -62,21 +62,29 @@ pub struct GradientSink<'a> {
     pub normal: &'a mut NormalEquations,
 }
 
+impl GradientSink<'_> {
+    /// Vertex `p`'s three entries of `g`.
+    #[inline]
+    fn at(&mut self, p: usize) -> &mut [f64] {
+        &mut self.normal.g[3 * p..3 * p + 3]
+    }
+}
+
 impl ResidualSink for GradientSink<'_> {
     fn linear(&mut self, weight: f64, vertices: &[usize], coeffs: &[f64], r: [f64; 3]) {
         self.normal.cost += weight * (r[0] * r[0] + r[1] * r[1] + r[2] * r[2]);
         for (&p, &cp) in vertices.iter().zip(coeffs) {
-            for k in 0..3 {
-                self.normal.g[3 * p + k] += weight * cp * r[k];
+            for (g, rk) in self.at(p).iter_mut().zip(r) {
+                *g += weight * cp * rk;
             }
         }
     }
 
     fn scalar(&mut self, weight: f64, vertices: [usize; 2], grads: [[f64; 3]; 2], r: f64) {
         self.normal.cost += weight * r * r;
-        for (x, &p) in vertices.iter().enumerate() {
-            for k in 0..3 {
-                self.normal.g[3 * p + k] += weight * grads[x][k] * r;
+        for (&p, grad) in vertices.iter().zip(grads) {
+            for (g, dk) in self.at(p).iter_mut().zip(grad) {
+                *g += weight * dk * r;
             }
         }
     }
@@ -91,8 +99,8 @@ impl ResidualSink for GradientSink<'_> {
     ) {
         self.normal.cost += weight * r * r;
         for (&p, &cp) in vertices.iter().zip(coeffs) {
-            for k in 0..3 {
-                self.normal.g[3 * p + k] += weight * cp * grad[k] * r;
+            for (g, dk) in self.at(p).iter_mut().zip(grad) {
+                *g += weight * cp * dk * r;
             }
         }
     }
@@ -106,19 +114,19 @@ impl ResidualSink for GradientSink<'_> {
         r: &[f64],
     ) {
         // As `NormalSink`: per vertex, the residuals' gradient parts summed first.
-        let mut grad = [[0.0f64; 3]; 4];
-        for ((c, g), &ri) in coeffs.iter().zip(grads).zip(r) {
+        let mut sums = [[0.0f64; 3]; 4];
+        for ((c, grad), &ri) in coeffs.iter().zip(grads).zip(r) {
             self.normal.cost += weight * ri * ri;
-            let wc = [weight * c[0], weight * c[1], weight * c[2], weight * c[3]];
-            for a in 0..4 {
-                for k in 0..3 {
-                    grad[a][k] += wc[a] * g[k] * ri;
+            for (sum, &ca) in sums.iter_mut().zip(c) {
+                let wc = weight * ca;
+                for (s, dk) in sum.iter_mut().zip(grad) {
+                    *s += wc * dk * ri;
                 }
             }
         }
-        for a in 0..4 {
-            for k in 0..3 {
-                self.normal.g[3 * vertices[a] + k] += grad[a][k];
+        for (&p, sum) in vertices.iter().zip(&sums) {
+            for (g, s) in self.at(p).iter_mut().zip(sum) {
+                *g += s;
             }
         }
     }
@@ -322,5 +330,70 @@ impl ResidualSink for NormalSink<'_> {
                 }
             }
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Residuals of every kind a term writes, on a 4x5 grid (neighbours within the stencil).
+    fn write_all(sink: &mut dyn ResidualSink) {
+        let mut v = 0.37f64;
+        let mut next = || {
+            v = (v * 3.7 + 0.11).fract();
+            v - 0.5
+        };
+        for (p, q) in [(0usize, 1usize), (6, 7), (13, 14), (19, 18)] {
+            let r = [next(), next(), next()];
+            sink.linear(0.7, &[p], &[1.0], r);
+            sink.linear(1.3, &[p, q], &[1.0, -1.0], r);
+        }
+        sink.linear(0.4, &[5, 6, 7], &[1.0, -2.0, 1.0], [next(), next(), next()]);
+        let grads = [[next(), next(), next()], [next(), next(), next()]];
+        sink.scalar(2.1, [6, 12], grads, next());
+        sink.scalar_at_point(
+            0.9,
+            &[1, 2, 6],
+            &[0.2, 0.5, 0.3],
+            [next(), 0.4, next()],
+            next(),
+        );
+        let coeffs = [
+            [0.1, 0.2, 0.3, 0.4],
+            [0.25, 0.25, 0.25, 0.25],
+            [0.7, 0.1, 0.1, 0.1],
+        ];
+        let gs = [
+            [next(), next(), next()],
+            [next(), next(), next()],
+            [0.3, next(), 0.1],
+        ];
+        sink.scalars_at_points(
+            1.7,
+            &[6, 7, 11, 12],
+            &coeffs,
+            &gs,
+            &[next(), next(), next()],
+        );
+    }
+
+    #[test]
+    fn gradient_sink_sums_the_normal_sinks_cost_and_gradient_bit_for_bit() {
+        let pattern = Pattern::new(4, 5);
+        let mut full = NormalEquations::new(&pattern);
+        write_all(&mut NormalSink {
+            pattern: &pattern,
+            normal: &mut full,
+        });
+        let mut only = NormalEquations::new(&pattern);
+        only.h.iter_mut().for_each(|h| *h = 5.0);
+        write_all(&mut GradientSink { normal: &mut only });
+        assert_eq!(only.cost.to_bits(), full.cost.to_bits());
+        assert!(full.g.iter().any(|&g| g != 0.0));
+        for (a, b) in only.g.iter().zip(&full.g) {
+            assert_eq!(a.to_bits(), b.to_bits(), "{a} {b}");
+        }
+        assert!(only.h.iter().all(|&h| h == 5.0), "H is left as it was");
     }
 }
