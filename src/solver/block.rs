@@ -74,6 +74,20 @@ pub struct BlockMatrix {
     pub blocks: Vec<Block>,
 }
 
+/// The strict lower triangle of a [`BlockMatrix`] in single precision, row by row: the
+/// multigrid smoother's copy of a level. The upper triangle is its transpose, so a sweep reads
+/// each stored block once and uses it twice (a row's sum, then its transpose's share of the
+/// earlier rows): half the memory traffic of both triangles.
+#[derive(Debug, Clone, Default)]
+pub struct Lower32 {
+    /// Row pointers, length `n + 1`.
+    pub row_ptr: Vec<usize>,
+    /// Block column of each stored block (sorted within a row, all below the diagonal).
+    pub col: Vec<u32>,
+    /// Block values.
+    pub blocks: Vec<Block32>,
+}
+
 impl BlockMatrix {
     /// A zero matrix with the given sorted rows of block columns (each row must hold its
     /// diagonal).
@@ -153,10 +167,12 @@ impl BlockMatrix {
         }
     }
 
+    /// (The reference for [`Lower32`]'s sweeps, in the tests.)
     /// A forward block Gauss-Seidel sweep on `A x = b` from `x = 0`, then the residual
     /// `t = b - A x` of its result: together the cost of one product, as the sweep only needs
     /// the lower triangle and the residual only the upper one. `blocks` are the matrix's values
     /// in `self.blocks` order (in any precision), `inv` its inverted diagonal blocks.
+    #[cfg(test)]
     pub fn gauss_seidel_from_zero<B: BlockEntries>(
         &self,
         blocks: &[B],
@@ -202,8 +218,10 @@ impl BlockMatrix {
         true
     }
 
+    /// (The reference for [`Lower32`]'s sweeps, in the tests.)
     /// One block Gauss-Seidel sweep on `A x = b`, rows in increasing order when `forward`,
     /// else decreasing. `blocks` and `inv` as in [`BlockMatrix::gauss_seidel_from_zero`].
+    #[cfg(test)]
     pub fn gauss_seidel<B: BlockEntries>(
         &self,
         blocks: &[B],
@@ -233,6 +251,90 @@ impl BlockMatrix {
             (0..self.n).for_each(&mut row);
         } else {
             (0..self.n).rev().for_each(&mut row);
+        }
+    }
+}
+
+impl BlockMatrix {
+    /// Its strict lower triangle in single precision ([`single`]) into `out`, whose
+    /// structure is rebuilt only when it does not have this matrix's block count.
+    pub fn lower_single(&self, out: &mut Lower32) {
+        let count: usize = (0..self.n).map(|i| self.diag[i] - self.row_ptr[i]).sum();
+        if out.col.len() != count || out.row_ptr.len() != self.n + 1 {
+            out.row_ptr.clear();
+            out.col.clear();
+            out.row_ptr.push(0);
+            for i in 0..self.n {
+                out.col
+                    .extend_from_slice(&self.col[self.row_ptr[i]..self.diag[i]]);
+                out.row_ptr.push(out.col.len());
+            }
+        }
+        out.blocks.clear();
+        for i in 0..self.n {
+            out.blocks.extend(
+                self.blocks[self.row_ptr[i]..self.diag[i]]
+                    .iter()
+                    .map(single_block),
+            );
+        }
+    }
+}
+
+impl Lower32 {
+    /// Block rows.
+    fn n(&self) -> usize {
+        self.row_ptr.len() - 1
+    }
+
+    /// A forward block Gauss-Seidel sweep on `A x = b` from `x = 0`, and the residual
+    /// `t = b - A x` of its result, reading each block once: row `i` solves for `x_i` from the
+    /// earlier rows, then its blocks' transposes carry `x_i` into the residual of those rows
+    /// (after the sweep a row's residual is minus its upper triangle times `x`). `inv` holds
+    /// the inverted diagonal blocks. The same sums in the same order as
+    /// [`BlockMatrix::gauss_seidel_from_zero`] on the full matrix.
+    pub fn forward_from_zero(&self, inv: &[Block32], b: &[f64], x: &mut [f64], t: &mut [f64]) {
+        let (xv, bv, tv) = (vertices_mut(x), vertices(b), vertices_mut(t));
+        tv.fill([0.0; 3]);
+        for i in 0..self.n() {
+            let range = self.row_ptr[i]..self.row_ptr[i + 1];
+            let (cols, blocks) = (&self.col[range.clone()], &self.blocks[range]);
+            let mut s = bv[i];
+            for (&j, m) in cols.iter().zip(blocks) {
+                sub_mul(&mut s, m, &xv[j as usize]);
+            }
+            let mut xi = [0.0; 3];
+            add_mul(&mut xi, &inv[i], &s);
+            xv[i] = xi;
+            for (&j, m) in cols.iter().zip(blocks) {
+                sub_mul_transposed(&mut tv[j as usize], m, &xi);
+            }
+        }
+    }
+
+    /// A backward block Gauss-Seidel sweep on `A x = b` (rows in decreasing order), reading
+    /// each block once: `upper` (length `3 n`, overwritten) gathers, for each row, its upper
+    /// triangle times the rows already updated, carried by the later rows' transposed blocks.
+    /// The same iterate as [`BlockMatrix::gauss_seidel`] backwards, summed in another order.
+    pub fn backward(&self, inv: &[Block32], b: &[f64], x: &mut [f64], upper: &mut [f64]) {
+        let (xv, bv, uv) = (vertices_mut(x), vertices(b), vertices_mut(upper));
+        uv.fill([0.0; 3]);
+        for i in (0..self.n()).rev() {
+            let range = self.row_ptr[i]..self.row_ptr[i + 1];
+            let (cols, blocks) = (&self.col[range.clone()], &self.blocks[range]);
+            let mut s = bv[i];
+            for (&j, m) in cols.iter().zip(blocks) {
+                sub_mul(&mut s, m, &xv[j as usize]);
+            }
+            for d in 0..3 {
+                s[d] -= uv[i][d];
+            }
+            let mut xi = [0.0; 3];
+            add_mul(&mut xi, &inv[i], &s);
+            xv[i] = xi;
+            for (&j, m) in cols.iter().zip(blocks) {
+                add_mul_transposed(&mut uv[j as usize], m, &xi);
+            }
         }
     }
 }
@@ -313,6 +415,22 @@ fn sub_mul<B: BlockEntries>(s: &mut [f64; 3], m: &B, x: &[f64; 3]) {
     s[2] -= m.at(6) * x[0] + m.at(7) * x[1] + m.at(8) * x[2];
 }
 
+/// `s -= m^T x`, each entry summed as [`sub_mul`] sums the transposed block's row.
+#[inline]
+fn sub_mul_transposed<B: BlockEntries>(s: &mut [f64; 3], m: &B, x: &[f64; 3]) {
+    s[0] -= m.at(0) * x[0] + m.at(3) * x[1] + m.at(6) * x[2];
+    s[1] -= m.at(1) * x[0] + m.at(4) * x[1] + m.at(7) * x[2];
+    s[2] -= m.at(2) * x[0] + m.at(5) * x[1] + m.at(8) * x[2];
+}
+
+/// `s += m^T x`.
+#[inline]
+fn add_mul_transposed<B: BlockEntries>(s: &mut [f64; 3], m: &B, x: &[f64; 3]) {
+    s[0] += m.at(0) * x[0] + m.at(3) * x[1] + m.at(6) * x[2];
+    s[1] += m.at(1) * x[0] + m.at(4) * x[1] + m.at(7) * x[2];
+    s[2] += m.at(2) * x[0] + m.at(5) * x[1] + m.at(8) * x[2];
+}
+
 /// Inverse of a symmetric 3x3 block, `None` unless positive definite (leading minors > 0).
 fn invert_spd(m: &Block) -> Option<Block> {
     let (a, b, c, d, e, f) = (m[0], m[1], m[2], m[4], m[5], m[8]);
@@ -343,6 +461,69 @@ fn invert_spd(m: &Block) -> Option<Block> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// A symmetric positive definite matrix on the 13-point pattern of a `rows x cols` grid.
+    fn spd(rows: usize, cols: usize) -> BlockMatrix {
+        let (mut a, _) = gather_map(&Pattern::new(rows, cols));
+        let mut v = 0.29f64;
+        let mut next = || {
+            v = (v * 7.3 + 0.17).fract();
+            v - 0.5
+        };
+        for i in 0..a.n {
+            for k in a.row_ptr[i]..a.row_ptr[i + 1] {
+                let j = a.col[k] as usize;
+                if j < i {
+                    let m: Block = std::array::from_fn(|_| 0.3 * next());
+                    a.blocks[k] = m;
+                    let t = a.find(j, i).unwrap();
+                    a.blocks[t] = std::array::from_fn(|e| m[3 * (e % 3) + e / 3]);
+                }
+            }
+        }
+        for i in 0..a.n {
+            let d = a.diag[i];
+            a.blocks[d] = [14.0, 0.5, 0.2, 0.5, 13.0, 0.1, 0.2, 0.1, 15.0];
+        }
+        a
+    }
+
+    #[test]
+    fn lower_triangle_sweeps_match_the_full_matrix_sweeps() {
+        let a = spd(6, 7);
+        let mut inv = Vec::new();
+        assert!(a.invert_diagonal(&mut inv));
+        let single: Vec<Block32> = a.blocks.iter().map(single_block).collect();
+        let mut lower = Lower32::default();
+        a.lower_single(&mut lower);
+        let n = 3 * a.n;
+        let b: Vec<f64> = (0..n).map(|k| ((k * 37 % 11) as f64 - 5.0) * 0.1).collect();
+        // Forward from zero: the same sums in the same order, bit for bit.
+        let (mut x0, mut t0, mut x1, mut t1) =
+            (vec![0.0; n], vec![0.0; n], vec![0.0; n], vec![0.0; n]);
+        a.gauss_seidel_from_zero(&single, &inv, &b, &mut x0, &mut t0);
+        lower.forward_from_zero(&inv, &b, &mut x1, &mut t1);
+        assert!(x0.iter().zip(&x1).all(|(p, q)| p.to_bits() == q.to_bits()));
+        assert!(t0.iter().zip(&t1).all(|(p, q)| p.to_bits() == q.to_bits()));
+        assert!(t0.iter().any(|&v| v != 0.0));
+        // Backward from the forward result: the same iterate, summed in another order.
+        let mut scratch = vec![7.0; n];
+        a.gauss_seidel(&single, &inv, &b, &mut x0, false);
+        lower.backward(&inv, &b, &mut x1, &mut scratch);
+        let scale = x0.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+        for (p, q) in x0.iter().zip(&x1) {
+            assert!((p - q).abs() <= 1e-12 * scale, "{p} {q}");
+        }
+        // Rebuilt in place for new values of the same structure.
+        let mut b2 = a.clone();
+        b2.blocks.iter_mut().for_each(|m| m[0] *= 2.0);
+        b2.lower_single(&mut lower);
+        let first = (0..b2.n).find(|&i| b2.diag[i] > b2.row_ptr[i]).unwrap();
+        assert_eq!(
+            lower.blocks[lower.row_ptr[first]][0],
+            single_block(&b2.blocks[b2.row_ptr[first]])[0]
+        );
+    }
 
     #[test]
     fn inverse_of_a_symmetric_block() {

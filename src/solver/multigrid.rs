@@ -20,7 +20,7 @@
 //! reduction accounts for the remaining residual (see [`Multigrid::solve`]), so the gain ratio
 //! stays exact for the step actually taken.
 
-use super::block::{gather_map, single_block, Block, Block32, BlockMatrix};
+use super::block::{gather_map, Block, Block32, BlockMatrix, Lower32};
 use super::cholesky::{NotPositiveDefinite, SparseCholesky};
 use super::pattern::Pattern;
 use crate::error::Result;
@@ -118,12 +118,12 @@ impl Gather {
     }
 }
 
-/// One level: its matrix, the smoother's single-precision copy of it and of its inverted
-/// diagonal blocks, and vectors.
+/// One level: its matrix, the smoother's single-precision copy of its strict lower triangle
+/// and of its inverted diagonal blocks, and vectors.
 #[derive(Debug)]
 struct Level {
     a: BlockMatrix,
-    single: Vec<Block32>,
+    single: Lower32,
     inv: Vec<Block32>,
     x: Vec<f64>,
     b: Vec<f64>,
@@ -481,8 +481,7 @@ impl Multigrid {
             if !level.a.invert_diagonal(&mut level.inv) {
                 return Err(NotPositiveDefinite);
             }
-            level.single.clear();
-            level.single.extend(level.a.blocks.iter().map(single_block));
+            level.a.lower_single(&mut level.single);
         }
         self.coarsest.factorize(&self.levels[last].a)
     }
@@ -493,13 +492,9 @@ impl Multigrid {
         let last = self.levels.len() - 1;
         for l in 0..last {
             let level = &mut self.levels[l];
-            level.a.gauss_seidel_from_zero(
-                &level.single,
-                &level.inv,
-                &level.b,
-                &mut level.x,
-                &mut level.t,
-            );
+            level
+                .single
+                .forward_from_zero(&level.inv, &level.b, &mut level.x, &mut level.t);
             let (head, tail) = self.levels.split_at_mut(l + 1);
             let down = head[l].down.as_ref().unwrap();
             down.restrict(&head[l].t, &mut tail[0].b);
@@ -517,9 +512,10 @@ impl Multigrid {
                 .as_ref()
                 .unwrap()
                 .prolong_add(&tail[0].x, &mut level.x);
+            // The residual `t` is not needed on the way up: the sweep's scratch.
             level
-                .a
-                .gauss_seidel(&level.single, &level.inv, &level.b, &mut level.x, false);
+                .single
+                .backward(&level.inv, &level.b, &mut level.x, &mut level.t);
         }
         self.z.copy_from_slice(&self.levels[0].x);
     }
@@ -530,7 +526,7 @@ impl Level {
         let n = 3 * a.n;
         Level {
             a,
-            single: Vec::new(),
+            single: Lower32::default(),
             inv: Vec::new(),
             x: vec![0.0; n],
             b: vec![0.0; n],
