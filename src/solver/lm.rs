@@ -137,7 +137,8 @@ pub struct Workspace {
     linear: LinearSolver,
     normal: NormalEquations,
     trial: NormalEquations,
-    damped: Vec<f64>,
+    /// `diag(H)` saved while the damping is added to `normal.h` in place for a solve.
+    diagonal: Vec<f64>,
     step: Vec<f64>,
     x_trial: Vec<[f64; 3]>,
 }
@@ -161,7 +162,7 @@ impl Workspace {
         let normal = NormalEquations::new(&pattern);
         Ok(Workspace {
             trial: normal.clone(),
-            damped: vec![0.0; pattern.nnz()],
+            diagonal: vec![0.0; pattern.dim()],
             step: vec![0.0; pattern.dim()],
             x_trial: vec![[0.0; 3]; rows * cols],
             linear,
@@ -309,10 +310,13 @@ impl Workspace {
     /// (`step . r`, 0 for an exact solve; see [`LinearSolver::solve`]), or `None` when the
     /// damped matrix is not positive definite or the step is not finite.
     fn damped_step(&mut self, mu: f64, floor: f64, summary: &mut LmSummary) -> Option<f64> {
-        self.damped.copy_from_slice(&self.normal.h);
+        // The damping goes onto H's diagonal in place and comes off again by restoring the
+        // saved entries, bit for bit: no copy of H (a matrix of `pattern.nnz()` values) per solve.
         for k in 0..self.pattern.dim() {
             let at = self.pattern.col_ptr[k];
-            self.damped[at] += mu * self.normal.h[at].max(floor);
+            let h = self.normal.h[at];
+            self.diagonal[k] = h;
+            self.normal.h[at] = h + mu * h.max(floor);
         }
         for (s, g) in self.step.iter_mut().zip(&self.normal.g) {
             *s = -g;
@@ -320,7 +324,10 @@ impl Workspace {
         let t = Instant::now();
         let solved = self
             .linear
-            .solve(&self.pattern, &self.damped, &mut self.step);
+            .solve(&self.pattern, &self.normal.h, &mut self.step);
+        for (k, &h) in self.diagonal.iter().enumerate() {
+            self.normal.h[self.pattern.col_ptr[k]] = h;
+        }
         summary.factorization_seconds += t.elapsed().as_secs_f64();
         summary.factorizations += 1;
         match solved {
