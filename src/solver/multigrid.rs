@@ -62,11 +62,15 @@ struct Transfer {
 }
 
 /// Weighted sums of source blocks into destination blocks: destination `d` sums `w * src[s]`
-/// over `(s, w)` in `terms[start[d]..start[d + 1]]`, in that order.
+/// over its terms `(s, w)`, `terms[start[d]..start[d + 1]]`, in that order. A term holds its
+/// weight as an index into `weights`, the distinct weights (the prolongation's: six on a
+/// 128x128 grid's finest transfer): 8 bytes a term instead of 16, on the solver's largest
+/// index lists (peak memory of a 128x128 capture 174 -> 164 MB).
 #[derive(Debug)]
 struct Gather {
     start: Vec<usize>,
-    terms: Vec<(u32, f64)>,
+    terms: Vec<(u32, u32)>,
+    weights: Vec<f64>,
 }
 
 /// Gathers over at least this many destination blocks run on the rayon pool.
@@ -83,13 +87,23 @@ impl Gather {
         for d in 0..destinations {
             start[d + 1] += start[d];
         }
+        let mut weights = Vec::new();
+        let mut index = std::collections::HashMap::new();
         let mut fill = start.clone();
-        let mut terms = vec![(0u32, 0.0); triples.len()];
+        let mut terms = vec![(0u32, 0u32); triples.len()];
         for &(d, s, w) in triples {
-            terms[fill[d as usize]] = (s, w);
+            let k = *index.entry(w.to_bits()).or_insert_with(|| {
+                weights.push(w);
+                (weights.len() - 1) as u32
+            });
+            terms[fill[d as usize]] = (s, k);
             fill[d as usize] += 1;
         }
-        Gather { start, terms }
+        Gather {
+            start,
+            terms,
+            weights,
+        }
     }
 
     /// `out[d] = sum of w * src[s]` over each destination's terms, from zero.
@@ -98,8 +112,8 @@ impl Gather {
             for (k, dst) in part.iter_mut().enumerate() {
                 let d = first + k;
                 let mut acc = [0.0; 9];
-                for &(s, w) in &self.terms[self.start[d]..self.start[d + 1]] {
-                    let b = &src[s as usize];
+                for &(s, k) in &self.terms[self.start[d]..self.start[d + 1]] {
+                    let (b, w) = (&src[s as usize], self.weights[k as usize]);
                     for e in 0..9 {
                         acc[e] += w * b[e];
                     }
@@ -532,6 +546,46 @@ impl Level {
             b: vec![0.0; n],
             t: vec![0.0; n],
             down,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn gather_sums_each_destinations_terms_in_order_with_their_own_weights() {
+        let src: Vec<Block> = (0..4)
+            .map(|s| std::array::from_fn(|e| (s * 9 + e) as f64 + 0.5))
+            .collect();
+        let third = 1.0 / 3.0;
+        let triples = [(1, 0, third), (0, 2, 0.25), (1, 3, 0.75), (1, 2, third)];
+        let gather = Gather::new(3, &triples);
+        assert_eq!(gather.weights, vec![third, 0.25, 0.75]);
+        let mut out = vec![[f64::NAN; 9]; 3];
+        gather.apply(&src, &mut out);
+        for e in 0..9 {
+            assert_eq!(out[0][e], 0.0 + 0.25 * src[2][e]);
+            assert_eq!(
+                out[1][e],
+                0.0 + third * src[0][e] + 0.75 * src[3][e] + third * src[2][e]
+            );
+            assert_eq!(out[2][e], 0.0);
+        }
+    }
+
+    #[test]
+    fn a_dense_grids_transfers_have_few_distinct_weights() {
+        let pattern = Pattern::new(128, 128);
+        let multigrid = Multigrid::new(&pattern, MultigridOptions::default()).unwrap();
+        for level in &multigrid.levels {
+            if let Some(down) = &level.down {
+                let terms = down.first.terms.len() + down.second.terms.len();
+                let weights = down.first.weights.len() + down.second.weights.len();
+                assert!(weights > 0 && weights <= 64, "{weights} weights");
+                assert!(terms > 100 * weights, "{terms} terms, {weights} weights");
+            }
         }
     }
 }
