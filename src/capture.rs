@@ -265,8 +265,8 @@ pub fn run_with(
     let frames_out = &mut report.frames;
     let outcome = std::thread::scope(|scope| -> Result<()> {
         // Two readers where the frame's second half has its own thread too (the reader is then
-        // as slow as the fit on large images: 15 ms a frame at 1280x960), one on dense grids
-        // (the fit dominates, and a frame in flight costs memory).
+        // as slow as the fit on large images: 15 ms a frame at 1280x960), one on grids denser
+        // than that (the fit dominates, and a frame in flight costs memory).
         let readers = if threaded { 2 } else { 1 };
         let frames = read_ahead(scope, seq, first, run.checkpoint.is_some(), readers);
         let checkpoint = run.checkpoint.map(|c| c.dir);

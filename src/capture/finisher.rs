@@ -32,12 +32,15 @@ pub(super) struct Job {
 /// time).
 pub(super) type Written = Result<FrameSummary>;
 
-/// Grids of more vertices finish each frame on the fit thread, before the next: at 128x128 a
-/// frame in the finisher's hands (its data and its quality's index, and the thread's own heap)
-/// raised a 60-frame capture's peak memory from 190.7 to 201.2 MB, for 15 ms of work overlapped
-/// with a fit of about 900 ms; at 64x64 (4096 vertices) the overlap still paid (8.0 -> 7.2 s a
-/// capture).
-pub const MAX_THREADED_VERTICES: usize = 8192;
+/// Grids of more vertices finish each frame on the fit thread, before the next (and have one
+/// reader, `crate::capture`). Session 14 measured at 128x128 that a frame in the finisher's
+/// hands (its data and its quality's index, and the thread's own heap) raised a 60-frame
+/// capture's peak memory from 190.7 to 201.2 MB, past the 200 MB target, and kept 128x128 on
+/// the fit thread; with the solver's memory cut since (no copy of H per solve, the Galerkin
+/// lists' weights by index) 128x128 is threaded too: peak 163.8 -> 182-184 MB, wall clock of
+/// the 60-frame `bend` 24.8 -> 24.0 s (medians of 6 alternating pairs on a slow machine,
+/// faster in 4 of them).
+pub const MAX_THREADED_VERTICES: usize = 16384;
 
 /// Where frames are finished: on a thread of their own, one frame behind the fit, or inline.
 pub(super) enum Finisher<'scope, 'sink> {
