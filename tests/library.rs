@@ -208,13 +208,13 @@ fn tracker_with_colour_equals_folder_capture_with_color() {
 
 #[test]
 fn a_grid_past_the_threaded_finisher_finishes_its_frames_inline() {
-    // 91x91 = 8281 vertices, past `MAX_THREADED_VERTICES` (8192): each frame's quality, mesh
-    // and checkpoint come from the fit thread, with the same figures as the live tracker's.
+    // 129x129 = 16641 vertices, past `MAX_THREADED_VERTICES` (16384): each frame's quality,
+    // mesh and checkpoint come from the fit thread, with the same figures as the live tracker's.
     let (dir, seq_dir, generated) = written(SynthKind::Bend, &SynthOptions::quarter_resolution(2));
     let out = dir.path().join("out");
-    let captured = Capture::new(&seq_dir).grid(91, 91).run(&out).unwrap();
+    let captured = Capture::new(&seq_dir).grid(129, 129).run(&out).unwrap();
     assert_eq!(captured.statuses(), vec![FrameStatus::Fitted; 2]);
-    let settings = Settings::from_pairs([("grid", "91x91".into())]).unwrap();
+    let settings = Settings::from_pairs([("grid", "129x129".into())]).unwrap();
     let mut live = Tracker::new(Some(generated.intrinsics), settings).unwrap();
     for (k, f) in generated.frames.iter().enumerate() {
         let r = live.track_depth(&f.depth, Some(&f.mask)).unwrap();
