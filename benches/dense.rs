@@ -8,7 +8,9 @@
 //! - frames per second of the whole process (frames / wall-clock seconds, start-up included);
 //! - the report's mean milliseconds per tracked frame by stage (frames 1.., the first frame's
 //!   two-stage initialisation left out), LM steps on the grid, on its coarse grids
-//!   (coarse-to-fine, `drape::fit::coarse`) and linear solves on the grid per frame;
+//!   (coarse-to-fine, `drape::fit::coarse`), linear solves on the grid and their CG
+//!   iterations (multigrid; 0 on the Cholesky path) per frame: counts of work that, unlike the
+//!   times, do not depend on how fast the machine is that day;
 //! - the CPU seconds (user + system) and the peak resident memory.
 //!
 //! It prints a Markdown table, the log-log slope of each stage against the vertex count (least
@@ -52,6 +54,7 @@ struct Row {
     steps: f64,
     coarse_steps: f64,
     solves: f64,
+    cg_iterations: f64,
 }
 
 fn main() {
@@ -146,6 +149,7 @@ fn main() {
             steps: mean(&|v| v["iterations"].as_f64().unwrap_or(0.0)),
             coarse_steps: mean(&|v| v["coarse_iterations"].as_f64().unwrap_or(0.0)),
             solves: mean(&|v| v["factorizations"].as_f64().unwrap_or(0.0)),
+            cg_iterations: mean(&|v| v["cg_iterations"].as_f64().unwrap_or(0.0)),
         });
         std::fs::remove_dir_all(&out).ok();
         eprintln!("{r}x{c}: {wall:.1} s, load average {}", load());
@@ -188,8 +192,8 @@ fn print_table(rows: &[Row]) {
     for (_, name, _) in STAGES {
         print!(" {} ms |", name.to_lowercase());
     }
-    println!(" LM steps | coarse LM steps | solves |");
-    println!("|{}", "---|".repeat(8 + STAGES.len()));
+    println!(" LM steps | coarse LM steps | solves | CG iterations |");
+    println!("|{}", "---|".repeat(9 + STAGES.len()));
     for row in rows {
         let peak = row.peak_mb.map_or("-".into(), |m| format!("{m:.0}"));
         let cpu = row.cpu.map_or("-".into(), |s| format!("{s:.1}"));
@@ -205,8 +209,8 @@ fn print_table(rows: &[Row]) {
             print!(" {ms:.1} |");
         }
         println!(
-            " {:.1} | {:.1} | {:.1} |",
-            row.steps, row.coarse_steps, row.solves
+            " {:.1} | {:.1} | {:.1} | {:.1} |",
+            row.steps, row.coarse_steps, row.solves, row.cg_iterations
         );
     }
 }

@@ -41,6 +41,36 @@ fn capture(seq: &Path, out: &Path, coarse_to_fine: CoarseToFine) {
     };
     let report = capture_into(seq, out, ReadOptions::default(), options);
     assert_eq!(report.totals.fitted, FRAMES);
+    // Every solve on the 64x64 grid is a multigrid CG of at least one iteration.
+    for f in &report.frames {
+        assert!(f.factorizations > 0, "frame {}", f.index);
+        assert!(
+            f.cg_iterations >= f.factorizations,
+            "frame {}: {} CG iterations in {} solves",
+            f.index,
+            f.cg_iterations,
+            f.factorizations
+        );
+    }
+}
+
+#[test]
+fn the_cholesky_path_counts_no_cg_iterations() {
+    let dir = tempfile::tempdir().unwrap();
+    let seq = dir.path().join("seq");
+    synth_into(&seq, SynthKind::Bend, 2);
+    let options = CaptureOptions::default();
+    let report = capture_into(
+        &seq,
+        &dir.path().join("out"),
+        ReadOptions::default(),
+        options,
+    );
+    assert_eq!((options.rows, options.cols), (15, 20));
+    for f in &report.frames {
+        assert!(f.factorizations > 0, "frame {}", f.index);
+        assert_eq!(f.cg_iterations, 0, "frame {}", f.index);
+    }
 }
 
 #[test]

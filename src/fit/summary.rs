@@ -40,8 +40,13 @@ pub struct FrameSummary {
     pub termination: Option<Termination>,
     /// Accepted LM steps (on the first frame: both stages of initialisation).
     pub iterations: usize,
-    /// Numeric Cholesky factorizations, rejected steps included.
+    /// Numeric Cholesky factorizations, rejected steps included (on a dense grid, the
+    /// multigrid solves on the grid: each one factorizes only its coarsest level).
     pub factorizations: usize,
+    /// CG iterations of those solves on the grid (multigrid, `solver::multigrid`; 0 on the
+    /// Cholesky path): a count of the linear-solve work that does not depend on the machine.
+    #[serde(default)]
+    pub cg_iterations: usize,
     /// Accepted LM steps on the coarse grids of a coarse-to-fine fit (`fit::coarse`; 0 when
     /// the grid is fitted alone), not counted in `iterations`.
     #[serde(default)]

@@ -230,6 +230,7 @@ struct Step {
 struct Work {
     iterations: usize,
     factorizations: usize,
+    cg_iterations: usize,
     coarse_iterations: usize,
 }
 
@@ -730,6 +731,7 @@ impl Tracker {
             termination: Some(fit.termination),
             iterations: work.iterations,
             factorizations: work.factorizations,
+            cg_iterations: work.cg_iterations,
             coarse_iterations: work.coarse_iterations,
             cost_before: fit.cost_before,
             cost_after: fit.cost_after,
@@ -839,6 +841,7 @@ impl Tracker {
                 termination: None,
                 iterations: 0,
                 factorizations: 0,
+                cg_iterations: 0,
                 coarse_iterations: 0,
                 cost_before: TermCosts::default(),
                 cost_after: TermCosts::default(),
@@ -900,6 +903,7 @@ impl Tracker {
             .minimize(&mut problem, x, &self.options.lm, spacing);
         work.iterations += s.iterations;
         work.factorizations += s.factorizations;
+        work.cg_iterations += s.cg_iterations;
         times.factorization += s.factorization_seconds;
         if !s.evaluated_at_result {
             problem.evaluate(x, None);
@@ -1006,6 +1010,7 @@ impl Tracker {
         }
         work.iterations += s.iterations;
         work.factorizations += s.factorizations;
+        work.cg_iterations += s.cg_iterations;
         times.factorization += s.factorization_seconds;
         times.closest_points += problem.closest_seconds;
         times.assembly += problem.assembly_seconds;

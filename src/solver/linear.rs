@@ -83,6 +83,14 @@ impl LinearSolver {
         }
     }
 
+    /// CG iterations of the last solve; 0 for Cholesky.
+    pub fn last_iterations(&self) -> usize {
+        match self {
+            LinearSolver::Multigrid(m) => m.last.iterations,
+            LinearSolver::Cholesky(_) => 0,
+        }
+    }
+
     /// Solves `A x = rhs` in place (`values`: lower triangle in `pattern` order). Returns
     /// `x . (rhs - A x)`, zero for an exact solve.
     pub fn solve(

@@ -117,6 +117,9 @@ pub struct LmSummary {
     pub evaluations: usize,
     /// Numeric Cholesky factorizations.
     pub factorizations: usize,
+    /// CG iterations of the multigrid solves (0 on the Cholesky path), rejected steps included.
+    #[serde(default)]
+    pub cg_iterations: usize,
     /// Cost at the start.
     pub cost_before: f64,
     /// Cost at the end.
@@ -212,6 +215,7 @@ impl Workspace {
             iterations: 0,
             evaluations: 1,
             factorizations: 0,
+            cg_iterations: 0,
             cost_before: cost,
             cost_after: cost,
             factorization_seconds: 0.0,
@@ -330,6 +334,7 @@ impl Workspace {
         }
         summary.factorization_seconds += t.elapsed().as_secs_f64();
         summary.factorizations += 1;
+        summary.cg_iterations += self.linear.last_iterations();
         match solved {
             Ok(leftover) if self.step.iter().all(|v| v.is_finite()) => Some(leftover),
             _ => None,
