@@ -159,7 +159,10 @@ fn assemble_in_parallel(
             if reuse {
                 spare.g.fill(0.0);
                 spare.cost = 0.0;
-                let sink = &mut GradientSink { normal: spare };
+                let sink = &mut GradientSink {
+                    pattern,
+                    normal: spare,
+                };
                 cost.terms[split].evaluate(x, correspondences, sink);
                 spare.cost
             } else {

@@ -54,93 +54,25 @@ impl NormalEquations {
     }
 }
 
-/// A [`ResidualSink`] summing only the cost and the gradient `g` of [`NormalSink`], by the
-/// same operations in the same order, for a term whose part of `H` is already known
-/// ([`crate::cost::Term::constant_hessian`]). `H` is left as it is.
-pub struct GradientSink<'a> {
-    /// The buffers whose `g` and `cost` are being filled.
-    pub normal: &'a mut NormalEquations,
-}
-
-impl GradientSink<'_> {
-    /// Vertex `p`'s three entries of `g`.
-    #[inline]
-    fn at(&mut self, p: usize) -> &mut [f64] {
-        &mut self.normal.g[3 * p..3 * p + 3]
-    }
-}
-
-impl ResidualSink for GradientSink<'_> {
-    fn linear(&mut self, weight: f64, vertices: &[usize], coeffs: &[f64], r: [f64; 3]) {
-        self.normal.cost += weight * (r[0] * r[0] + r[1] * r[1] + r[2] * r[2]);
-        for (&p, &cp) in vertices.iter().zip(coeffs) {
-            for (g, rk) in self.at(p).iter_mut().zip(r) {
-                *g += weight * cp * rk;
-            }
-        }
-    }
-
-    fn scalar(&mut self, weight: f64, vertices: [usize; 2], grads: [[f64; 3]; 2], r: f64) {
-        self.normal.cost += weight * r * r;
-        for (&p, grad) in vertices.iter().zip(grads) {
-            for (g, dk) in self.at(p).iter_mut().zip(grad) {
-                *g += weight * dk * r;
-            }
-        }
-    }
-
-    fn scalar_at_point(
-        &mut self,
-        weight: f64,
-        vertices: &[usize],
-        coeffs: &[f64],
-        grad: [f64; 3],
-        r: f64,
-    ) {
-        self.normal.cost += weight * r * r;
-        for (&p, &cp) in vertices.iter().zip(coeffs) {
-            for (g, dk) in self.at(p).iter_mut().zip(grad) {
-                *g += weight * cp * dk * r;
-            }
-        }
-    }
-
-    fn scalars_at_points(
-        &mut self,
-        weight: f64,
-        vertices: &[usize; 4],
-        coeffs: &[[f64; 4]],
-        grads: &[[f64; 3]],
-        r: &[f64],
-    ) {
-        // As `NormalSink`: per vertex, the residuals' gradient parts summed first.
-        let mut sums = [[0.0f64; 3]; 4];
-        for ((c, grad), &ri) in coeffs.iter().zip(grads).zip(r) {
-            self.normal.cost += weight * ri * ri;
-            for (sum, &ca) in sums.iter_mut().zip(c) {
-                let wc = weight * ca;
-                for (s, dk) in sum.iter_mut().zip(grad) {
-                    *s += wc * dk * ri;
-                }
-            }
-        }
-        for (&p, sum) in vertices.iter().zip(&sums) {
-            for (g, s) in self.at(p).iter_mut().zip(sum) {
-                *g += s;
-            }
-        }
-    }
-}
-
-/// A [`ResidualSink`] writing into [`NormalEquations`] over a [`Pattern`].
-pub struct NormalSink<'a> {
+/// A [`ResidualSink`] writing into [`NormalEquations`] over a [`Pattern`]: the cost, the
+/// gradient `g` and, when `HESSIAN`, `H`. Used through its two names, [`NormalSink`] and
+/// [`GradientSink`].
+pub struct Sink<'a, const HESSIAN: bool> {
     /// The pattern the values follow.
     pub pattern: &'a Pattern,
     /// The buffers being filled.
     pub normal: &'a mut NormalEquations,
 }
 
-impl NormalSink<'_> {
+/// The sink of the whole normal equations: cost, `g` and `H`.
+pub type NormalSink<'a> = Sink<'a, true>;
+
+/// The sink of the cost and `g` alone, for a term whose part of `H` is already known
+/// ([`crate::cost::Term::constant_hessian`]): the same code as [`NormalSink`] without the
+/// writes to `H`, so the same sums in the same order, bit for bit; `H` is left as it is.
+pub type GradientSink<'a> = Sink<'a, false>;
+
+impl<const HESSIAN: bool> Sink<'_, HESSIAN> {
     #[inline]
     fn add_scaled_identity(&mut self, p: usize, q: usize, s: f64) {
         let slot = self
@@ -212,12 +144,15 @@ impl NormalSink<'_> {
     }
 }
 
-impl ResidualSink for NormalSink<'_> {
+impl<const HESSIAN: bool> ResidualSink for Sink<'_, HESSIAN> {
     fn linear(&mut self, weight: f64, vertices: &[usize], coeffs: &[f64], r: [f64; 3]) {
         self.normal.cost += weight * (r[0] * r[0] + r[1] * r[1] + r[2] * r[2]);
         for (x, (&p, &cp)) in vertices.iter().zip(coeffs).enumerate() {
             for k in 0..3 {
                 self.normal.g[3 * p + k] += weight * cp * r[k];
+            }
+            if !HESSIAN {
+                continue;
             }
             for (&q, &cq) in vertices[..=x].iter().zip(&coeffs[..=x]) {
                 // Off-diagonal pairs appear once here; the lower block holds them once.
@@ -232,6 +167,9 @@ impl ResidualSink for NormalSink<'_> {
             for k in 0..3 {
                 self.normal.g[3 * p + k] += weight * grads[x][k] * r;
             }
+        }
+        if !HESSIAN {
+            return;
         }
         let [p, q] = vertices;
         self.add_outer(p, p, grads[0], grads[0], weight);
@@ -251,6 +189,9 @@ impl ResidualSink for NormalSink<'_> {
         for (x, (&p, &cp)) in vertices.iter().zip(coeffs).enumerate() {
             for k in 0..3 {
                 self.normal.g[3 * p + k] += weight * cp * grad[k] * r;
+            }
+            if !HESSIAN {
+                continue;
             }
             for (&q, &cq) in vertices[..=x].iter().zip(&coeffs[..=x]) {
                 self.add_outer(p, q, grad, grad, weight * cp * cq);
@@ -280,6 +221,15 @@ impl ResidualSink for NormalSink<'_> {
             for i in 0..m {
                 let (c, g, ri) = (&coeffs[start + i], &grads[start + i], r[start + i]);
                 self.normal.cost += weight * ri * ri;
+                let wc = [weight * c[0], weight * c[1], weight * c[2], weight * c[3]];
+                for (ga, &wa) in grad.iter_mut().zip(&wc) {
+                    for (gk, &dk) in ga.iter_mut().zip(g) {
+                        *gk += wa * dk * ri;
+                    }
+                }
+                if !HESSIAN {
+                    continue;
+                }
                 outer[i] = [
                     g[0] * g[0],
                     g[1] * g[0],
@@ -288,17 +238,16 @@ impl ResidualSink for NormalSink<'_> {
                     g[2] * g[1],
                     g[2] * g[2],
                 ];
-                let wc = [weight * c[0], weight * c[1], weight * c[2], weight * c[3]];
                 let mut pair = 0;
-                for a in 0..4 {
-                    for k in 0..3 {
-                        grad[a][k] += wc[a] * g[k] * ri;
-                    }
-                    for b in 0..=a {
-                        scales[i][pair] = wc[a] * c[b];
+                for (a, &wa) in wc.iter().enumerate() {
+                    for &cb in &c[..=a] {
+                        scales[i][pair] = wa * cb;
                         pair += 1;
                     }
                 }
+            }
+            if !HESSIAN {
+                continue;
             }
             for (pair, block) in blocks.iter_mut().enumerate() {
                 for (o, sc) in outer[..m].iter().zip(&scales[..m]) {
@@ -313,6 +262,9 @@ impl ResidualSink for NormalSink<'_> {
             for k in 0..3 {
                 self.normal.g[3 * vertices[a] + k] += grad[a][k];
             }
+        }
+        if !HESSIAN {
+            return;
         }
         match self.pattern.cell_slots(vertices) {
             Some(slots) => {
@@ -388,7 +340,10 @@ mod tests {
         });
         let mut only = NormalEquations::new(&pattern);
         only.h.iter_mut().for_each(|h| *h = 5.0);
-        write_all(&mut GradientSink { normal: &mut only });
+        write_all(&mut GradientSink {
+            pattern: &pattern,
+            normal: &mut only,
+        });
         assert_eq!(only.cost.to_bits(), full.cost.to_bits());
         assert!(full.g.iter().any(|&g| g != 0.0));
         for (a, b) in only.g.iter().zip(&full.g) {
