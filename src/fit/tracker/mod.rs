@@ -22,24 +22,32 @@
 //! with [`KEYFRAME_INLIERS`] of the inner and [`KEYFRAME_BORDER_INLIERS`] of the border
 //! vertices matched, the cells the reference no longer explains are sampled anew
 //! ([`AppearanceReference::refresh`]).
+//!
+//! **Files.** This one holds the tracker and a frame's path through it (follow the track,
+//! place anew after a gap, start the sequence, accept or carry the result); `fitting.rs` the
+//! fits themselves (placement and size-measuring fits, the full fit, the lost-fit rule, the
+//! re-placement, the holes of flagged clouds); `state.rs` what is carried between frames (the
+//! state saved for `--resume`, and the appearance reference with its keyframes).
+
+mod fitting;
+mod state;
+
+pub use state::TrackerState;
 
 use super::density::Density;
 use super::init::{place_grid, regular_rest_lengths};
 use super::options::CaptureOptions;
-use super::problem::{build_cost, FrameProblem, StageTimes};
+use super::problem::StageTimes;
 use super::summary::{FrameStatus, FrameSummary};
 use super::term_costs::TermCosts;
-use crate::cost::appearance::{Appearance, AppearanceReference};
-use crate::cost::bending::{Bending, CurvatureReference};
-use crate::cost::correspondences::Hole;
+use crate::cost::appearance::AppearanceReference;
 use crate::cost::scale::Discretisation;
 use crate::cost::{Correspondences, DataIndex};
 use crate::error::{DrapeError, Result};
 use crate::frame::Frame;
-use crate::geometry::closest::PointIndex;
 use crate::grid::Grid;
 use crate::io::color::ColorFrame;
-use crate::solver::lm::{Problem, Termination, Workspace};
+use crate::solver::lm::{Termination, Workspace};
 use std::collections::VecDeque;
 use std::sync::Arc;
 use std::time::Instant;
@@ -93,44 +101,6 @@ pub struct FrameResult {
     pub summary: FrameSummary,
 }
 
-/// Everything the tracker carries from one frame to the next, in full precision, so that a
-/// capture can stop after any frame and resume with the same result (see `capture::run_with`).
-#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
-pub struct TrackerState {
-    /// The last fitted grid's positions (R*C, row-major), if any.
-    pub current: Option<Vec<[f64; 3]>>,
-    /// The sheet's developed size, once initialised.
-    pub developed_size: Option<[f64; 2]>,
-    /// The fitted grid before `current`, when the two come from consecutive frames tracked
-    /// without a re-initialisation (the prediction's second mesh).
-    #[serde(default)]
-    pub before: Option<Vec<[f64; 3]>>,
-    /// Data points per vertex on the first fitted frame, and that frame's index.
-    #[serde(default)]
-    pub density: Option<(Density, usize)>,
-    /// The first frame's placement warning, if any ([`super::placement::Placed::warning`]).
-    #[serde(default)]
-    pub placement_warning: Option<String>,
-    /// The first frame's placement, once initialised.
-    #[serde(default)]
-    pub placement: Option<super::placement::PlacementSummary>,
-    /// Consecutive frames without usable data.
-    pub missed: usize,
-    /// RMS residuals of the last good frames, oldest first.
-    pub residuals: Vec<f64>,
-    /// The frame and fitted mesh the reference appearance was taken from, if any (the
-    /// reference is taken again from that frame's colour image on resume).
-    #[serde(default)]
-    pub appearance_from: Option<(usize, Vec<[f64; 3]>)>,
-    /// The frame of the last keyframe (or of the reference), if any.
-    #[serde(default)]
-    pub appearance_keyframe: Option<usize>,
-    /// The reference appearance once a keyframe has sampled cells anew (it can then no longer
-    /// be taken again from one image).
-    #[serde(default)]
-    pub appearance_reference: Option<AppearanceReference>,
-}
-
 /// The sheet's rest lengths and spacing, which the fit quality is measured against
 /// ([`Tracker::quality_inputs`]).
 #[derive(Debug, Clone)]
@@ -181,31 +151,6 @@ impl Sheet {
             spacing: self.spacing,
         }
     }
-}
-
-/// The free-space term of a range image's frame (`cost::free_space`) when some vertex of the
-/// starting mesh `x` is grazing (turned past `cost::grazing::START_DEGREES`): none otherwise.
-fn free_space(
-    x: &[[f64; 3]],
-    sheet: &Sheet,
-    data: &DataIndex,
-) -> Option<Box<dyn crate::cost::Term>> {
-    use crate::cost::free_space::{FreeSpace, FreeSpaceMap, FREE_SPACE_WEIGHT};
-    use crate::cost::grazing::{vertex_turned_beyond, START_DEGREES};
-    let (rows, cols) = (sheet.disc.rows, sheet.disc.cols);
-    let (camera, observed) = data.observed.as_ref().filter(|_| data.is_range_image())?;
-    if x.len() != rows * cols
-        || !(0..x.len()).any(|i| vertex_turned_beyond(x, rows, cols, i, START_DEGREES))
-    {
-        return None;
-    }
-    let map = FreeSpaceMap::new(observed)?;
-    Some(Box::new(FreeSpace {
-        map: Arc::new(map),
-        camera: *camera,
-        weight: FREE_SPACE_WEIGHT * sheet.disc.area_weight(),
-        layout: (rows, cols),
-    }))
 }
 
 /// One fit of a frame: positions, LM outcome, costs and correspondences at the end.
@@ -358,120 +303,6 @@ impl Tracker {
     /// The first frame's placement ([`super::placement`]), once initialised.
     pub fn placement(&self) -> Option<super::placement::PlacementSummary> {
         self.placement
-    }
-
-    /// The state to save for a later [`Tracker::restore`].
-    pub fn state(&self) -> TrackerState {
-        TrackerState {
-            current: self.current.as_ref().map(|g| g.positions.clone()),
-            before: self.before.clone(),
-            density: self.density,
-            placement_warning: self.placement_warning.clone(),
-            placement: self.placement,
-            developed_size: self.sheet.as_ref().map(|s| s.size),
-            missed: self.missed,
-            residuals: self.residuals.iter().copied().collect(),
-            appearance_from: self.reference_from.clone(),
-            appearance_keyframe: self.keyframe,
-            appearance_reference: self.reference.clone().filter(|_| self.refreshed),
-        }
-    }
-
-    /// Restores a saved state (from a tracker with the same options). Errors when the state
-    /// does not fit the grid size.
-    pub fn restore(&mut self, state: &TrackerState) -> Result<()> {
-        let (rows, cols) = (self.options.rows, self.options.cols);
-        let bad = |message: String| DrapeError::InvalidOption {
-            field: "resume",
-            message,
-        };
-        if let Some(c) = &state.current {
-            if c.len() != rows * cols || c.iter().any(|p| p.iter().any(|v| !v.is_finite())) {
-                return Err(bad(format!("saved mesh does not fit a {rows}x{cols} grid")));
-            }
-        }
-        self.current = state.current.as_ref().map(|p| Grid {
-            rows,
-            cols,
-            positions: p.clone(),
-        });
-        self.sheet = match state.developed_size {
-            Some(size) if size.iter().all(|v| v.is_finite() && *v > 0.0) => {
-                Some(Sheet::new(rows, cols, size))
-            }
-            Some(size) => return Err(bad(format!("saved sheet size {size:?} is not positive"))),
-            None => None,
-        };
-        self.before = match &state.before {
-            Some(b) if b.len() != rows * cols => {
-                return Err(bad(format!("saved mesh does not fit a {rows}x{cols} grid")))
-            }
-            b => b.clone(),
-        };
-        self.density = state.density;
-        self.placement_warning = state.placement_warning.clone();
-        self.placement = state.placement;
-        self.missed = state.missed;
-        self.residuals = state.residuals.iter().copied().collect();
-        if let Some((_, p)) = &state.appearance_from {
-            if p.len() != rows * cols {
-                return Err(bad(format!(
-                    "saved reference mesh does not fit a {rows}x{cols} grid"
-                )));
-            }
-        }
-        if let Some(r) = &state.appearance_reference {
-            if r.samples
-                .iter()
-                .any(|s| s.vertices.iter().any(|&v| v >= rows * cols))
-            {
-                return Err(bad(format!(
-                    "saved reference appearance does not fit a {rows}x{cols} grid"
-                )));
-            }
-        }
-        self.reference_from = state.appearance_from.clone();
-        self.keyframe = state.appearance_keyframe;
-        self.refreshed = state.appearance_reference.is_some();
-        self.reference = state.appearance_reference.clone();
-        Ok(())
-    }
-
-    /// After [`Tracker::restore`]: the frame whose colour image the reference appearance must
-    /// be taken from again with [`Tracker::restore_appearance`], if any.
-    pub fn appearance_frame(&self) -> Option<usize> {
-        match (&self.reference, &self.reference_from) {
-            (None, Some((k, _))) => Some(k).copied(),
-            _ => None,
-        }
-    }
-
-    /// Takes the reference appearance again from `color`, the colour image of
-    /// [`Tracker::appearance_frame`], with the saved mesh: the same reference as before the
-    /// interruption.
-    pub fn restore_appearance(&mut self, color: Option<&ColorFrame>) {
-        if let (Some((_, x)), Some(c)) = (&self.reference_from, color) {
-            let (rows, cols) = (self.options.rows, self.options.cols);
-            self.reference = AppearanceReference::new(x, rows, cols, c, &self.options.appearance);
-        }
-    }
-
-    /// Forgets the sequence state: the next frame initialises again, rest lengths included.
-    pub fn reset(&mut self) {
-        self.sheet = None;
-        self.current = None;
-        self.before = None;
-        self.missed = 0;
-        self.residuals.clear();
-        self.reference = None;
-        self.reference_from = None;
-        self.keyframe = None;
-        self.refreshed = false;
-    }
-
-    /// The sheet's reference appearance, once taken.
-    pub fn appearance_reference(&self) -> Option<&AppearanceReference> {
-        self.reference.as_ref()
     }
 
     /// Fits frame `index` (file stem `name`). `times` carries the read and boundary times.
@@ -768,48 +599,6 @@ impl Tracker {
         }
     }
 
-    /// The appearance reference after an accepted frame `index` fitted at `x`: taken from the
-    /// first frame with colour, then refreshed at keyframes (every `keyframe_interval` frames, on
-    /// a frame tracked well); never on a re-initialised frame (`tracked` false). Returns the
-    /// seconds spent.
-    fn update_reference(
-        &mut self,
-        index: usize,
-        x: &[[f64; 3]],
-        color: Option<&ColorFrame>,
-        tracked: bool,
-        summary: &FrameSummary,
-    ) -> f64 {
-        let (Some(c), true) = (color, tracked) else {
-            return 0.0;
-        };
-        let t = Instant::now();
-        let (rows, cols) = (self.options.rows, self.options.cols);
-        let opts = &self.options.appearance;
-        match (&mut self.reference, self.keyframe) {
-            (None, _) => {
-                self.reference = AppearanceReference::new(x, rows, cols, c, opts);
-                self.reference_from = self.reference.as_ref().map(|_| (index, x.to_vec()));
-                self.keyframe = self.reference.as_ref().map(|_| index);
-            }
-            (Some(r), Some(last)) => {
-                let every = opts.keyframe_interval;
-                if every > 0
-                    && index >= last + every
-                    && summary.inlier_share >= KEYFRAME_INLIERS
-                    && summary.boundary_inlier_share >= KEYFRAME_BORDER_INLIERS
-                {
-                    if r.refresh(x, rows, cols, c, opts) > 0 {
-                        self.refreshed = true;
-                    }
-                    self.keyframe = Some(index);
-                }
-            }
-            (Some(_), None) => return 0.0,
-        }
-        t.elapsed().as_secs_f64()
-    }
-
     /// The result for a frame that could not be fitted (or read): the previous mesh carried
     /// over, or nothing when there is none yet. Counts towards [`MAX_MISSED`].
     pub fn carry(
@@ -856,271 +645,6 @@ impl Tracker {
                 region: None,
             },
         }
-    }
-
-    /// First-frame placement and rest lengths (see [`super::init`] and [`super::placement`]):
-    /// fits without inextensibility measure the developed size. Returns the start of the full
-    /// fit.
-    fn initialise(
-        &mut self,
-        frame: &Frame,
-        data: &DataIndex,
-        work: &mut Work,
-        times: &mut StageTimes,
-    ) -> std::result::Result<(Vec<[f64; 3]>, Sheet), String> {
-        let (rows, cols) = (self.options.rows, self.options.cols);
-        let mode = self.options.placement;
-        // Fitted on the grid alone, also when dense: a coarse-to-fine start changes the
-        // developed size this fit measures (and on 64x64 `bend` raised the mean drift from 0.92
-        // to 1.06 mm).
-        let boundary = super::extent::on_sheet(data.boundary.points(), &data.interior);
-        let placed = super::placement::place(frame, &boundary, rows, cols, mode, |x, extent| {
-            self.measuring_fit(x, extent, data, work, times)
-        })?;
-        self.placement_warning = placed.warning(mode);
-        self.placement = Some(placed.summary(mode));
-        Ok((placed.x, Sheet::new(rows, cols, placed.size)))
-    }
-
-    /// The size-measuring fit of the placement: without inextensibility, from `x`, with weights
-    /// for a sheet of `extent`. Returns the fitted grid and its vertices' inlier flags.
-    fn measuring_fit(
-        &mut self,
-        x: &mut [[f64; 3]],
-        extent: [f64; 2],
-        data: &DataIndex,
-        work: &mut Work,
-        times: &mut StageTimes,
-    ) -> (Grid, Vec<bool>) {
-        let (rows, cols) = (self.options.rows, self.options.cols);
-        let disc = Discretisation::new(rows, cols, extent);
-        let spacing = disc.reference;
-        let cost = build_cost(&disc, &self.options.weights, None, None);
-        let corr = self.correspondences(spacing);
-        let mut problem = FrameProblem::new(cost, data, corr, &self.pattern);
-        let s = self
-            .workspace
-            .minimize(&mut problem, x, &self.options.lm, spacing);
-        work.iterations += s.iterations;
-        work.factorizations += s.factorizations;
-        work.cg_iterations += s.cg_iterations;
-        times.factorization += s.factorization_seconds;
-        if !s.evaluated_at_result {
-            problem.evaluate(x, None);
-        }
-        times.closest_points += problem.closest_seconds;
-        times.assembly += problem.assembly_seconds;
-        let inlier = problem.correspondences.vertex_inliers(rows * cols);
-        let fitted = Grid {
-            rows,
-            cols,
-            positions: x.to_vec(),
-        };
-        (fitted, inlier)
-    }
-
-    /// The full fit of eq. (1) from `x`, with the temporal term against `previous` if given
-    /// and the appearance term when `color` is given and a reference exists.
-    #[allow(clippy::too_many_arguments)]
-    fn fit(
-        &mut self,
-        mut x: Vec<[f64; 3]>,
-        previous: Option<&[[f64; 3]]>,
-        sheet: &Sheet,
-        data: &DataIndex,
-        color: Option<&ColorFrame>,
-        work: &mut Work,
-        times: &mut StageTimes,
-    ) -> Fit {
-        let appearance = match (&self.reference, color) {
-            (Some(r), Some(c)) => {
-                let t = Instant::now();
-                let term = Appearance::new(r, &x, c, &self.options.appearance);
-                times.appearance += t.elapsed().as_secs_f64();
-                term
-            }
-            _ => None,
-        };
-        let mut cost = build_cost(
-            &sheet.disc,
-            &self.options.weights,
-            previous,
-            Some((&sheet.edges, &sheet.rest)),
-        );
-        // The visible sheet's curvature carried under a hand (`cost::bending`;
-        // `Correspondences::occluded` says where).
-        if data.is_range_image() {
-            let (rows, cols) = (sheet.disc.rows, sheet.disc.cols);
-            let reference = Arc::new(CurvatureReference::new(&x, rows, cols));
-            if let Some(t) = cost.terms.iter_mut().find(|t| t.name() == "bending") {
-                *t = Box::new(Bending {
-                    reference: Some(reference),
-                    ..super::problem::bending_term(&sheet.disc, &self.options.weights)
-                });
-            }
-        }
-        if appearance.is_some() && self.options.appearance.footprint_boundary {
-            let (rows, cols) = (sheet.disc.rows, sheet.disc.cols);
-            let boundary = crate::cost::footprint::FootprintBoundary::new(
-                &x,
-                rows,
-                cols,
-                self.options.weights.boundary,
-                sheet.disc.border_weights(),
-            );
-            if let Some(t) = cost.terms.iter_mut().find(|t| t.name() == "boundary") {
-                *t = Box::new(boundary);
-            }
-        }
-        cost.terms.extend(free_space(&x, sheet, data));
-        cost.terms
-            .extend(appearance.map(|a| Box::new(a) as Box<dyn crate::cost::Term>));
-        let corr = self.correspondences(sheet.spacing);
-        let mut problem = FrameProblem::new(cost, data, corr, &self.pattern);
-        // Coarse-to-fine starts from the fine normal equations at `x` (`super::coarse`).
-        match self.coarse {
-            Some(_) => self.workspace.evaluate(&mut problem, &x),
-            None => problem.evaluate(&x, None),
-        };
-        let cost_before = problem.term_costs();
-        let s = match self.coarse.as_mut() {
-            Some(coarse) => {
-                let (s, w) = coarse.minimize(
-                    &mut self.workspace,
-                    &mut problem,
-                    &mut x,
-                    previous,
-                    sheet.size,
-                    &self.options.weights,
-                    &self.options.lm,
-                    self.options.x84_floor,
-                    sheet.spacing,
-                    data,
-                    times,
-                );
-                work.coarse_iterations += w.iterations;
-                s
-            }
-            None => self
-                .workspace
-                .minimize(&mut problem, &mut x, &self.options.lm, sheet.spacing),
-        };
-        if !s.evaluated_at_result {
-            problem.evaluate(&x, None);
-        }
-        work.iterations += s.iterations;
-        work.factorizations += s.factorizations;
-        work.cg_iterations += s.cg_iterations;
-        times.factorization += s.factorization_seconds;
-        times.closest_points += problem.closest_seconds;
-        times.assembly += problem.assembly_seconds;
-        Fit {
-            x,
-            termination: s.termination,
-            cost_before,
-            cost_after: problem.term_costs(),
-            correspondences: problem.correspondences,
-        }
-    }
-
-    /// Why a tracked fit counts as lost, or `None` when it looks healthy (module docs).
-    fn lost(&self, fit: &Fit) -> Option<String> {
-        let c = &fit.correspondences;
-        if c.global.inlier_share() < MIN_INNER_INLIER_SHARE {
-            return Some(format!(
-                "{:.0}% of inner vertices matched",
-                100.0 * c.global.inlier_share()
-            ));
-        }
-        if c.boundary.inlier_share() < MIN_BORDER_INLIER_SHARE {
-            return Some(format!(
-                "{:.0}% of border vertices matched",
-                100.0 * c.boundary.inlier_share()
-            ));
-        }
-        if self.residuals.len() >= MIN_RESIDUAL_HISTORY {
-            let mut recent: Vec<f64> = self.residuals.iter().copied().collect();
-            let typical = crate::cost::x84::median_in_place(&mut recent).unwrap_or(0.0);
-            let n = self.options.rows * self.options.cols;
-            let rms = rms_of_inliers(&c.vertex_distances(n), &c.vertex_inliers(n));
-            if typical > 0.0 && rms > LOST_RESIDUAL_RATIO * typical {
-                return Some(format!(
-                    "residual {rms:.3e} is {:.1} times the recent median",
-                    rms / typical
-                ));
-            }
-        }
-        None
-    }
-
-    /// The last good mesh `shape` placed rigidly on the frame with a wide basin
-    /// ([`super::reinit::place_shape`]): the start of a re-initialised fit.
-    fn place_last_shape(
-        &self,
-        frame: &Frame,
-        data: &DataIndex,
-        shape: &[[f64; 3]],
-        sheet: &Sheet,
-    ) -> Vec<[f64; 3]> {
-        // The wide-basin placement caps and stops in the grid's own spacing (its cells are what
-        // must land on the data), not in the reference spacing of the fit's thresholds.
-        let spacing = sheet
-            .disc
-            .row_step
-            .max(sheet.disc.col_step)
-            .max(sheet.spacing);
-        let mut corr = self.correspondences(spacing);
-        super::reinit::place_shape(
-            shape,
-            frame,
-            data,
-            &mut corr,
-            self.options.weights.boundary,
-            spacing,
-        )
-    }
-
-    /// For a cloud with flagged boundary points (no camera, no observed depths): the flagged
-    /// points that the starting mesh `x` places inside the sheet leave `data`'s boundary points
-    /// for a hole's rim ([`super::inner_outline`]).
-    fn split_holes(&self, frame: &Frame, x: &[[f64; 3]], sheet: &Sheet, data: &mut DataIndex) {
-        if !frame.flagged_boundary || frame.camera.is_some() || frame.observed.is_some() {
-            return;
-        }
-        // The data spacing (2000 nearest-neighbour queries) only when some point seeds a rim.
-        let mut spacing = None;
-        let link = || {
-            spacing = data.interior.spacing();
-            spacing.map(|s| HOLE_REACH_SPACINGS * s)
-        };
-        let (rows, cols) = (self.options.rows, self.options.cols);
-        let steps = [sheet.disc.row_step, sheet.disc.col_step];
-        let split = super::inner_outline::split_inner_outline(
-            x,
-            rows,
-            cols,
-            steps,
-            sheet.spacing,
-            link,
-            frame,
-        );
-        let (Some(outline), Some(spacing)) = (split, spacing) else {
-            return;
-        };
-        data.boundary = PointIndex::new(outline.edge);
-        data.hole = Some(Hole {
-            rim: PointIndex::new(outline.rim),
-            reach: HOLE_REACH_SPACINGS * spacing,
-        });
-    }
-
-    fn correspondences(&self, spacing: f64) -> Correspondences {
-        Correspondences::new(
-            self.inner.clone(),
-            self.border.clone(),
-            self.options.x84_floor * spacing,
-        )
-        .with_layout(self.options.rows, self.options.cols)
     }
 }
 
