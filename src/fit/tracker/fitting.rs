@@ -47,9 +47,9 @@ fn free_space(
 }
 
 impl Tracker {
-    /// First-frame placement and rest lengths (see [`crate::fit::init`] and [`crate::fit::placement`]):
-    /// fits without inextensibility measure the developed size. Returns the start of the full
-    /// fit.
+    /// First-frame placement and rest lengths (see [`crate::fit::init`] and
+    /// [`crate::fit::placement`]): fits without inextensibility measure the developed size.
+    /// Returns the start of the full fit.
     pub(super) fn initialise(
         &mut self,
         frame: &Frame,
