@@ -133,3 +133,51 @@ fn coarse_to_fine_agrees_with_the_fine_fit() {
         "drift {drift_c2f} vs {drift_plain}"
     );
 }
+
+/// The coarse grid's factorization is reused across LM steps (`drape::solver::reused`) but
+/// never across frames: a tracker stopped after any frame and restored from its saved state
+/// goes on with the uninterrupted tracker's meshes, bit for bit (32x32 with its 17x17 coarse
+/// grid, whose solves reuse the factorization).
+#[test]
+fn a_restored_tracker_continues_with_the_same_meshes() {
+    use drape::fit::problem::StageTimes;
+    use drape::fit::Tracker;
+    use drape::io::sequence::Sequence;
+    let dir = tempfile::tempdir().unwrap();
+    let seq_dir = dir.path().join("seq");
+    synth_into(&seq_dir, SynthKind::Bend, 6);
+    let seq = Sequence::open(&seq_dir, ReadOptions::default()).unwrap();
+    let frames: Vec<_> = (0..seq.len()).map(|k| seq.load(k).unwrap()).collect();
+    let options = CaptureOptions {
+        rows: 32,
+        cols: 32,
+        ..CaptureOptions::default()
+    };
+    let run = |tracker: &mut Tracker, range: std::ops::Range<usize>| -> Vec<Vec<[f64; 3]>> {
+        range
+            .map(|k| {
+                let r = tracker.track(
+                    k,
+                    &seq.frames[k].name,
+                    &frames[k].frame,
+                    StageTimes::default(),
+                );
+                assert!(r.summary.coarse_iterations > 0 || k == 0, "frame {k}");
+                r.grid.unwrap().positions
+            })
+            .collect()
+    };
+    let all = run(&mut Tracker::new(options).unwrap(), 0..seq.len());
+    for split in [2, 4] {
+        let mut first = Tracker::new(options).unwrap();
+        let mut resumed = run(&mut first, 0..split);
+        let mut second = Tracker::new(options).unwrap();
+        second.restore(&first.state()).unwrap();
+        resumed.extend(run(&mut second, split..seq.len()));
+        assert!(
+            all == resumed,
+            "restored after frame {}: other meshes",
+            split - 1
+        );
+    }
+}

@@ -62,6 +62,7 @@ use crate::cost::scale::{Discretisation, REFERENCE_GRID};
 use crate::cost::{Correspondences, DataIndex, Weights};
 use crate::error::Result;
 use crate::grid::Grid;
+use crate::solver::linear::LinearSolverKind;
 use crate::solver::lm::{LmOptions, LmSummary, Problem, Workspace};
 use crate::solver::normal::NormalEquations;
 use crate::solver::pattern::Pattern;
@@ -245,6 +246,11 @@ impl CoarseLevel {
             return Ok(None);
         };
         let mut workspace = Workspace::with_solver(cr, cc, lm.linear_solver)?;
+        // Under `auto` the coarse grid's Cholesky keeps its factorization across the LM steps
+        // of a frame's coarse fit (`crate::solver::reused`); `--solver cholesky` stays exact.
+        if lm.linear_solver == LinearSolverKind::Auto {
+            workspace.reuse_factorization()?;
+        }
         let coarser = CoarseLevel::new(cr, cc, lm)?.map(Box::new);
         if coarser.is_some() {
             workspace.set_cg_tolerance(FINE_CG_TOLERANCE);
@@ -340,6 +346,9 @@ impl CoarseLevel {
         data: &DataIndex,
         times: &mut StageTimes,
     ) -> CoarseWork {
+        // Each frame's coarse fit factorizes afresh: its result depends on the frame alone
+        // (a resumed capture gives the same meshes).
+        self.workspace.forget_factorization();
         let start = sample(&self.restrict, x);
         let previous = previous.map(|p| sample(&self.restrict, p));
         let mut y = start.clone();

@@ -4,6 +4,7 @@
 use super::cholesky::{NotPositiveDefinite, SparseCholesky};
 use super::multigrid::{Multigrid, MultigridOptions};
 use super::pattern::Pattern;
+use super::reused::Reused;
 use crate::error::Result;
 use serde::{Deserialize, Serialize};
 
@@ -46,6 +47,9 @@ pub enum LinearSolver {
     Cholesky(SparseCholesky),
     /// Multigrid-preconditioned CG.
     Multigrid(Box<Multigrid>),
+    /// Cholesky reused across a fit's LM steps as CG's preconditioner (`super::reused`): the
+    /// coarse grid's solver under `auto`.
+    Reused(Box<Reused>),
 }
 
 impl LinearSolver {
@@ -60,11 +64,27 @@ impl LinearSolver {
         })
     }
 
-    /// The kind in use.
+    /// The kind in use (the reused factorization is a Cholesky).
     pub fn kind(&self) -> LinearSolverKind {
         match self {
-            LinearSolver::Cholesky(_) => LinearSolverKind::Cholesky,
+            LinearSolver::Cholesky(_) | LinearSolver::Reused(_) => LinearSolverKind::Cholesky,
             LinearSolver::Multigrid(_) => LinearSolverKind::Multigrid,
+        }
+    }
+
+    /// A Cholesky solver becomes one that reuses its factorization
+    /// ([`LinearSolver::Reused`], for `pattern`); other solvers are kept.
+    pub fn reuse_factorization(&mut self, pattern: &Pattern) -> Result<()> {
+        if let LinearSolver::Cholesky(_) = self {
+            *self = LinearSolver::Reused(Box::new(Reused::new(pattern)?));
+        }
+        Ok(())
+    }
+
+    /// Drops a reused factorization (the next solve factorizes); no effect on other solvers.
+    pub fn forget_factorization(&mut self) {
+        if let LinearSolver::Reused(r) = self {
+            r.forget();
         }
     }
 
@@ -79,7 +99,7 @@ impl LinearSolver {
     pub fn cg_tolerance(&self) -> Option<f64> {
         match self {
             LinearSolver::Multigrid(m) => Some(m.tolerance()),
-            LinearSolver::Cholesky(_) => None,
+            LinearSolver::Cholesky(_) | LinearSolver::Reused(_) => None,
         }
     }
 
@@ -87,6 +107,7 @@ impl LinearSolver {
     pub fn last_iterations(&self) -> usize {
         match self {
             LinearSolver::Multigrid(m) => m.last.iterations,
+            LinearSolver::Reused(r) => r.last_iterations,
             LinearSolver::Cholesky(_) => 0,
         }
     }
@@ -102,6 +123,7 @@ impl LinearSolver {
         match self {
             LinearSolver::Cholesky(c) => c.solve(pattern, values, rhs).map(|()| 0.0),
             LinearSolver::Multigrid(m) => m.solve(values, rhs),
+            LinearSolver::Reused(r) => r.solve(pattern, values, rhs),
         }
     }
 }

@@ -180,6 +180,18 @@ impl Workspace {
         self.linear.set_cg_tolerance(tolerance);
     }
 
+    /// With a Cholesky solver: keep its factorization across solves as CG's preconditioner
+    /// (`super::reused`; the coarse grid of coarse-to-fine fitting). Other solvers are kept.
+    pub fn reuse_factorization(&mut self) -> Result<()> {
+        self.linear.reuse_factorization(&self.pattern)
+    }
+
+    /// Drops a reused factorization ([`Workspace::reuse_factorization`]): the next solve
+    /// factorizes.
+    pub fn forget_factorization(&mut self) {
+        self.linear.forget_factorization();
+    }
+
     /// The multigrid CG's relative residual tolerance; `None` on the Cholesky path.
     pub fn cg_tolerance(&self) -> Option<f64> {
         self.linear.cg_tolerance()

@@ -11,6 +11,7 @@ pub mod lm;
 pub(crate) mod multigrid;
 pub(crate) mod normal;
 pub(crate) mod pattern;
+pub(crate) mod reused;
 
 #[cfg(test)]
 mod tests;
