@@ -17,6 +17,11 @@
 //! and the temporal target restricted from the fine one; it has no appearance term of its own
 //! (with colour, that term's gradient reaches the coarse grid through the linear term below).
 //!
+//! **Its solver.** Under `--solver auto` the coarse grid's sparse Cholesky is factorized once
+//! per frame's coarse fit and then serves as the preconditioner of CG on each later LM step's
+//! matrix, to a relative residual of 1e-6 (`crate::solver::reused`; README, Speed: 64x64 about
+//! 10 % faster, the meshes the same to 0.1 um).
+//!
 //! **Transfer.** Restriction `R` samples a fine mesh bilinearly (in grid parameters) at the
 //! coarse vertices; prolongation `P` samples a coarse field bilinearly at the fine vertices.
 //!

@@ -2,7 +2,9 @@
 //!
 //! The sparsity pattern of J^T J is fixed by the grid (a 13-point stencil of 3x3 blocks), so it is
 //! built and analysed (symbolic Cholesky, or the multigrid hierarchy) once per grid size; every
-//! iteration only refills values and refactors numerically ([`linear`] chooses the solver).
+//! iteration only refills values and refactors numerically ([`linear`] chooses the solver; the
+//! coarse grid of coarse-to-fine fitting keeps one numeric factorization through a frame's
+//! coarse fit as CG's preconditioner, `reused`).
 
 pub(crate) mod block;
 pub(crate) mod cholesky;
