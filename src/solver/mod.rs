@@ -7,6 +7,7 @@
 //! coarse fit as CG's preconditioner, `reused`).
 
 pub(crate) mod block;
+pub(crate) mod cg;
 pub(crate) mod cholesky;
 pub mod linear;
 pub mod lm;

@@ -21,6 +21,7 @@
 //! stays exact for the step actually taken.
 
 use super::block::{gather_map, Block, Block32, BlockMatrix, Lower32};
+use super::cg;
 use super::cholesky::{NotPositiveDefinite, SparseCholesky};
 use super::pattern::Pattern;
 use crate::error::Result;
@@ -171,10 +172,7 @@ pub struct Multigrid {
     levels: Vec<Level>,
     coarsest: Coarsest,
     options: MultigridOptions,
-    r: Vec<f64>,
-    p: Vec<f64>,
-    q: Vec<f64>,
-    z: Vec<f64>,
+    cg: cg::Vectors,
     /// The last solve's summary.
     pub last: CgSummary,
 }
@@ -378,10 +376,6 @@ impl Coarsest {
     }
 }
 
-fn dot(a: &[f64], b: &[f64]) -> f64 {
-    a.iter().zip(b).map(|(x, y)| x * y).sum()
-}
-
 impl Multigrid {
     /// Builds the hierarchy and the Galerkin index lists for `pattern`'s grid.
     pub fn new(pattern: &Pattern, options: MultigridOptions) -> Result<Multigrid> {
@@ -403,10 +397,7 @@ impl Multigrid {
             levels,
             coarsest,
             options,
-            r: vec![0.0; n],
-            p: vec![0.0; n],
-            q: vec![0.0; n],
-            z: vec![0.0; n],
+            cg: cg::Vectors::new(n),
             last: CgSummary::default(),
         })
     }
@@ -435,44 +426,26 @@ impl Multigrid {
         rhs: &mut [f64],
     ) -> std::result::Result<f64, NotPositiveDefinite> {
         self.prepare(values)?;
-        let b_norm = dot(rhs, rhs).sqrt();
-        self.r.copy_from_slice(rhs);
-        rhs.fill(0.0);
-        self.last = CgSummary::default();
-        if b_norm == 0.0 {
-            return Ok(0.0);
+        self.cg.r.copy_from_slice(rhs);
+        let mut system = VCycle {
+            levels: &mut self.levels,
+            coarsest: &mut self.coarsest,
+        };
+        let run = cg::solve(
+            &mut system,
+            rhs,
+            &mut self.cg,
+            self.options.tolerance,
+            self.options.max_iterations,
+        );
+        self.last = CgSummary {
+            iterations: run.iterations,
+            relative_residual: run.relative_residual,
+        };
+        if run.end == cg::End::NotPositive {
+            return Err(NotPositiveDefinite);
         }
-        let goal = self.options.tolerance * b_norm;
-        self.precondition();
-        self.p.copy_from_slice(&self.z);
-        let mut rz = dot(&self.r, &self.z);
-        let mut r_norm = b_norm;
-        while self.last.iterations < self.options.max_iterations {
-            self.levels[0].a.multiply(&self.p, &mut self.q);
-            let pq = dot(&self.p, &self.q);
-            if !(pq > 0.0) {
-                return Err(NotPositiveDefinite);
-            }
-            let alpha = rz / pq;
-            for k in 0..rhs.len() {
-                rhs[k] += alpha * self.p[k];
-                self.r[k] -= alpha * self.q[k];
-            }
-            self.last.iterations += 1;
-            r_norm = dot(&self.r, &self.r).sqrt();
-            if r_norm <= goal {
-                break;
-            }
-            self.precondition();
-            let rz_new = dot(&self.r, &self.z);
-            let beta = rz_new / rz;
-            rz = rz_new;
-            for (p, z) in self.p.iter_mut().zip(&self.z) {
-                *p = z + beta * *p;
-            }
-        }
-        self.last.relative_residual = r_norm / b_norm;
-        Ok(dot(rhs, &self.r))
+        Ok(cg::dot(rhs, &self.cg.r))
     }
 
     /// Gathers the fine matrix, forms the coarse ones, inverts every diagonal block and
@@ -499,10 +472,22 @@ impl Multigrid {
         }
         self.coarsest.factorize(&self.levels[last].a)
     }
+}
+
+/// The grid's matrix and its V-cycle, the system of the multigrid's CG.
+struct VCycle<'a> {
+    levels: &'a mut Vec<Level>,
+    coarsest: &'a mut Coarsest,
+}
+
+impl cg::System for VCycle<'_> {
+    fn multiply(&mut self, p: &[f64], q: &mut [f64]) {
+        self.levels[0].a.multiply(p, q);
+    }
 
     /// `z = M^-1 r`, one V-cycle.
-    fn precondition(&mut self) {
-        self.levels[0].b.copy_from_slice(&self.r);
+    fn precondition(&mut self, r: &[f64], z: &mut [f64]) {
+        self.levels[0].b.copy_from_slice(r);
         let last = self.levels.len() - 1;
         for l in 0..last {
             let level = &mut self.levels[l];
@@ -531,7 +516,7 @@ impl Multigrid {
                 .single
                 .backward(&level.inv, &level.b, &mut level.x, &mut level.t);
         }
-        self.z.copy_from_slice(&self.levels[0].x);
+        z.copy_from_slice(&self.levels[0].x);
     }
 }
 

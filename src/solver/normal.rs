@@ -39,18 +39,9 @@ impl NormalEquations {
             .collect()
     }
 
-    /// `y = H x` using the stored lower triangle.
+    /// `y = H x` using the stored lower triangle ([`Pattern::multiply_symmetric`]).
     pub fn multiply(&self, pattern: &Pattern, x: &[f64], y: &mut [f64]) {
-        y.fill(0.0);
-        for col in 0..pattern.dim() {
-            for k in pattern.col_ptr[col]..pattern.col_ptr[col + 1] {
-                let row = pattern.row_idx[k];
-                y[row] += self.h[k] * x[col];
-                if row != col {
-                    y[col] += self.h[k] * x[row];
-                }
-            }
-        }
+        pattern.multiply_symmetric(&self.h, x, y);
     }
 }
 

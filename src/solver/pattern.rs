@@ -85,6 +85,26 @@ impl Pattern {
         self.row_idx.len()
     }
 
+    /// `y = A x` for the symmetric `A` whose lower triangle is `values` in this pattern's
+    /// order.
+    pub fn multiply_symmetric(&self, values: &[f64], x: &[f64], y: &mut [f64]) {
+        y.fill(0.0);
+        for j in 0..self.dim() {
+            let xj = x[j];
+            let mut sj = 0.0;
+            let column = self.col_ptr[j]..self.col_ptr[j + 1];
+            for (&i, &v) in self.row_idx[column.clone()].iter().zip(&values[column]) {
+                if i == j {
+                    sj += v * xj;
+                } else {
+                    y[i] += v * xj;
+                    sj += v * x[i];
+                }
+            }
+            y[j] += sj;
+        }
+    }
+
     /// The block slot of the vertex pair `(p, q)` (any order), or `None` when the two vertices are
     /// not in each other's stencil.
     #[inline]
@@ -247,5 +267,33 @@ mod tests {
         // Four vertices that are not a cell's.
         assert_eq!(p.cell_slots(&[0, 1, 6, 7]), None);
         assert_eq!(p.cell_slots(&[0, 2, 5, 7]), None);
+    }
+
+    #[test]
+    fn the_product_from_the_lower_triangle_is_the_symmetric_matrix_product() {
+        let pattern = Pattern::new(4, 5);
+        let values: Vec<f64> = (0..pattern.nnz())
+            .map(|k| ((k * 7) % 5) as f64 - 2.0)
+            .collect();
+        let n = pattern.dim();
+        let mut dense = vec![vec![0.0; n]; n];
+        for j in 0..n {
+            for k in pattern.col_ptr[j]..pattern.col_ptr[j + 1] {
+                let i = pattern.row_idx[k];
+                dense[i][j] = values[k];
+                dense[j][i] = values[k];
+            }
+        }
+        let x: Vec<f64> = (0..n).map(|k| (k % 7) as f64 - 3.0).collect();
+        let mut y = vec![1.0; n];
+        pattern.multiply_symmetric(&values, &x, &mut y);
+        for i in 0..n {
+            let want: f64 = (0..n).map(|j| dense[i][j] * x[j]).sum();
+            assert!(
+                (y[i] - want).abs() < 1e-12,
+                "row {i}: {} against {want}",
+                y[i]
+            );
+        }
     }
 }

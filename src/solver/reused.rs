@@ -18,6 +18,7 @@
 //! the factorization at the start of every frame's coarse fit, so each frame's result depends
 //! on that frame alone, and a resumed capture gives the same meshes.
 
+use super::cg;
 use super::cholesky::{NotPositiveDefinite, SparseCholesky};
 use super::pattern::Pattern;
 use crate::error::Result;
@@ -34,37 +35,11 @@ pub struct Reused {
     cholesky: SparseCholesky,
     factored: bool,
     x: Vec<f64>,
-    r: Vec<f64>,
-    z: Vec<f64>,
-    p: Vec<f64>,
-    q: Vec<f64>,
+    cg: cg::Vectors,
     /// CG iterations of the last solve (0 when it factorized at once).
     pub last_iterations: usize,
     /// Factorizations so far.
     pub factorizations: usize,
-}
-
-fn dot(a: &[f64], b: &[f64]) -> f64 {
-    a.iter().zip(b).map(|(x, y)| x * y).sum()
-}
-
-/// `y = A x` for the symmetric `A` given by its lower triangle `values` in `pattern` order.
-fn multiply_lower(pattern: &Pattern, values: &[f64], x: &[f64], y: &mut [f64]) {
-    y.fill(0.0);
-    for j in 0..pattern.dim() {
-        let xj = x[j];
-        let mut sj = 0.0;
-        let column = pattern.col_ptr[j]..pattern.col_ptr[j + 1];
-        for (&i, &v) in pattern.row_idx[column.clone()].iter().zip(&values[column]) {
-            if i == j {
-                sj += v * xj;
-            } else {
-                y[i] += v * xj;
-                sj += v * x[i];
-            }
-        }
-        y[j] += sj;
-    }
 }
 
 impl Reused {
@@ -75,10 +50,7 @@ impl Reused {
             cholesky: SparseCholesky::analyse(pattern)?,
             factored: false,
             x: vec![0.0; n],
-            r: vec![0.0; n],
-            z: vec![0.0; n],
-            p: vec![0.0; n],
-            q: vec![0.0; n],
+            cg: cg::Vectors::new(n),
             last_iterations: 0,
             factorizations: 0,
         })
@@ -121,44 +93,42 @@ impl Reused {
         values: &[f64],
         rhs: &mut [f64],
     ) -> Option<f64> {
-        let b_norm = dot(rhs, rhs).sqrt();
-        if b_norm == 0.0 {
-            return Some(0.0);
-        }
-        let goal = REUSE_TOLERANCE * b_norm;
-        self.x.fill(0.0);
-        self.r.copy_from_slice(rhs);
-        self.z.copy_from_slice(&self.r);
-        self.cholesky.solve_factored(&mut self.z);
-        self.p.copy_from_slice(&self.z);
-        let mut rz = dot(&self.r, &self.z);
-        for iteration in 1..=REUSE_MAX_ITERATIONS {
-            multiply_lower(pattern, values, &self.p, &mut self.q);
-            let pq = dot(&self.p, &self.q);
-            // Not positive along `p` (or not a number): let the factorization decide.
-            if pq.is_nan() || pq <= 0.0 {
-                return None;
-            }
-            let alpha = rz / pq;
-            for k in 0..rhs.len() {
-                self.x[k] += alpha * self.p[k];
-                self.r[k] -= alpha * self.q[k];
-            }
-            self.last_iterations = iteration;
-            if dot(&self.r, &self.r).sqrt() <= goal {
-                rhs.copy_from_slice(&self.x);
-                return Some(dot(&self.x, &self.r));
-            }
-            self.z.copy_from_slice(&self.r);
-            self.cholesky.solve_factored(&mut self.z);
-            let rz_new = dot(&self.r, &self.z);
-            let beta = rz_new / rz;
-            rz = rz_new;
-            for (p, z) in self.p.iter_mut().zip(&self.z) {
-                *p = z + beta * *p;
-            }
-        }
-        None
+        self.cg.r.copy_from_slice(rhs);
+        let mut system = OlderFactor {
+            pattern,
+            values,
+            cholesky: &mut self.cholesky,
+        };
+        let run = cg::solve(
+            &mut system,
+            &mut self.x,
+            &mut self.cg,
+            REUSE_TOLERANCE,
+            REUSE_MAX_ITERATIONS,
+        );
+        self.last_iterations = run.iterations;
+        (run.end == cg::End::Converged).then(|| {
+            rhs.copy_from_slice(&self.x);
+            cg::dot(&self.x, &self.cg.r)
+        })
+    }
+}
+
+/// A step's matrix with an earlier step's factor as its preconditioner.
+struct OlderFactor<'a> {
+    pattern: &'a Pattern,
+    values: &'a [f64],
+    cholesky: &'a mut SparseCholesky,
+}
+
+impl cg::System for OlderFactor<'_> {
+    fn multiply(&mut self, p: &[f64], q: &mut [f64]) {
+        self.pattern.multiply_symmetric(self.values, p, q);
+    }
+
+    fn precondition(&mut self, r: &[f64], z: &mut [f64]) {
+        z.copy_from_slice(r);
+        self.cholesky.solve_factored(z);
     }
 }
 
@@ -185,35 +155,9 @@ mod tests {
     /// `|b - A x| / |b|`.
     fn relative_residual(pattern: &Pattern, values: &[f64], b: &[f64], x: &[f64]) -> f64 {
         let mut ax = vec![0.0; b.len()];
-        multiply_lower(pattern, values, x, &mut ax);
+        pattern.multiply_symmetric(values, x, &mut ax);
         let r: f64 = b.iter().zip(&ax).map(|(p, q)| (p - q).powi(2)).sum();
-        (r / dot(b, b)).sqrt()
-    }
-
-    #[test]
-    fn the_lower_triangle_product_is_the_symmetric_product() {
-        let pattern = Pattern::new(4, 5);
-        let values = spd(&pattern, |_| 1.0);
-        let n = pattern.dim();
-        let mut dense = vec![vec![0.0; n]; n];
-        for j in 0..n {
-            for k in pattern.col_ptr[j]..pattern.col_ptr[j + 1] {
-                let i = pattern.row_idx[k];
-                dense[i][j] = values[k];
-                dense[j][i] = values[k];
-            }
-        }
-        let x: Vec<f64> = (0..n).map(|k| (k % 7) as f64 - 3.0).collect();
-        let mut y = vec![1.0; n];
-        multiply_lower(&pattern, &values, &x, &mut y);
-        for i in 0..n {
-            let want: f64 = (0..n).map(|j| dense[i][j] * x[j]).sum();
-            assert!(
-                (y[i] - want).abs() < 1e-12,
-                "row {i}: {} against {want}",
-                y[i]
-            );
-        }
+        (r / cg::dot(b, b)).sqrt()
     }
 
     /// The first solve factorizes and is exact; a nearby matrix is solved by CG on the kept
@@ -241,14 +185,14 @@ mod tests {
         let residual = relative_residual(&pattern, &near, &b, &x);
         assert!(residual <= REUSE_TOLERANCE && residual > 0.0, "{residual}");
         let mut ax = vec![0.0; n];
-        multiply_lower(&pattern, &near, &x, &mut ax);
+        pattern.multiply_symmetric(&near, &x, &mut ax);
         let want: f64 = x
             .iter()
             .zip(b.iter().zip(&ax))
             .map(|(x, (b, a))| x * (b - a))
             .sum();
         assert!(
-            (leftover - want).abs() <= 1e-12 * dot(&b, &b),
+            (leftover - want).abs() <= 1e-12 * cg::dot(&b, &b),
             "{leftover} against {want}"
         );
 
