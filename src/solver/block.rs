@@ -124,16 +124,17 @@ impl BlockMatrix {
             .map(|k| self.row_ptr[i] + k)
     }
 
-    /// `y = A x` (vectors of length `3 n`, vertex-major). Rows are split over the rayon pool
-    /// from [`PARALLEL_ROWS`] block rows on.
-    pub fn multiply(&self, x: &[f64], y: &mut [f64]) {
+    /// `y = A x` (vectors of length `3 n`, vertex-major) with `A`'s values `blocks` in
+    /// `self.blocks` order, in any precision (sums in double precision). Rows are split over
+    /// the rayon pool from [`PARALLEL_ROWS`] block rows on.
+    pub fn multiply<B: BlockEntries>(&self, blocks: &[B], x: &[f64], y: &mut [f64]) {
         let xv = vertices(x);
         let rows = |first: usize, y: &mut [f64]| {
             for (d, out) in y.chunks_exact_mut(3).enumerate() {
                 let i = first + d;
                 let mut s = [0.0; 3];
                 let range = self.row_ptr[i]..self.row_ptr[i + 1];
-                self.row_sum(&self.blocks, i, range, xv, &mut s, add_mul);
+                self.row_sum(blocks, i, range, xv, &mut s, add_mul);
                 out.copy_from_slice(&s);
             }
         };
@@ -205,8 +206,10 @@ impl BlockMatrix {
         }
     }
 
+    /// (The reference for [`BlockMatrix::smoother_copies`], in the tests.)
     /// Inverses of the diagonal blocks, rounded to single precision, into `inv`; `false` when
     /// one is not positive definite.
+    #[cfg(test)]
     pub fn invert_diagonal(&self, inv: &mut Vec<Block32>) -> bool {
         inv.resize(self.n, [0.0; 9]);
         for (i, out) in inv.iter_mut().enumerate() {
@@ -256,8 +259,10 @@ impl BlockMatrix {
 }
 
 impl BlockMatrix {
+    /// (The reference for [`BlockMatrix::smoother_copies`], in the tests.)
     /// Its strict lower triangle in single precision ([`single`]) into `out`, whose
     /// structure is rebuilt only when it does not have this matrix's block count.
+    #[cfg(test)]
     pub fn lower_single(&self, out: &mut Lower32) {
         let count: usize = (0..self.n).map(|i| self.diag[i] - self.row_ptr[i]).sum();
         if out.col.len() != count || out.row_ptr.len() != self.n + 1 {
@@ -281,7 +286,147 @@ impl BlockMatrix {
     }
 }
 
+impl BlockMatrix {
+    /// Sets block `p` to `values` at `map[p]` (the lower-triangular values of a [`Pattern`]
+    /// and [`gather_map`]'s map) and, in the same pass, the smoother's copies (as
+    /// [`BlockMatrix::smoother_copies`]); `false` when a diagonal block is not positive
+    /// definite.
+    pub fn gather(
+        &mut self,
+        values: &[f64],
+        map: &[[u32; 9]],
+        lower: &mut Lower32,
+        inv: &mut [Block32],
+    ) -> bool {
+        let fetch = |p: usize| -> Block { std::array::from_fn(|e| values[map[p][e] as usize]) };
+        let rows = Rows::of(self.n, &self.row_ptr, &self.diag);
+        rows.pass(fetch, Some(&mut self.blocks), lower, inv)
+    }
+
+    /// The smoother's copies of the matrix: its strict lower triangle in single precision
+    /// into `lower` (structure from [`Lower32::structure`]; as [`BlockMatrix::lower_single`])
+    /// and its inverted diagonal blocks into `inv` (as [`BlockMatrix::invert_diagonal`]), in
+    /// one pass, on the rayon pool from [`PARALLEL_ROWS`] block rows on; `false` when a
+    /// diagonal block is not positive definite.
+    pub fn smoother_copies(&self, lower: &mut Lower32, inv: &mut [Block32]) -> bool {
+        let rows = Rows::of(self.n, &self.row_ptr, &self.diag);
+        rows.pass(|p| self.blocks[p], None, lower, inv)
+    }
+}
+
+/// A matrix's block rows cut into tasks for one pass over its blocks.
+struct Rows<'a> {
+    row_ptr: &'a [usize],
+    diag: &'a [usize],
+    /// First block row of each task, then the row count.
+    bounds: Vec<usize>,
+}
+
+impl<'a> Rows<'a> {
+    fn of(n: usize, row_ptr: &'a [usize], diag: &'a [usize]) -> Rows<'a> {
+        let tasks = if n < PARALLEL_ROWS {
+            1
+        } else {
+            4 * rayon::current_num_threads().max(1)
+        };
+        let per = n.div_ceil(tasks);
+        let bounds = (0..=tasks).map(|t| (t * per).min(n)).collect();
+        Rows {
+            row_ptr,
+            diag,
+            bounds,
+        }
+    }
+
+    /// Block `p` is `fetch(p)`: stored into `full` when given, its strict lower triangle
+    /// rounded into `lower`, its diagonal blocks inverted into `inv`.
+    fn pass(
+        &self,
+        fetch: impl Fn(usize) -> Block + Sync,
+        full: Option<&mut [Block]>,
+        lower: &mut Lower32,
+        inv: &mut [Block32],
+    ) -> bool {
+        let at = |ptr: &[usize]| -> Vec<usize> { self.bounds.iter().map(|&r| ptr[r]).collect() };
+        let (full_at, lower_at) = (at(self.row_ptr), at(&lower.row_ptr));
+        let tasks = self.bounds.len() - 1;
+        let fulls: Vec<Option<&mut [Block]>> = match full {
+            Some(full) => split_at_offsets(full, &full_at)
+                .into_iter()
+                .map(Some)
+                .collect(),
+            None => (0..tasks).map(|_| None).collect(),
+        };
+        let lower_ptr = &lower.row_ptr;
+        let mut parts = fulls
+            .into_iter()
+            .zip(split_at_offsets(&mut lower.blocks, &lower_at))
+            .zip(split_at_offsets(inv, &self.bounds))
+            .enumerate();
+        type Part<'p> = (
+            usize,
+            (
+                (Option<&'p mut [Block]>, &'p mut [Block32]),
+                &'p mut [Block32],
+            ),
+        );
+        let task = |(t, ((mut full, low), inv)): Part| -> bool {
+            for i in self.bounds[t]..self.bounds[t + 1] {
+                let first_lower = lower_ptr[i] - lower_at[t];
+                for p in self.row_ptr[i]..self.row_ptr[i + 1] {
+                    let b = fetch(p);
+                    if let Some(full) = full.as_deref_mut() {
+                        full[p - full_at[t]] = b;
+                    }
+                    if p < self.diag[i] {
+                        low[first_lower + p - self.row_ptr[i]] = single_block(&b);
+                    } else if p == self.diag[i] {
+                        match invert_spd(&b) {
+                            Some(m) => inv[i - self.bounds[t]] = single_block(&m),
+                            None => return false,
+                        }
+                    }
+                }
+            }
+            true
+        };
+        if tasks == 1 {
+            parts.all(task)
+        } else {
+            parts
+                .collect::<Vec<_>>()
+                .into_par_iter()
+                .map(task)
+                .all(|ok| ok)
+        }
+    }
+}
+
+/// `v` cut at the increasing `offsets` (the first 0, the last `v.len()`): `offsets.len() - 1`
+/// consecutive parts.
+fn split_at_offsets<'a, T>(mut v: &'a mut [T], offsets: &[usize]) -> Vec<&'a mut [T]> {
+    let mut parts = Vec::with_capacity(offsets.len().saturating_sub(1));
+    for w in offsets.windows(2) {
+        let (head, tail) = std::mem::take(&mut v).split_at_mut(w[1] - w[0]);
+        parts.push(head);
+        v = tail;
+    }
+    parts
+}
+
 impl Lower32 {
+    /// The structure of `a`'s strict lower triangle, its blocks zero.
+    pub fn structure(a: &BlockMatrix) -> Lower32 {
+        let mut out = Lower32::default();
+        out.row_ptr.push(0);
+        for i in 0..a.n {
+            out.col.extend_from_slice(&a.col[a.row_ptr[i]..a.diag[i]]);
+            out.row_ptr.push(out.col.len());
+        }
+        out.blocks = vec![[0.0; 9]; out.col.len()];
+        out
+    }
+
     /// Block rows.
     fn n(&self) -> usize {
         self.row_ptr.len() - 1
@@ -523,6 +668,60 @@ mod tests {
             lower.blocks[lower.row_ptr[first]][0],
             single_block(&b2.blocks[b2.row_ptr[first]])[0]
         );
+    }
+
+    /// Lower-triangular values of `pattern` with diagonally dominant diagonal blocks, and the
+    /// matrix they give in double precision.
+    fn pattern_values(pattern: &Pattern) -> (Vec<f64>, BlockMatrix, Vec<[u32; 9]>) {
+        let mut values: Vec<f64> = (0..pattern.nnz())
+            .map(|k| ((k * 7919 % 1009) as f64 / 1009.0 - 0.5) * 0.2)
+            .collect();
+        for k in 0..pattern.dim() {
+            values[pattern.col_ptr[k]] = 40.0 + (k % 5) as f64;
+        }
+        let (mut a, map) = gather_map(pattern);
+        for (blk, idx) in a.blocks.iter_mut().zip(&map) {
+            *blk = std::array::from_fn(|e| values[idx[e] as usize]);
+        }
+        (values, a, map)
+    }
+
+    #[test]
+    fn the_one_pass_copies_are_the_reference_copies() {
+        // 6x7 runs on the caller's thread, 70x70 (4900 block rows) on the rayon pool.
+        for (rows, cols) in [(6, 7), (70, 70)] {
+            let pattern = Pattern::new(rows, cols);
+            let (values, a, map) = pattern_values(&pattern);
+            let mut b = a.clone();
+            b.blocks.iter_mut().for_each(|m| *m = [f64::NAN; 9]);
+            let mut lower = Lower32::structure(&a);
+            let mut inv = vec![[f32::NAN; 9]; a.n];
+            assert!(b.gather(&values, &map, &mut lower, &mut inv));
+            let bits64 = |m: &BlockMatrix| -> Vec<u64> {
+                m.blocks.iter().flatten().map(|v| v.to_bits()).collect()
+            };
+            let bits =
+                |b: &[Block32]| -> Vec<u32> { b.iter().flatten().map(|v| v.to_bits()).collect() };
+            assert_eq!(bits64(&b), bits64(&a));
+            let mut reference = Lower32::default();
+            a.lower_single(&mut reference);
+            assert_eq!(lower.row_ptr, reference.row_ptr);
+            assert_eq!(lower.col, reference.col);
+            assert_eq!(bits(&lower.blocks), bits(&reference.blocks));
+            let mut inverted = Vec::new();
+            assert!(a.invert_diagonal(&mut inverted));
+            assert_eq!(bits(&inv), bits(&inverted));
+            // The same copies from the stored blocks.
+            let (mut lower2, mut inv2) = (Lower32::structure(&a), vec![[f32::NAN; 9]; a.n]);
+            assert!(a.smoother_copies(&mut lower2, &mut inv2));
+            assert_eq!(bits(&lower2.blocks), bits(&reference.blocks));
+            assert_eq!(bits(&inv2), bits(&inverted));
+            // A diagonal block that is not positive definite.
+            let mut bad = values.clone();
+            bad[pattern.col_ptr[3 * (a.n - 1) + 1]] = -1.0;
+            assert!(!b.gather(&bad, &map, &mut lower, &mut inv));
+            assert!(!b.smoother_copies(&mut lower, &mut inv));
+        }
     }
 
     #[test]

@@ -8,6 +8,10 @@
 //! grid (the same weights for x, y and z); the coarse matrices are the Galerkin products
 //! `A_c = P^T A P`, computed per solve in two passes (`A P`, then `P^T (A P)`) from index lists
 //! built once per grid size, so the coarse levels see the frame's data, damping included.
+//! Each level's smoother reads a single-precision copy of its strict lower triangle and of its
+//! inverted diagonal blocks; the finest matrix is gathered from the normal equations' values
+//! together with those copies, and every level's copies are made, in one pass over its blocks
+//! on both cores ([`BlockMatrix::gather`], [`BlockMatrix::smoother_copies`]).
 //!
 //! **V-cycle.** One forward block Gauss-Seidel sweep (3x3 vertex blocks) before the coarse
 //! correction, one backward sweep after it, a sparse Cholesky solve on the coarsest level: a
@@ -391,6 +395,11 @@ impl Multigrid {
         }
         let coarsest = Coarsest::new(&a)?;
         levels.push(Level::new(a, None));
+        let last = levels.len() - 1;
+        for level in &mut levels[..last] {
+            level.single = Lower32::structure(&level.a);
+            level.inv = vec![[0.0; 9]; level.a.n];
+        }
         let n = pattern.dim();
         Ok(Multigrid {
             map,
@@ -448,14 +457,15 @@ impl Multigrid {
         Ok(cg::dot(rhs, &self.cg.r))
     }
 
-    /// Gathers the fine matrix, forms the coarse ones, inverts every diagonal block and
-    /// factorizes the coarsest matrix.
+    /// Gathers the fine matrix with its smoother's copies (one pass), forms the coarse
+    /// matrices and their smoothers' copies, and factorizes the coarsest matrix.
     fn prepare(&mut self, values: &[f64]) -> std::result::Result<(), NotPositiveDefinite> {
-        let fine = &mut self.levels[0].a;
-        for (blk, idx) in fine.blocks.iter_mut().zip(&self.map) {
-            for e in 0..9 {
-                blk[e] = values[idx[e] as usize];
-            }
+        let fine = &mut self.levels[0];
+        if !fine
+            .a
+            .gather(values, &self.map, &mut fine.single, &mut fine.inv)
+        {
+            return Err(NotPositiveDefinite);
         }
         for l in 0..self.levels.len() - 1 {
             let (head, tail) = self.levels.split_at_mut(l + 1);
@@ -464,11 +474,10 @@ impl Multigrid {
             down.galerkin(&fine.a, &mut tail[0].a);
         }
         let last = self.levels.len() - 1;
-        for level in &mut self.levels[..last] {
-            if !level.a.invert_diagonal(&mut level.inv) {
+        for level in self.levels.iter_mut().take(last).skip(1) {
+            if !level.a.smoother_copies(&mut level.single, &mut level.inv) {
                 return Err(NotPositiveDefinite);
             }
-            level.a.lower_single(&mut level.single);
         }
         self.coarsest.factorize(&self.levels[last].a)
     }
@@ -482,7 +491,8 @@ struct VCycle<'a> {
 
 impl cg::System for VCycle<'_> {
     fn multiply(&mut self, p: &[f64], q: &mut [f64]) {
-        self.levels[0].a.multiply(p, q);
+        let fine = &self.levels[0].a;
+        fine.multiply(&fine.blocks, p, q);
     }
 
     /// `z = M^-1 r`, one V-cycle.
