@@ -2,11 +2,14 @@
 
 pub(crate) mod cloud_occluder;
 pub(crate) mod cluster;
+mod components;
 pub mod contour;
 pub mod depth_noise;
 pub(crate) mod direction_grid;
 pub mod occluder;
 pub mod range;
+#[cfg(test)]
+mod range_tests;
 pub mod region;
 pub(crate) mod runs;
 pub(crate) mod spacing;
