@@ -12,6 +12,8 @@
 //! weights give the same surface at any grid size.
 
 pub mod appearance;
+#[cfg(test)]
+mod appearance_tests;
 pub(crate) mod attraction;
 pub(crate) mod bending;
 pub(crate) mod correspondences;
@@ -20,6 +22,7 @@ pub(crate) mod free_space;
 pub(crate) mod grazing;
 pub(crate) mod inextensibility;
 pub(crate) mod scale;
+pub mod smooth_image;
 pub(crate) mod temporal;
 pub(crate) mod visibility;
 /// The X84 rule lives in [`crate::stats`], below both the cost and the geometry.
