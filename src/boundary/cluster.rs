@@ -15,7 +15,7 @@
 //!    cluster.
 
 use super::direction_grid::DirectionGrid;
-use super::region::{choose, Candidate, Region, MIN_SHARE};
+use super::region::{choose, Candidate, Region};
 use super::spacing::median_spacing_3d;
 use crate::geometry::cells::{Cells, NEIGHBOURS};
 
@@ -56,21 +56,13 @@ pub fn sheet_cluster(points: &[[f64; 3]], jump_ratio: f64) -> Option<(Vec<bool>,
         .map(|(p, _)| p[2])
         .collect();
     let distance = crate::stats::median_in_place(&mut z).unwrap_or(f64::NAN);
-    let min_size = ((MIN_SHARE * points.len() as f64).ceil() as usize).max(1);
-    let region = Region {
-        size: sizes[chosen],
+    let region = Region::of_choice(
+        &cands,
+        (chosen, runner),
         distance,
-        share: sizes[chosen] as f64 / points.len() as f64,
-        candidates: sizes.iter().filter(|&&s| s >= min_size).count(),
-        foreground: cands[chosen].is_foreground(),
-        runner_up: runner.map(|r| sizes[r] as f64 / sizes[chosen] as f64),
-        contour: [0; 3],
-        mixed: 0,
-        occluder: 0,
-        depth_noise: None,
-        smoothing_radius: 0,
-        border: cands[chosen].border,
-    };
+        points.len(),
+        points.len(),
+    );
     Some((keep, region))
 }
 

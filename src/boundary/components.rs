@@ -117,24 +117,10 @@ pub(super) fn choose_component(
         return (0, None);
     };
     let root = roots[ci];
-    let total: usize = sizes.iter().sum();
-    let min_size = ((super::region::MIN_SHARE * total as f64).ceil() as usize).max(1);
     let distance = median_depth(z, w, runs, root, sizes[root])
         .map_or(f64::NAN, |d| d as f64 / opts.depth_scale);
-    let region = Region {
-        size: sizes[root],
-        distance,
-        share: sizes[root] as f64 / (w * h) as f64,
-        candidates: cands.iter().filter(|c| c.size >= min_size).count(),
-        foreground: cands[ci].is_foreground(),
-        runner_up: runner.map(|j| cands[j].size as f64 / cands[ci].size as f64),
-        contour: [0; 3],
-        mixed: 0,
-        occluder: 0,
-        depth_noise: None,
-        smoothing_radius: 0,
-        border: cands[ci].border,
-    };
+    let total: usize = sizes.iter().sum();
+    let region = Region::of_choice(&cands, (ci, runner), distance, w * h, total);
     (root, Some(region))
 }
 

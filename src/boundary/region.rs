@@ -98,6 +98,34 @@ pub struct Region {
 }
 
 impl Region {
+    /// The description of candidate `chosen` of `cands` (`runner` its runner-up, as [`choose`]
+    /// returns them), at median depth `distance`, in a frame of `frame` pixels or points of
+    /// which `total` are candidates. The contour, occluder and noise figures start at zero.
+    pub fn of_choice(
+        cands: &[Candidate],
+        (chosen, runner): (usize, Option<usize>),
+        distance: f64,
+        frame: usize,
+        total: usize,
+    ) -> Region {
+        let size = cands[chosen].size;
+        let min_size = ((MIN_SHARE * total as f64).ceil() as usize).max(1);
+        Region {
+            size,
+            distance,
+            share: size as f64 / frame as f64,
+            candidates: cands.iter().filter(|c| c.size >= min_size).count(),
+            foreground: cands[chosen].is_foreground(),
+            runner_up: runner.map(|j| cands[j].size as f64 / size as f64),
+            contour: [0; 3],
+            mixed: 0,
+            occluder: 0,
+            depth_noise: None,
+            smoothing_radius: 0,
+            border: cands[chosen].border,
+        }
+    }
+
     /// A warning when the choice was close (a runner-up of at least [`CLOSE_RATIO`] of the size)
     /// or when no foreground component was found.
     pub fn warning(&self) -> Option<String> {
