@@ -305,7 +305,8 @@ impl BlockMatrix {
 
     /// The smoother's copies of the matrix: its strict lower triangle in single precision
     /// into `lower` (structure from [`Lower32::structure`]; as [`BlockMatrix::lower_single`])
-    /// and its inverted diagonal blocks into `inv` (as [`BlockMatrix::invert_diagonal`]), in
+    /// and its inverted diagonal blocks into `inv` (length `n`; as
+    /// [`BlockMatrix::invert_diagonal`]), in
     /// one pass, on the rayon pool from [`PARALLEL_ROWS`] block rows on; `false` when a
     /// diagonal block is not positive definite.
     pub fn smoother_copies(&self, lower: &mut Lower32, inv: &mut [Block32]) -> bool {
