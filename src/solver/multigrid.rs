@@ -395,8 +395,10 @@ impl Multigrid {
         }
         let coarsest = Coarsest::new(&a)?;
         levels.push(Level::new(a, None));
-        let last = levels.len() - 1;
-        for level in &mut levels[..last] {
+        // Every level with a smoother, and the finest even when it is the coarsest too (its
+        // gather writes the copies; a grid of at most COARSEST_VERTICES has no other level).
+        let smoothed = (levels.len() - 1).max(1);
+        for level in &mut levels[..smoothed] {
             level.single = Lower32::structure(&level.a);
             level.inv = vec![[0.0; 9]; level.a.n];
         }

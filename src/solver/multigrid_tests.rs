@@ -16,7 +16,11 @@ use crate::grid::Grid;
 /// The damped normal equations of a 37x45 grid (three levels) on a bent sheet, from a start
 /// a few millimetres off the data.
 fn damped_system() -> (Pattern, Vec<f64>, Vec<f64>) {
-    let (rows, cols) = (37, 45);
+    damped_system_of(37, 45)
+}
+
+/// [`damped_system`] on a `rows x cols` grid.
+fn damped_system_of(rows: usize, cols: usize) -> (Pattern, Vec<f64>, Vec<f64>) {
     let frame = bent_sheet(0.32, 0.24, 1.2, [0.0; 3], 0.003);
     let data = DataIndex::new(&frame);
     let mut grid = Grid::zeros(rows, cols);
@@ -95,6 +99,28 @@ fn multigrid_step_matches_cholesky() {
         worst <= 1e-2 * scale,
         "default tolerance: {worst:e} off, scale {scale:e}"
     );
+}
+
+#[test]
+fn a_grid_of_one_level_is_solved_by_its_coarsest_factorization() {
+    // 8x9 = 72 vertices, under COARSEST_VERTICES: no coarser level, no smoother.
+    let (pattern, values, rhs) = damped_system_of(8, 9);
+    let mut exact = rhs.clone();
+    SparseCholesky::analyse(&pattern)
+        .unwrap()
+        .solve(&pattern, &values, &mut exact)
+        .unwrap();
+    let mut mg = Multigrid::new(&pattern, MultigridOptions::default()).unwrap();
+    assert_eq!(mg.level_sizes(), vec![72]);
+    let mut x = rhs;
+    mg.solve(&values, &mut x).unwrap();
+    let scale = exact.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+    let worst = x
+        .iter()
+        .zip(&exact)
+        .fold(0.0f64, |m, (a, b)| m.max((a - b).abs()));
+    assert!(worst <= 1e-9 * scale, "{worst:e} off, scale {scale:e}");
+    assert_eq!(mg.last.iterations, 1);
 }
 
 #[test]
