@@ -124,17 +124,16 @@ impl BlockMatrix {
             .map(|k| self.row_ptr[i] + k)
     }
 
-    /// `y = A x` (vectors of length `3 n`, vertex-major) with `A`'s values `blocks` in
-    /// `self.blocks` order, in any precision (sums in double precision). Rows are split over
-    /// the rayon pool from [`PARALLEL_ROWS`] block rows on.
-    pub fn multiply<B: BlockEntries>(&self, blocks: &[B], x: &[f64], y: &mut [f64]) {
+    /// `y = A x` (vectors of length `3 n`, vertex-major). Rows are split over the rayon pool
+    /// from [`PARALLEL_ROWS`] block rows on.
+    pub fn multiply(&self, x: &[f64], y: &mut [f64]) {
         let xv = vertices(x);
         let rows = |first: usize, y: &mut [f64]| {
             for (d, out) in y.chunks_exact_mut(3).enumerate() {
                 let i = first + d;
                 let mut s = [0.0; 3];
                 let range = self.row_ptr[i]..self.row_ptr[i + 1];
-                self.row_sum(blocks, i, range, xv, &mut s, add_mul);
+                self.row_sum(&self.blocks, i, range, xv, &mut s, add_mul);
                 out.copy_from_slice(&s);
             }
         };

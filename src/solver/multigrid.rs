@@ -493,8 +493,7 @@ struct VCycle<'a> {
 
 impl cg::System for VCycle<'_> {
     fn multiply(&mut self, p: &[f64], q: &mut [f64]) {
-        let fine = &self.levels[0].a;
-        fine.multiply(&fine.blocks, p, q);
+        self.levels[0].a.multiply(p, q);
     }
 
     /// `z = M^-1 r`, one V-cycle.
