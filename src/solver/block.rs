@@ -673,12 +673,7 @@ mod tests {
     /// Lower-triangular values of `pattern` with diagonally dominant diagonal blocks, and the
     /// matrix they give in double precision.
     fn pattern_values(pattern: &Pattern) -> (Vec<f64>, BlockMatrix, Vec<[u32; 9]>) {
-        let mut values: Vec<f64> = (0..pattern.nnz())
-            .map(|k| ((k * 7919 % 1009) as f64 / 1009.0 - 0.5) * 0.2)
-            .collect();
-        for k in 0..pattern.dim() {
-            values[pattern.col_ptr[k]] = 40.0 + (k % 5) as f64;
-        }
+        let values = pattern.diagonally_dominant(|k| 1.0 + (k % 5) as f64 / 40.0);
         let (mut a, map) = gather_map(pattern);
         for (blk, idx) in a.blocks.iter_mut().zip(&map) {
             *blk = std::array::from_fn(|e| values[idx[e] as usize]);

@@ -195,6 +195,26 @@ pub struct BlockSlot {
 }
 
 #[cfg(test)]
+impl Pattern {
+    /// Lower-triangular values of a symmetric positive definite matrix on this pattern for the
+    /// solvers' tests: diagonally dominant, `40 diagonal(k)` on the `k`-th diagonal entry and
+    /// off-diagonal entries of at most 0.2.
+    pub(crate) fn diagonally_dominant(&self, diagonal: impl Fn(usize) -> f64) -> Vec<f64> {
+        let mut values = vec![0.0; self.row_idx.len()];
+        for j in 0..self.dim() {
+            for k in self.col_ptr[j]..self.col_ptr[j + 1] {
+                values[k] = if self.row_idx[k] == j {
+                    40.0 * diagonal(j)
+                } else {
+                    0.1 * (((k * 7) % 5) as f64 - 2.0)
+                };
+            }
+        }
+        values
+    }
+}
+
+#[cfg(test)]
 mod tests {
     use super::*;
 

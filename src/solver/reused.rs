@@ -136,22 +136,6 @@ impl cg::System for OlderFactor<'_> {
 mod tests {
     use super::*;
 
-    /// A symmetric positive definite matrix on `pattern` (lower values), diagonally dominant,
-    /// with `scale(k)` on the `k`-th diagonal entry.
-    fn spd(pattern: &Pattern, scale: impl Fn(usize) -> f64) -> Vec<f64> {
-        let mut values = vec![0.0; pattern.row_idx.len()];
-        for j in 0..pattern.dim() {
-            for k in pattern.col_ptr[j]..pattern.col_ptr[j + 1] {
-                values[k] = if pattern.row_idx[k] == j {
-                    40.0 * scale(j)
-                } else {
-                    0.1 * (((k * 7) % 5) as f64 - 2.0)
-                };
-            }
-        }
-        values
-    }
-
     /// `|b - A x| / |b|`.
     fn relative_residual(pattern: &Pattern, values: &[f64], b: &[f64], x: &[f64]) -> f64 {
         let mut ax = vec![0.0; b.len()];
@@ -170,14 +154,14 @@ mod tests {
         let n = pattern.dim();
         let b: Vec<f64> = (0..n).map(|k| ((k * 37 % 11) as f64 - 5.0) * 0.1).collect();
         let mut solver = Reused::new(&pattern).unwrap();
-        let a = spd(&pattern, |_| 1.0);
+        let a = pattern.diagonally_dominant(|_| 1.0);
         let mut x = b.clone();
         assert_eq!(solver.solve(&pattern, &a, &mut x), Ok(0.0));
         assert_eq!((solver.factorizations, solver.last_iterations), (1, 0));
         assert!(relative_residual(&pattern, &a, &b, &x) < 1e-12);
 
         // A few per cent off the factorized matrix (as one LM step from the next).
-        let near = spd(&pattern, |j| 1.0 + 0.05 * ((j % 3) as f64 - 1.0));
+        let near = pattern.diagonally_dominant(|j| 1.0 + 0.05 * ((j % 3) as f64 - 1.0));
         let mut x = b.clone();
         let leftover = solver.solve(&pattern, &near, &mut x).unwrap();
         assert_eq!(solver.factorizations, 1, "the factorization was reused");
@@ -198,7 +182,7 @@ mod tests {
 
         // Diagonal entries spread evenly in logarithm over three orders of magnitude: CG on the
         // old factorization would need far more than REUSE_MAX_ITERATIONS.
-        let far = spd(&pattern, |j| 1000f64.powf(j as f64 / n as f64));
+        let far = pattern.diagonally_dominant(|j| 1000f64.powf(j as f64 / n as f64));
         let mut x = b.clone();
         assert_eq!(solver.solve(&pattern, &far, &mut x), Ok(0.0));
         assert_eq!(solver.factorizations, 2);
