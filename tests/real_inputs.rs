@@ -11,16 +11,25 @@ use drape::synth::{self, scene::Scene, SynthKind, SynthOptions};
 
 /// Generates `frames` frames of `kind` with `scene`, captures with `read`, returns the scores.
 fn case(kind: SynthKind, frames: usize, scene: Scene, read: ReadOptions) -> (f64, f64, f64, f64) {
-    let dir = tempfile::tempdir().unwrap();
-    let (seq, out) = (dir.path().join("seq"), dir.path().join("out"));
-    // Flagged clouds are taken as the sheet's points: no region is chosen.
-    let chosen = read.layout != Layout::Clouds || !scene.cloud_flags();
     let opts = SynthOptions {
         frames,
         scene,
         ..SynthOptions::default()
     };
-    synth::write(&synth::generate(kind, &opts).unwrap(), &seq).unwrap();
+    case_with(kind, &opts, read).0
+}
+
+/// [`case`] from any generator options; also returns the capture's report.
+fn case_with(
+    kind: SynthKind,
+    opts: &SynthOptions,
+    read: ReadOptions,
+) -> ((f64, f64, f64, f64), drape::CaptureReport) {
+    let dir = tempfile::tempdir().unwrap();
+    let (seq, out) = (dir.path().join("seq"), dir.path().join("out"));
+    // Flagged clouds are taken as the sheet's points: no region is chosen.
+    let chosen = read.layout != Layout::Clouds || !opts.scene.cloud_flags();
+    synth::write(&synth::generate(kind, opts).unwrap(), &seq).unwrap();
     let report = capture_into(&seq, &out, read, CaptureOptions::default());
     assert!(report.complete);
     assert!(report
@@ -31,7 +40,7 @@ fn case(kind: SynthKind, frames: usize, scene: Scene, read: ReadOptions) -> (f64
     let s = score(&seq, &out);
     assert_eq!(s.summary.lost_frames, 0);
     let name = format!("{kind} {:?}", opts.scene);
-    figures(&name, &s)
+    (figures(&name, &s), report)
 }
 
 /// Range images read without the mask.
@@ -78,6 +87,35 @@ fn no_mask_and_a_nearer_box_takes_the_sheet() {
     };
     let f = case(SynthKind::Bend, 12, scene, no_mask());
     check("near box", f, 0.001, 0.995, 0.003);
+}
+
+#[test]
+fn a_small_sheet_is_taken_not_a_nearer_box_of_its_projected_area() {
+    // An A5 sheet at 1 m and the 14 cm box at 0.68 m: the box covers about twice the sheet's
+    // pixels, and about its projected area (the region choice's measure), so the choice is
+    // close and the region nearer the centre of the view, the sheet, is taken, with a warning.
+    let opts = SynthOptions {
+        frames: 8,
+        sheet_width: 0.21,
+        sheet_height: 0.15,
+        truth_cols: 43,
+        truth_rows: 31,
+        scene: Scene {
+            near_box: true,
+            scene_clouds: true,
+            ..Scene::default()
+        },
+        ..SynthOptions::default()
+    };
+    for read in [no_mask(), clouds()] {
+        let (f, report) = case_with(SynthKind::Bend, &opts, read);
+        check("A5 sheet and near box", f, 0.001, 0.995, 0.003);
+        let close = report.frames.iter().filter(|f| {
+            let region = f.region.as_ref().unwrap();
+            region.runner_up.is_some_and(|r| r >= 0.7) && region.warning().is_some()
+        });
+        assert!(close.count() >= 6, "{:?}", read.layout);
+    }
 }
 
 #[test]

@@ -12,7 +12,8 @@
 //!    count as a contour step where the nearer cluster is in front. Points with `z <= 0` take no
 //!    part in this.
 //! 3. The sheet is chosen by [`crate::boundary::region::choose`]: the largest foreground
-//!    cluster.
+//!    cluster by projected area (the sum of `z^2` over the direction cells where it is the
+//!    nearest point).
 
 use super::direction_grid::DirectionGrid;
 use super::region::{choose, Candidate, Region};
@@ -38,13 +39,15 @@ pub fn sheet_cluster(points: &[[f64; 3]], jump_ratio: f64) -> Option<(Vec<bool>,
     for &l in &labels {
         sizes[l] += 1;
     }
-    let (front, back, border) = front_and_back(points, grid.as_ref(), &labels, count, jump_ratio);
+    let sides = front_and_back(points, grid.as_ref(), &labels, count, jump_ratio);
     let cands: Vec<Candidate> = (0..count)
         .map(|c| Candidate {
             size: sizes[c],
-            front: front[c],
-            back: back[c],
-            border: border[c],
+            area: sides.area[c],
+            offset: sides.offset[c],
+            front: sides.front[c],
+            back: sides.back[c],
+            border: sides.border[c],
         })
         .collect();
     let (chosen, runner) = choose(&cands)?;
@@ -103,18 +106,46 @@ fn voxel_clusters(points: &[[f64; 3]], voxel: f64) -> Vec<usize> {
         .collect()
 }
 
-/// Contour steps in front and behind, and the share of the direction grid's rim, per cluster.
+/// What the grid of directions says of each cluster.
+struct Sides {
+    /// Contour steps where the cluster is in front.
+    front: Vec<usize>,
+    /// Contour steps where it is behind.
+    back: Vec<usize>,
+    /// Share of the grid's rim.
+    border: Vec<f64>,
+    /// Projected area: the sum of `z^2` over the cells where it is the nearest point (the
+    /// cells' solid angle the unit).
+    area: Vec<f64>,
+    /// How far the mean direction `(x/z, y/z)` of those cells' points lies from the optical
+    /// axis.
+    offset: Vec<f64>,
+}
+
+/// Contour steps in front and behind, the share of the direction grid's rim and the projected
+/// area, per cluster. Without a grid (no point with `z > 0`), every area is the cluster's
+/// points.
 fn front_and_back(
     points: &[[f64; 3]],
     grid: Option<&DirectionGrid>,
     labels: &[usize],
     count: usize,
     jump_ratio: f64,
-) -> (Vec<usize>, Vec<usize>, Vec<f64>) {
+) -> Sides {
     let (mut front, mut back, mut border) =
         (vec![0usize; count], vec![0usize; count], vec![0.0; count]);
+    let mut area = vec![0.0; count];
     let Some(grid) = grid else {
-        return (front, back, border);
+        for &l in labels {
+            area[l] += 1.0;
+        }
+        return Sides {
+            front,
+            back,
+            border,
+            area,
+            offset: vec![0.0; count],
+        };
     };
     let (nx, ny, nearest) = (grid.nx, grid.ny, &grid.nearest);
     let mut pair = |a: usize, b: usize| {
@@ -142,16 +173,35 @@ fn front_and_back(
         }
     }
     let rim = (2 * (nx + ny)) as f64;
+    let mut direction = vec![[0.0f64; 3]; count];
     for y in 0..ny {
         for x in 0..nx {
             let on_rim = x == 0 || y == 0 || x + 1 == nx || y + 1 == ny;
             let i = nearest[y * nx + x];
-            if on_rim && i != usize::MAX {
+            if i == usize::MAX {
+                continue;
+            }
+            let p = points[i];
+            area[labels[i]] += p[2] * p[2];
+            direction[labels[i]][0] += p[0] / p[2];
+            direction[labels[i]][1] += p[1] / p[2];
+            direction[labels[i]][2] += 1.0;
+            if on_rim {
                 border[labels[i]] += 1.0 / rim;
             }
         }
     }
-    (front, back, border)
+    let offset = direction
+        .iter()
+        .map(|d| (d[0] / d[2].max(1.0)).hypot(d[1] / d[2].max(1.0)))
+        .collect();
+    Sides {
+        front,
+        back,
+        border,
+        area,
+        offset,
+    }
 }
 
 #[cfg(test)]
@@ -159,7 +209,7 @@ mod tests {
     use super::*;
 
     #[test]
-    fn the_sheet_not_the_wall_nor_a_smaller_box() {
+    fn the_sheet_not_the_wall_nor_a_nearer_box_of_more_points() {
         let mut pts = Vec::new();
         // Wall at 2 m, 2 x 1.5 m, 1 cm apart.
         for i in 0..200 {
@@ -173,18 +223,20 @@ mod tests {
                 pts.push([-0.1 + i as f64 * 0.004, -0.1 + j as f64 * 0.004, 1.0]);
             }
         }
-        // A box face at 0.7 m, 0.1 x 0.1, 4 mm apart.
-        for i in 0..25 {
-            for j in 0..25 {
-                pts.push([-0.3 + i as f64 * 0.004, 0.1 + j as f64 * 0.004, 0.7]);
+        // A box face at 0.5 m, 0.2 x 0.2, 2 mm apart (the sheet's angular spacing): more
+        // points than the sheet, half its area.
+        for i in 0..100 {
+            for j in 0..100 {
+                pts.push([-0.45 + i as f64 * 0.002, 0.1 + j as f64 * 0.002, 0.5]);
             }
         }
         let (keep, region) = sheet_cluster(&pts, 0.03).unwrap();
         assert_eq!(region.size, 80 * 60);
         assert!(keep[30_000] && !keep[0] && !keep[pts.len() - 1]);
         assert!((region.distance - 1.0).abs() < 1e-9 && region.foreground);
-        assert!(region
-            .runner_up
-            .is_some_and(|r| (r - 625.0 / 4800.0).abs() < 1e-9));
+        // The box's projected area over the sheet's, 0.2^2 / (0.32 x 0.24), within the
+        // direction cells' quantisation (by points it would be 10000 / 4800).
+        let r = region.runner_up.unwrap();
+        assert!((r / (0.04 / 0.0768) - 1.0).abs() < 0.15, "{r}");
     }
 }

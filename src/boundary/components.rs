@@ -104,10 +104,13 @@ pub(super) fn choose_component(
     let border = border_counts(&label, w, h, sizes.len());
     let roots: Vec<usize> = (0..sizes.len()).filter(|&r| sizes[r] > 0).collect();
     let rim = (2 * (w + h)) as f64;
+    let (area, offset) = areas_and_offsets(z, w, h, runs, sizes);
     let cands: Vec<Candidate> = roots
         .iter()
         .map(|&r| Candidate {
             size: sizes[r],
+            area: area[r],
+            offset: offset[r],
             front: front[r],
             back: back[r],
             border: border[r] as f64 / rim,
@@ -172,6 +175,40 @@ pub(super) fn without_attached_occluders(
     let sizes = rest.root_sizes();
     let root = (0..sizes.len()).max_by_key(|&r| (sizes[r], std::cmp::Reverse(r)));
     (rest, root.unwrap_or(0), removed)
+}
+
+/// Per root run (`sizes` its pixels), its component's projected area in units of the raw
+/// depth squared times a pixel's solid angle (the sum of `z^2` over its pixels), and how far
+/// its mean pixel lies from the image's centre, over the image's width.
+fn areas_and_offsets(
+    z: &[u16],
+    w: usize,
+    h: usize,
+    runs: &Runs,
+    sizes: &[usize],
+) -> (Vec<f64>, Vec<f64>) {
+    let mut area = vec![0.0; sizes.len()];
+    let mut sum = vec![[0.0f64; 2]; sizes.len()];
+    for (v, r, (s, e)) in runs.iter() {
+        let row = &z[v * w + s..v * w + e];
+        area[r] += row.iter().map(|&d| (d as f64) * (d as f64)).sum::<f64>();
+        let n = (e - s) as f64;
+        sum[r][0] += n * (s + e - 1) as f64 / 2.0;
+        sum[r][1] += n * v as f64;
+    }
+    let offset = sum
+        .iter()
+        .zip(sizes)
+        .map(|(c, &n)| {
+            let n = n.max(1) as f64;
+            let (du, dv) = (
+                c[0] / n - (w as f64 - 1.0) / 2.0,
+                c[1] / n - (h as f64 - 1.0) / 2.0,
+            );
+            du.hypot(dv) / w as f64
+        })
+        .collect();
+    (area, offset)
 }
 
 /// Label of a pixel outside every component in [`component_labels`].

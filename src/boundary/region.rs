@@ -10,6 +10,16 @@
 //! is behind the sheet all along its inner contour). The sheet is the largest foreground
 //! component; when there is none, the largest component. Components smaller than
 //! [`MIN_SHARE`] of the candidates are not considered (speckle, outliers).
+//!
+//! *Largest* is by projected area, the solid angle a component covers times its depth squared
+//! (range images: the sum over its pixels of `z^2`; clouds: the same over the cells of the grid
+//! of directions where it is the nearest point), not by its pixels or points: an object at
+//! two thirds of the sheet's distance covers over twice the pixels of a sheet of its size
+//! (measured: a 14 cm box at 0.68 m, 15,500 pixels, against an A5 sheet at 1 m, 7,900).
+//! When other foreground components come within [`CLOSE_RATIO`] of the largest area (that box
+//! and that sheet: 93 %), the choice between them is by area alone a coin toss from frame to
+//! frame; of those, the one whose centre lies nearest the centre of the view is taken (a
+//! camera is pointed at what it captures), and the summary warns that the choice was close.
 
 use serde::{Deserialize, Serialize};
 
@@ -25,12 +35,17 @@ pub const CLOSE_RATIO: f64 = 0.7;
 pub struct Candidate {
     /// Pixels or points.
     pub size: usize,
+    /// Projected area (module docs), in any unit common to the frame's candidates.
+    pub area: f64,
     /// Contour steps where this component is the nearer side of a depth jump.
     pub front: usize,
     /// Contour steps where this component is the farther side of a depth jump.
     pub back: usize,
     /// Share of the image border (or, for clouds, of the field of view's rim) it runs along.
     pub border: f64,
+    /// How far its centre lies from the centre of the view (range images: pixels over the
+    /// image's width; clouds: the direction `(x/z, y/z)` from the optical axis).
+    pub offset: f64,
 }
 
 impl Candidate {
@@ -48,12 +63,31 @@ pub fn choose(candidates: &[Candidate]) -> Option<(usize, Option<usize>)> {
     let mut foreground: Vec<usize> = (0..candidates.len())
         .filter(|&i| candidates[i].size >= min_size && candidates[i].is_foreground())
         .collect();
-    foreground.sort_by_key(|&i| (std::cmp::Reverse(candidates[i].size), i));
+    let larger = |&i: &usize, &j: &usize| {
+        candidates[j]
+            .area
+            .total_cmp(&candidates[i].area)
+            .then(i.cmp(&j))
+    };
+    foreground.sort_by(larger);
     if let Some(&first) = foreground.first() {
-        return Some((first, foreground.get(1).copied()));
+        let close = CLOSE_RATIO * candidates[first].area;
+        let centred = |&i: &usize, &j: &usize| {
+            candidates[i]
+                .offset
+                .total_cmp(&candidates[j].offset)
+                .then(larger(&i, &j))
+        };
+        let chosen = foreground
+            .iter()
+            .copied()
+            .take_while(|&i| candidates[i].area >= close)
+            .min_by(centred)
+            .unwrap_or(first);
+        let runner = foreground.iter().copied().find(|&i| i != chosen);
+        return Some((chosen, runner));
     }
-    let largest =
-        (0..candidates.len()).max_by_key(|&i| (candidates[i].size, std::cmp::Reverse(i)))?;
+    let largest = (0..candidates.len()).min_by(larger)?;
     Some((largest, None))
 }
 
@@ -70,7 +104,8 @@ pub struct Region {
     pub candidates: usize,
     /// Whether the region is foreground (false: no foreground component, the largest was taken).
     pub foreground: bool,
-    /// Size of the runner-up foreground component relative to this one, if there is one.
+    /// Projected area of the runner-up foreground component relative to this one's
+    /// ([`Candidate::area`]), if there is one.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub runner_up: Option<f64>,
     /// Contour points: physical edge (boundary points E_D), occlusion, grazing or self-occlusion.
@@ -116,7 +151,7 @@ impl Region {
             share: size as f64 / frame as f64,
             candidates: cands.iter().filter(|c| c.size >= min_size).count(),
             foreground: cands[chosen].is_foreground(),
-            runner_up: runner.map(|j| cands[j].size as f64 / size as f64),
+            runner_up: runner.map(|j| cands[j].area / cands[chosen].area),
             contour: [0; 3],
             mixed: 0,
             occluder: 0,
@@ -133,6 +168,11 @@ impl Region {
             return Some("no region in front of its surroundings; the largest was taken".into());
         }
         match self.runner_up {
+            Some(r) if r > 1.0 => Some(format!(
+                "another region is {:.0}% as large as the one taken, which is nearer the centre \
+                 of the view",
+                100.0 * r
+            )),
             Some(r) if r >= CLOSE_RATIO => Some(format!(
                 "another region is {:.0}% as large as the one taken",
                 100.0 * r
@@ -149,9 +189,11 @@ mod tests {
     fn c(size: usize, front: usize, back: usize, border: f64) -> Candidate {
         Candidate {
             size,
+            area: size as f64,
             front,
             back,
             border,
+            offset: 0.0,
         }
     }
 
@@ -188,5 +230,25 @@ mod tests {
             border: 0.0,
         };
         assert!(r.warning().unwrap().contains("90%"));
+    }
+
+    #[test]
+    fn of_regions_close_in_area_the_most_central_is_taken() {
+        let at = |area: f64, offset: f64| Candidate {
+            area,
+            offset,
+            ..c(1000, 500, 0, 0.0)
+        };
+        // A sheet in the middle of the view and a box near its side of 93 % of its area, either
+        // way round.
+        assert_eq!(choose(&[at(0.93, 0.35), at(1.0, 0.02)]), Some((1, Some(0))));
+        assert_eq!(choose(&[at(1.0, 0.35), at(0.93, 0.02)]), Some((1, Some(0))));
+        // Not within the close ratio: the larger, wherever it is.
+        assert_eq!(choose(&[at(0.6, 0.0), at(1.0, 0.4)]), Some((1, Some(0))));
+        // The taken region smaller than the runner-up: the warning says why.
+        let cands = [at(1.0, 0.35), at(0.93, 0.02)];
+        let r = Region::of_choice(&cands, (1, Some(0)), 1.0, 10_000, 2000);
+        let w = r.warning().unwrap();
+        assert!(w.contains("108%") && w.contains("centre"), "{w}");
     }
 }
