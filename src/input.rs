@@ -10,6 +10,7 @@
 //! [`Sequence::load`] is defined here, not in `io`: `io` reads and writes formats only, and this
 //! stage, which turns files into frames, owns the boundary detection.
 
+use crate::boundary::cloud_noise;
 use crate::boundary::cloud_occluder::cloud_occluders;
 use crate::boundary::cluster::sheet_cluster;
 use crate::boundary::range::range_frame;
@@ -236,6 +237,7 @@ pub fn cloud_frame(
             )
         }
     };
+    average_cloud_noise(&mut frame, region.as_mut(), opts);
     let loaded = LoadedFrame {
         frame,
         read_seconds,
@@ -251,6 +253,35 @@ pub fn cloud_frame(
         n => format!("{detail}, {n} non-finite points dropped"),
     };
     (loaded, detail)
+}
+
+/// Measures the depth noise on a cloud's sheet and, above the target and unless
+/// `--no-depth-smoothing`, averages its points along their rays ([`cloud_noise`]); the noise
+/// and the window go into `region` when there is one (the region's `smoothing_radius` is the
+/// range images' window radius: 1 for 9 points, 2 for 25; 0 when nothing is averaged).
+fn average_cloud_noise(
+    frame: &mut Frame,
+    region: Option<&mut crate::boundary::region::Region>,
+    opts: &ReadOptions,
+) {
+    let sheet: Vec<[f64; 3]> = frame
+        .interior
+        .iter()
+        .chain(&frame.boundary)
+        .copied()
+        .collect();
+    let Some(windows) = cloud_noise::CloudWindows::new(&sheet, opts.jump_ratio) else {
+        return;
+    };
+    let noise = cloud_noise::noise_estimate(&windows);
+    let window = cloud_noise::window_size(noise).filter(|_| opts.depth_smoothing);
+    if let Some(n) = window {
+        cloud_noise::smooth(&windows, &mut frame.interior, &mut frame.boundary, n);
+    }
+    if let Some(r) = region {
+        r.depth_noise = Some(noise);
+        r.smoothing_radius = window.map_or(0, |n| ((n as f64).sqrt() as usize - 1) / 2);
+    }
 }
 
 /// Why `frame` cannot be fitted (fewer than [`MIN_POINTS`] points, or no boundary point), with

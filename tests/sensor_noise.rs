@@ -1,6 +1,6 @@
 //! Noisier sensors than the generated default (1 mm): the depth noise is measured on every range
-//! image and, above 1.5 mm, the interior points' depths are averaged and the boundary points'
-//! taken from local planes (`boundary::depth_noise`),
+//! image (and cloud) and, above 1.5 mm, the interior points' depths are averaged and the
+//! boundary points' taken from local planes (`boundary::depth_noise`, `boundary::cloud_noise`),
 //! which keeps the closest-point data term from leaving the mesh anywhere inside the noise band.
 //! Tolerances are stated per assertion; the figures measured are in the README (Accuracy, Sensor
 //! noise).
@@ -89,4 +89,38 @@ fn the_default_one_millimetre_noise_keeps_the_raw_depths() {
         let off = std::fs::read(dir.path().join("off").join(&name)).unwrap();
         assert!(on == off, "{name} differs");
     }
+}
+
+#[test]
+fn three_millimetre_noise_on_whole_scene_clouds_is_measured_and_averaged_away() {
+    // Clouds without the boundary property: the sheet's cluster, its outline on the surface,
+    // then the noise along the rays (`boundary::cloud_noise`).
+    let dir = tempfile::tempdir().unwrap();
+    let seq = dir.path().join("seq");
+    synth(&seq, "10", &["--noise-mm", "3", "--scene-clouds"]);
+    let clouds = ["--layout", "clouds"];
+    let (report, (rms, completeness, drift, _)) = capture(&seq, &dir.path().join("on"), &clouds);
+    let (raw_report, (raw_rms, raw_completeness, raw_drift, _)) = capture(
+        &seq,
+        &dir.path().join("off"),
+        &["--layout", "clouds", "--no-depth-smoothing"],
+    );
+    // Within 15 % of the generator's 3 mm either way; the 9-point window only when averaging.
+    for (sigma, radius) in noise_per_frame(&report) {
+        assert!((sigma / 3e-3 - 1.0).abs() < 0.15, "noise {sigma}");
+        assert_eq!(radius, 1);
+    }
+    for (sigma, radius) in noise_per_frame(&raw_report) {
+        assert!((sigma / 3e-3 - 1.0).abs() < 0.15, "noise {sigma}");
+        assert_eq!(radius, 0);
+    }
+    // Measured: 0.64 against 1.68 mm RMS, 99.9 against 99.7 % completeness, 1.96 against
+    // 2.88 mm mean drift.
+    assert!(rms < 0.5 * raw_rms, "RMS {rms} against {raw_rms}");
+    assert!(rms < 0.8e-3, "RMS {rms}");
+    assert!(
+        completeness >= raw_completeness,
+        "{completeness} against {raw_completeness}"
+    );
+    assert!(drift < raw_drift, "drift {drift} against {raw_drift}");
 }

@@ -1,5 +1,6 @@
 //! Boundary points E_D: the outer contour of the surface, from masks, depth discontinuities or clouds.
 
+pub mod cloud_noise;
 pub(crate) mod cloud_occluder;
 pub(crate) mod cluster;
 mod components;
