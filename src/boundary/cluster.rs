@@ -39,7 +39,7 @@ pub fn sheet_cluster(points: &[[f64; 3]], jump_ratio: f64) -> Option<(Vec<bool>,
     for &l in &labels {
         sizes[l] += 1;
     }
-    let sides = front_and_back(points, grid.as_ref(), &labels, count, jump_ratio);
+    let sides = cluster_sides(points, grid.as_ref(), &labels, count, jump_ratio);
     let cands: Vec<Candidate> = (0..count)
         .map(|c| Candidate {
             size: sizes[c],
@@ -125,7 +125,7 @@ struct Sides {
 /// Contour steps in front and behind, the share of the direction grid's rim and the projected
 /// area, per cluster. Without a grid (no point with `z > 0`), every area is the cluster's
 /// points.
-fn front_and_back(
+fn cluster_sides(
     points: &[[f64; 3]],
     grid: Option<&DirectionGrid>,
     labels: &[usize],
