@@ -47,6 +47,15 @@ pub struct CloudWindows<'a> {
     jump_ratio: f64,
 }
 
+/// A point's nearest directions: the point's range and ray, its direction, and the points of
+/// the nearest directions with their angular distances (direction units).
+struct Neighbours {
+    range: f64,
+    ray: [f64; 3],
+    at: [f64; 2],
+    near: Vec<([f64; 3], f64)>,
+}
+
 /// The direction `(x/z, y/z)` of `p` (`z > 0`).
 fn direction(p: &[f64; 3]) -> [f64; 2] {
     [p[0] / p[2], p[1] / p[2]]
@@ -67,31 +76,43 @@ impl<'a> CloudWindows<'a> {
         })
     }
 
-    /// The mean depth along `p`'s ray of its `n` nearest points (itself among them), and the
-    /// same without `p`; `None` when there are fewer, or the window is lopsided or spans a
-    /// depth jump (module docs).
-    fn window(&self, p: &[f64; 3], n: usize) -> Option<(f64, f64)> {
-        let depth = p[2];
-        let range = vec3::dot(*p, *p).sqrt();
-        if depth <= 0.0 || range == 0.0 {
+    /// The `n` points of the directions nearest `p`'s (itself among them) with `p`'s range
+    /// (distance from the origin) and ray; `None` for a point not in front of the origin.
+    fn neighbours(&self, p: &[f64; 3], n: usize) -> Option<Neighbours> {
+        let range = vec3::norm(*p);
+        if p[2] <= 0.0 || range == 0.0 {
             return None;
         }
-        let ray = vec3::scale(*p, 1.0 / range);
         let at = direction(p);
         let near = self
             .tree
             .query(&at)
             .nearest_n::<SquaredEuclidean<f64>>(NonZeroUsize::new(n)?)
             .execute();
-        if near.len() < n {
+        Some(Neighbours {
+            range,
+            ray: vec3::scale(*p, 1.0 / range),
+            at,
+            near: near
+                .iter()
+                .map(|r| (self.points[r.item as usize], r.distance.sqrt()))
+                .collect(),
+        })
+    }
+
+    /// The mean depth along `p`'s ray of its `n` nearest points (itself among them), and the
+    /// same without `p`; `None` when there are fewer, or the window is lopsided or spans a
+    /// depth jump (module docs).
+    fn window(&self, p: &[f64; 3], n: usize) -> Option<(f64, f64)> {
+        let w = self.neighbours(p, n)?;
+        if w.near.len() < n {
             return None;
         }
         let (mut along, mut centre, mut spread) = (0.0, [0.0; 2], 0.0);
         let mut own = None;
-        for r in &near {
-            let q = self.points[r.item as usize];
-            let t = vec3::dot(q, ray);
-            if (t - range).abs() > self.jump_ratio * range {
+        for &(q, angle) in &w.near {
+            let t = vec3::dot(q, w.ray);
+            if (t - w.range).abs() > self.jump_ratio * w.range {
                 return None;
             }
             if q == *p && own.is_none() {
@@ -99,43 +120,33 @@ impl<'a> CloudWindows<'a> {
             }
             along += t;
             let d = direction(&q);
-            centre = [centre[0] + d[0] - at[0], centre[1] + d[1] - at[1]];
-            spread += r.distance.sqrt();
+            centre = [centre[0] + d[0] - w.at[0], centre[1] + d[1] - w.at[1]];
+            spread += angle;
         }
         let own = own?;
-        let k = near.len() as f64;
+        let k = w.near.len() as f64;
         if centre[0].hypot(centre[1]) / k > LOPSIDED * spread / (k - 1.0) {
             return None;
         }
         Some((along / k, (along - own) / (k - 1.0)))
     }
-}
 
-impl CloudWindows<'_> {
     /// For a boundary point `p`: the depth along its ray of the least-squares plane
     /// `t = a + b du + c dv` (`du`, `dv` the direction offsets) through the `n` points of its
     /// window within the depth-jump ratio of it (a lopsided window, as at the edge, does not
     /// bias a plane the way it biases a mean); `None` when fewer than 6 qualify or they are
     /// nearly collinear.
     fn plane_depth(&self, p: &[f64; 3], n: usize) -> Option<f64> {
-        let range = vec3::norm(*p);
-        let ray = vec3::scale(*p, 1.0 / range);
-        let at = direction(p);
-        let near = self
-            .tree
-            .query(&at)
-            .nearest_n::<SquaredEuclidean<f64>>(NonZeroUsize::new(n)?)
-            .execute();
+        let w = self.neighbours(p, n)?;
         // Normal equations of (1, du, dv) . (a, b, c) = t.
         let (mut m, mut rhs, mut count) = ([[0.0f64; 3]; 3], [0.0f64; 3], 0);
-        for r in &near {
-            let q = self.points[r.item as usize];
-            let t = vec3::dot(q, ray);
-            if (t - range).abs() > self.jump_ratio * range {
+        for &(q, _) in &w.near {
+            let t = vec3::dot(q, w.ray);
+            if (t - w.range).abs() > self.jump_ratio * w.range {
                 continue;
             }
             let d = direction(&q);
-            let row = [1.0, d[0] - at[0], d[1] - at[1]];
+            let row = [1.0, d[0] - w.at[0], d[1] - w.at[1]];
             for i in 0..3 {
                 for j in 0..3 {
                     m[i][j] += row[i] * row[j];
