@@ -70,6 +70,10 @@ pub struct FrameScore {
     pub drift_rms: Option<f64>,
     /// Largest drift of a captured vertex.
     pub drift_max: Option<f64>,
+    /// Mean signed distance of the captured grid's border (its corners left out) from the
+    /// sheet's true edge, along the true surface's outward direction there: negative where the
+    /// mesh ends inside the sheet, positive where it overshoots ([`edge_offset`]).
+    pub edge_offset: Option<f64>,
 }
 
 /// Aggregates over the frames that were not lost. Distances in metres; `None` without such frames.
@@ -91,6 +95,10 @@ pub struct EvalSummary {
     pub drift_mean: Option<f64>,
     /// Largest drift of any vertex in any frame.
     pub drift_max: Option<f64>,
+    /// Mean over frames of the border's edge offset ([`FrameScore::edge_offset`]).
+    pub edge_offset_mean: Option<f64>,
+    /// The frame edge offset furthest from zero, sign kept.
+    pub edge_offset_worst: Option<f64>,
 }
 
 /// The scores of a whole capture.
@@ -213,6 +221,7 @@ pub fn score_frames(truth: &[Grid], captured: &[Option<Grid>], opts: &EvalOption
                     completeness: None,
                     drift_rms: None,
                     drift_max: None,
+                    edge_offset: None,
                 },
             }
         })
@@ -273,7 +282,63 @@ fn score_frame(
         completeness,
         drift_rms: drift.as_deref().and_then(rms),
         drift_max: drift.as_deref().and_then(max),
+        edge_offset: edge_offset(truth, captured),
     }
+}
+
+/// The mean signed offset of `captured`'s border vertices (corners left out) from `truth`'s
+/// edge: each vertex's nearest point on the truth grid's outer ring of segments, and its
+/// offset from that point along the outward direction there (from the truth's next ring in,
+/// interpolated along the segment), positive outwards. `None` for grids without a border
+/// beyond their corners or a truth of fewer than 2 rows or columns.
+pub fn edge_offset(truth: &Grid, captured: &Grid) -> Option<f64> {
+    let (tr, tc) = (truth.rows, truth.cols);
+    if tr < 2 || tc < 2 {
+        return None;
+    }
+    // The ring's segments: (edge a, edge b, inner a, inner b).
+    let mut segments = Vec::new();
+    let mut side = |edge: Vec<[f64; 3]>, inner: Vec<[f64; 3]>| {
+        for k in 0..edge.len() - 1 {
+            segments.push((edge[k], edge[k + 1], inner[k], inner[k + 1]));
+        }
+    };
+    let column = |c: usize| (0..tr).map(|r| truth.at(r, c)).collect::<Vec<_>>();
+    let row = |r: usize| (0..tc).map(|c| truth.at(r, c)).collect::<Vec<_>>();
+    side(column(0), column(1));
+    side(column(tc - 1), column(tc - 2));
+    side(row(0), row(1));
+    side(row(tr - 1), row(tr - 2));
+    let (rows, cols) = (captured.rows, captured.cols);
+    let offsets: Vec<f64> = (0..rows)
+        .flat_map(|r| (0..cols).map(move |c| (r, c)))
+        .filter(|&(r, c)| {
+            let (on_row, on_col) = (r == 0 || r + 1 == rows, c == 0 || c + 1 == cols);
+            on_row != on_col
+        })
+        .filter_map(|(r, c)| {
+            let v = captured.at(r, c);
+            let nearest = segments
+                .iter()
+                .map(|&(a, b, ia, ib)| {
+                    let ab = vec3::sub(b, a);
+                    let len2 = vec3::norm2(ab);
+                    let t = if len2 > 0.0 {
+                        (vec3::dot(vec3::sub(v, a), ab) / len2).clamp(0.0, 1.0)
+                    } else {
+                        0.0
+                    };
+                    let e = vec3::add(a, vec3::scale(ab, t));
+                    let inner = vec3::add(ia, vec3::scale(vec3::sub(ib, ia), t));
+                    (vec3::dist(v, e), e, vec3::sub(e, inner))
+                })
+                .min_by(|x, y| x.0.total_cmp(&y.0))?;
+            let (_, e, out) = nearest;
+            let n = vec3::norm(out);
+            (n > 0.0).then(|| vec3::dot(vec3::sub(v, e), out) / n)
+        })
+        .collect();
+    mean(&offsets)
 }
 
 fn rms(x: &[f64]) -> Option<f64> {
@@ -299,7 +364,13 @@ fn summarise(frames: &[FrameScore]) -> EvalSummary {
     let completeness = collect(|f| f.completeness);
     let drift_rms = collect(|f| f.drift_rms);
     let drift_max = collect(|f| f.drift_max);
+    let edge = collect(|f| f.edge_offset);
     EvalSummary {
+        edge_offset_mean: mean(&edge),
+        edge_offset_worst: edge
+            .iter()
+            .copied()
+            .reduce(|a, b| if b.abs() > a.abs() { b } else { a }),
         scored_frames: frames.iter().filter(|f| !f.lost).count(),
         lost_frames: frames.iter().filter(|f| f.lost).count(),
         rms_mean: mean(&rms_values),
@@ -330,6 +401,11 @@ impl EvalReport {
         let label = format!("completeness @{threshold:.1} mm (%)");
         row(&label, pc(s.completeness_mean), pc(s.completeness_min));
         row("drift (mm)", mm(s.drift_mean), mm(s.drift_max));
+        row(
+            "border past true edge (mm)",
+            mm(s.edge_offset_mean),
+            mm(s.edge_offset_worst),
+        );
         if !self.lost.is_empty() {
             let list: Vec<String> = self.lost.iter().map(|k| k.to_string()).collect();
             let _ = writeln!(out, "lost frames: {}", list.join(", "));
@@ -379,8 +455,47 @@ mod tests {
                     "{kind}: {f:?}"
                 );
                 assert_eq!(f.completeness, Some(1.0), "{kind}");
+                assert!(f.edge_offset.unwrap().abs() < 1e-9, "{kind}: {f:?}");
             }
             assert_eq!(r.summary.scored_frames, 6);
+        }
+    }
+
+    #[test]
+    fn a_border_one_truth_spacing_inside_the_edge() {
+        // The 49 x 65 truth's points one spacing (5 mm) in from every side, as a 5 x 5 grid.
+        let (rows, cols) = ([1, 12, 24, 36, 47], [1, 16, 32, 48, 63]);
+        for kind in [SynthKind::Flat, SynthKind::Bend] {
+            let t = truth(kind, 3);
+            let c: Vec<Option<Grid>> = t
+                .iter()
+                .map(|g| {
+                    let positions = rows
+                        .iter()
+                        .flat_map(|&r| cols.iter().map(move |&c| g.at(r, c)))
+                        .collect();
+                    Some(Grid {
+                        rows: 5,
+                        cols: 5,
+                        positions,
+                    })
+                })
+                .collect();
+            let r = score_frames(&t, &c, &EvalOptions::default());
+            for f in &r.frames {
+                // On the bent sheet the inner ring's offset is a chord, a little shorter.
+                let e = f.edge_offset.unwrap();
+                assert!((e + 0.005).abs() < 2e-4, "{kind}: {e}");
+                assert!(
+                    f.rms.unwrap() < 1e-9,
+                    "inside the sheet it is on the surface"
+                );
+            }
+            let text = r.summary_text();
+            let line = text
+                .lines()
+                .find(|l| l.starts_with("border past true edge (mm)"));
+            assert!(line.is_some_and(|l| l.contains("-5.0")), "{text}");
         }
     }
 
