@@ -237,7 +237,11 @@ pub fn cloud_frame(
             )
         }
     };
-    average_cloud_noise(&mut frame, region.as_mut(), opts);
+    if boundary.is_none() {
+        // Only clouds whose sheet is chosen: they are in the sensor's frame already (the choice
+        // sees them from the origin), and flagged clouds may be in any frame.
+        average_cloud_noise(&mut frame, region.as_mut(), opts);
+    }
     let loaded = LoadedFrame {
         frame,
         read_seconds,

@@ -3,8 +3,9 @@
 //! (drape's choice; the paper uses the raw points; see there for why noisy points set the fit's
 //! accuracy).
 //!
-//! Clouds are expected in the sensor's frame (`super::cluster`), so a point's noise lies along
-//! its ray from the origin. A point's *window* is the points of the nearest directions
+//! Used on clouds without the `boundary` property, whose sheet is chosen as seen from the
+//! origin (`super::cluster`): they are in the sensor's frame, so a point's noise lies along its
+//! ray from the origin (flagged clouds may be in any frame, and are used as given). A point's *window* is the points of the nearest directions
 //! `(x/z, y/z)`, which on a cloud from a depth image are its neighbours in the image (nearest
 //! in 3D would not do: where the noise exceeds the points' spacing, the nearest points in 3D
 //! are those whose noise happens to match, and the noise is underestimated, a third of it at
