@@ -139,41 +139,20 @@ impl<'a> CloudWindows<'a> {
     /// nearly collinear.
     fn plane_depth(&self, p: &[f64; 3], n: usize) -> Option<f64> {
         let w = self.neighbours(p, n)?;
-        // Normal equations of (1, du, dv) . (a, b, c) = t.
-        let (mut m, mut rhs, mut count) = ([[0.0f64; 3]; 3], [0.0f64; 3], 0);
+        // Offsets in the window's mean angular spacing, of the order of 1.
+        let spacing = w.near.iter().map(|&(_, a)| a).sum::<f64>() / w.near.len() as f64;
+        if spacing.is_nan() || spacing <= 0.0 {
+            return None;
+        }
+        let mut plane = depth_noise::PlaneSums::default();
         for &(q, _) in &w.near {
             let t = vec3::dot(q, w.ray);
-            if (t - w.range).abs() > self.jump_ratio * w.range {
-                continue;
+            if (t - w.range).abs() <= self.jump_ratio * w.range {
+                let d = direction(&q);
+                plane.add((d[0] - w.at[0]) / spacing, (d[1] - w.at[1]) / spacing, t);
             }
-            let d = direction(&q);
-            let row = [1.0, d[0] - w.at[0], d[1] - w.at[1]];
-            for i in 0..3 {
-                for j in 0..3 {
-                    m[i][j] += row[i] * row[j];
-                }
-                rhs[i] += row[i] * t;
-            }
-            count += 1;
         }
-        if count < 6 {
-            return None;
-        }
-        let det = |m: &[[f64; 3]; 3]| {
-            m[0][0] * (m[1][1] * m[2][2] - m[1][2] * m[2][1])
-                - m[0][1] * (m[1][0] * m[2][2] - m[1][2] * m[2][0])
-                + m[0][2] * (m[1][0] * m[2][1] - m[1][1] * m[2][0])
-        };
-        let d = det(&m);
-        // The direction offsets' scatter against the count: nearly collinear windows out.
-        if d.abs() < 1e-6 * m[0][0] * m[1][1] * m[2][2] {
-            return None;
-        }
-        let mut ma = m;
-        for (row, r) in ma.iter_mut().zip(rhs) {
-            row[0] = r;
-        }
-        Some(det(&ma) / d)
+        plane.at_origin()
     }
 }
 

@@ -87,35 +87,73 @@ pub fn smoothed_depth(c: &ContourContext<'_>, u: usize, v: usize, r: usize) -> f
 /// on a tilted surface); its own depth when fewer than 6 qualify or they are nearly collinear.
 pub fn plane_depth(c: &ContourContext<'_>, u: usize, v: usize, r: usize) -> f64 {
     let own = c.z[v * c.w + u] as f64;
-    let (mut n, mut su, mut sv, mut suu, mut suv, mut svv) = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0);
-    let (mut sz, mut szu, mut szv) = (0.0, 0.0, 0.0);
+    let mut plane = PlaneSums::default();
     for y in v.saturating_sub(r)..=(v + r).min(c.h - 1) {
         for x in u.saturating_sub(r)..=(u + r).min(c.w - 1) {
-            let Some(d) = continuous_depth(c, x, y, own) else {
-                continue;
-            };
-            let (du, dv) = (x as f64 - u as f64, y as f64 - v as f64);
-            n += 1.0;
-            su += du;
-            sv += dv;
-            suu += du * du;
-            suv += du * dv;
-            svv += dv * dv;
-            sz += d;
-            szu += d * du;
-            szv += d * dv;
+            if let Some(d) = continuous_depth(c, x, y, own) {
+                plane.add(x as f64 - u as f64, y as f64 - v as f64, d);
+            }
         }
     }
-    if n < 6.0 {
-        return own;
+    plane.at_origin().unwrap_or(own)
+}
+
+/// The sums of the least-squares plane `t = a + b du + c dv` through samples `(du, dv, t)`,
+/// whose offsets `du`, `dv` are of the order of 1 (pixels; for clouds, directions over the
+/// window's angular spacing). Shared by the range images' and the clouds' boundary points.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct PlaneSums {
+    n: f64,
+    su: f64,
+    sv: f64,
+    suu: f64,
+    suv: f64,
+    svv: f64,
+    sz: f64,
+    szu: f64,
+    szv: f64,
+}
+
+impl PlaneSums {
+    /// Adds the sample `t` at offsets `(du, dv)`.
+    pub fn add(&mut self, du: f64, dv: f64, t: f64) {
+        self.n += 1.0;
+        self.su += du;
+        self.sv += dv;
+        self.suu += du * du;
+        self.suv += du * dv;
+        self.svv += dv * dv;
+        self.sz += t;
+        self.szu += t * du;
+        self.szv += t * dv;
     }
-    let det = n * (suu * svv - suv * suv) - su * (su * svv - suv * sv) + sv * (su * suv - suu * sv);
-    if det.abs() < 1e-6 * n * n * n {
-        return own;
+
+    /// The plane's value at offset zero; `None` with fewer than 6 samples or when they are
+    /// nearly collinear (the normal equations' determinant under `1e-6 n^3`).
+    pub fn at_origin(&self) -> Option<f64> {
+        let PlaneSums {
+            n,
+            su,
+            sv,
+            suu,
+            suv,
+            svv,
+            sz,
+            szu,
+            szv,
+        } = *self;
+        if n < 6.0 {
+            return None;
+        }
+        let det =
+            n * (suu * svv - suv * suv) - su * (su * svv - suv * sv) + sv * (su * suv - suu * sv);
+        if det.abs() < 1e-6 * n * n * n {
+            return None;
+        }
+        let det_a = sz * (suu * svv - suv * suv) - su * (szu * svv - suv * szv)
+            + sv * (szu * suv - suu * szv);
+        Some(det_a / det)
     }
-    let det_a =
-        sz * (suu * svv - suv * suv) - su * (szu * svv - suv * szv) + sv * (szu * suv - suu * szv);
-    det_a / det
 }
 
 /// The sum of the raw depths of the `(2r + 1)^2` pixels around `(u, v)` when all are sheet
