@@ -40,6 +40,18 @@ fn noise_per_frame(report: &serde_json::Value) -> Vec<(f64, u64)> {
         .collect()
 }
 
+/// Every frame's measured noise is within `tolerance` (relative) of `sigma` and its averaging
+/// radius is `radius`.
+fn assert_noise(report: &serde_json::Value, sigma: f64, tolerance: f64, radius: u64) {
+    for (measured, r) in noise_per_frame(report) {
+        assert!(
+            (measured / sigma - 1.0).abs() < tolerance,
+            "noise {measured} against {sigma}"
+        );
+        assert_eq!(r, radius);
+    }
+}
+
 #[test]
 fn five_millimetre_noise_is_measured_and_averaged_away() {
     let dir = tempfile::tempdir().unwrap();
@@ -50,14 +62,8 @@ fn five_millimetre_noise_is_measured_and_averaged_away() {
         capture(&seq, &dir.path().join("off"), &["--no-depth-smoothing"]);
     // The noise is measured within 15 % of the generator's 5 mm, with or without averaging; the
     // 5x5 window is used only when averaging is on.
-    for (sigma, radius) in noise_per_frame(&report) {
-        assert!((sigma / 5e-3 - 1.0).abs() < 0.15, "noise {sigma}");
-        assert_eq!(radius, 2);
-    }
-    for (sigma, radius) in noise_per_frame(&raw_report) {
-        assert!((sigma / 5e-3 - 1.0).abs() < 0.15, "noise {sigma}");
-        assert_eq!(radius, 0);
-    }
+    assert_noise(&report, 5e-3, 0.15, 2);
+    assert_noise(&raw_report, 5e-3, 0.15, 0);
     assert_eq!(raw_report["read"]["depth_smoothing"], false);
     // Measured: 0.57 against 2.04 mm RMS, 99.9 against 98.2 % completeness, 1.47 against
     // 2.70 mm mean drift.
@@ -77,11 +83,8 @@ fn the_default_one_millimetre_noise_keeps_the_raw_depths() {
     let seq = dir.path().join("seq");
     synth(&seq, "4", &[]);
     let (report, _) = capture(&seq, &dir.path().join("on"), &[]);
-    for (sigma, radius) in noise_per_frame(&report) {
-        // 1 mm of noise and 1 mm depth units: within 20 %.
-        assert!((sigma / 1e-3 - 1.0).abs() < 0.2, "noise {sigma}");
-        assert_eq!(radius, 0);
-    }
+    // 1 mm of noise and 1 mm depth units: within 20 %.
+    assert_noise(&report, 1e-3, 0.2, 0);
     capture(&seq, &dir.path().join("off"), &["--no-depth-smoothing"]);
     for k in 0..4 {
         let name = format!("frames/{k:06}.obj");
@@ -106,14 +109,8 @@ fn three_millimetre_noise_on_whole_scene_clouds_is_measured_and_averaged_away() 
         &["--layout", "clouds", "--no-depth-smoothing"],
     );
     // Within 15 % of the generator's 3 mm either way; the 9-point window only when averaging.
-    for (sigma, radius) in noise_per_frame(&report) {
-        assert!((sigma / 3e-3 - 1.0).abs() < 0.15, "noise {sigma}");
-        assert_eq!(radius, 1);
-    }
-    for (sigma, radius) in noise_per_frame(&raw_report) {
-        assert!((sigma / 3e-3 - 1.0).abs() < 0.15, "noise {sigma}");
-        assert_eq!(radius, 0);
-    }
+    assert_noise(&report, 3e-3, 0.15, 1);
+    assert_noise(&raw_report, 3e-3, 0.15, 0);
     // Measured: 0.64 against 1.68 mm RMS, 99.9 against 99.7 % completeness, 1.96 against
     // 2.88 mm mean drift.
     assert!(rms < 0.5 * raw_rms, "RMS {rms} against {raw_rms}");
