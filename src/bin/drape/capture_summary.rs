@@ -18,6 +18,19 @@ pub const SIZE_CHANGE_WARNING: f64 = 0.05;
 /// millimetres puts a sheet at 1 m 5 m away).
 pub const PLAUSIBLE_DISTANCE: [f64; 2] = [0.15, 4.0];
 
+/// The data lying farther from the mesh than this many times the sensor's depth noise (median
+/// figures over the fitted frames) is warned about, when the excess is also over
+/// [`RESIDUAL_EXCESS_WARNING`]. Measured (60 frames, 15x20, 1 mm noise): the ratio is 0.9-1.25
+/// on every README sequence that the fit follows, 1.4 on the stretching `wave` with
+/// `--material cloth`, 1.8 with the default paper weights (2.6 mm RMS at its worst frame), 1.9-6.4
+/// on isometric waves of 0.45-0.8 m sheets that the bending smooths away (1.5-5.9 mm RMS).
+pub const RESIDUAL_RATIO_WARNING: f64 = 1.5;
+
+/// The data's excess distance from the mesh over the depth noise, `sqrt(d^2 - noise^2)`, above
+/// which [`RESIDUAL_RATIO_WARNING`] applies, metres (a light sensor's 0.5 mm noise makes a ratio
+/// of 1.6 out of a 0.65 mm excess on a well-fitted wave).
+pub const RESIDUAL_EXCESS_WARNING: f64 = 1e-3;
+
 fn fitted(r: &CaptureReport) -> impl Iterator<Item = (usize, &FitQuality)> {
     r.frames
         .iter()
@@ -115,6 +128,7 @@ pub fn warnings(r: &CaptureReport) -> Vec<String> {
             r.read.depth_scale
         ));
     }
+    out.extend(residual_warning(r));
     let mut previous: Option<[f64; 2]> = None;
     for f in r.frames.iter().filter(|f| f.status == FrameStatus::Fitted) {
         let Some(q) = &f.fit_quality else { continue };
@@ -142,6 +156,46 @@ pub fn warnings(r: &CaptureReport) -> Vec<String> {
     out
 }
 
+/// The warning of [`RESIDUAL_RATIO_WARNING`]: the data lie farther from the mesh than the
+/// sensor's noise explains. The noise is each frame's measured depth noise, divided by the side
+/// of the window its depths were averaged over (`2 r + 1`); frames without a measured noise
+/// (clouds with `boundary` flags) are left out.
+fn residual_warning(r: &CaptureReport) -> Option<String> {
+    let (residuals, noise): (Vec<f64>, Vec<f64>) = r
+        .frames
+        .iter()
+        .filter(|f| f.status == FrameStatus::Fitted)
+        .filter_map(|f| {
+            let q = f.fit_quality.as_ref()?;
+            let g = f.region.as_ref()?;
+            let sigma = g.depth_noise.filter(|&s| s > 0.0)?;
+            Some((
+                q.data_to_mesh_rms,
+                sigma / (2 * g.smoothing_radius + 1) as f64,
+            ))
+        })
+        .unzip();
+    if residuals.is_empty() {
+        return None;
+    }
+    let (d, sigma) = (median(&residuals), median(&noise));
+    let excess = (d * d - sigma * sigma).max(0.0).sqrt();
+    if d <= RESIDUAL_RATIO_WARNING * sigma || excess <= RESIDUAL_EXCESS_WARNING {
+        return None;
+    }
+    Some(format!(
+        "the data lie {} RMS from the mesh, {:.1}x the depth noise ({}; medians over {} fitted \
+         frames): the mesh does not follow the sheet's shape. Folds much smaller than the sheet \
+         need a lower --bending-weight (its smoothing grows with the sheet's size; README, \
+         \"Sheet size and the bending weight\"), a sheet that stretches --material cloth, and \
+         folds a few grid spacings long a denser --grid",
+        length(r, d, 2),
+        d / sigma,
+        length(r, sigma, 2),
+        residuals.len()
+    ))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -149,6 +203,67 @@ mod tests {
     use drape::fit::CaptureOptions;
     use drape::io::sequence::{ReadOptions, Sequence};
     use drape::synth::{self, SynthKind, SynthOptions};
+
+    /// The median data-to-mesh RMS over the depth noise, and the warnings, of a 3-frame
+    /// capture of an isometric wave (wavelength 0.25 m) on a sheet of `sheet` metres.
+    fn wave_capture(sheet: &str) -> (f64, CaptureReport) {
+        let tmp = tempfile::tempdir().unwrap();
+        let dir = tmp.path().join("seq");
+        let pairs = [
+            ("frames", serde_json::json!(3)),
+            ("sheet", serde_json::json!(sheet)),
+        ];
+        let opts = synth::named::from_pairs(pairs).unwrap();
+        synth::write(&synth::generate(SynthKind::IsoWave, &opts).unwrap(), &dir).unwrap();
+        let seq = Sequence::open(&dir, ReadOptions::default()).unwrap();
+        let mut objs = ObjWriter::new(&tmp.path().join("out")).unwrap();
+        let options = CaptureOptions::default();
+        let r = capture::run(&seq, options, &mut [&mut objs], &mut |_| {}).unwrap();
+        let fitted: Vec<_> = r
+            .frames
+            .iter()
+            .filter(|f| f.fit_quality.is_some())
+            .collect();
+        let d = median(
+            &fitted
+                .iter()
+                .map(|f| f.fit_quality.as_ref().unwrap().data_to_mesh_rms)
+                .collect::<Vec<_>>(),
+        );
+        let noise = median(
+            &fitted
+                .iter()
+                .map(|f| f.region.as_ref().unwrap().depth_noise.unwrap())
+                .collect::<Vec<_>>(),
+        );
+        (d / noise, r)
+    }
+
+    #[test]
+    fn data_the_mesh_does_not_follow_is_warned_about() {
+        // The default 0.32 x 0.24 m sheet: the fit follows the wave (measured ratio 1.21).
+        let (ratio, r) = wave_capture("0.32x0.24");
+        assert!(ratio < 1.35, "ratio {ratio}");
+        assert!(warnings(&r).is_empty(), "{:?}", warnings(&r));
+        // 0.6 x 0.45 m: the bending, relative to the sheet's size, is 12 times stiffer against
+        // the same wave, and the mesh flattens it (measured ratio 3.2).
+        let (ratio, r) = wave_capture("0.6x0.45");
+        assert!(ratio > 2.5, "ratio {ratio}");
+        let w = warnings(&r);
+        assert_eq!(w.len(), 1, "{w:?}");
+        assert!(
+            w[0].contains("depth noise (1.0") && w[0].contains("--bending-weight"),
+            "{w:?}"
+        );
+        // Three times the noise explains the distances; averaged over 3x3 pixels it does not.
+        let mut noisy = r.clone();
+        let regions = noisy.frames.iter_mut().filter_map(|f| f.region.as_mut());
+        regions.for_each(|g| g.depth_noise = g.depth_noise.map(|s| 3.0 * s));
+        assert!(warnings(&noisy).is_empty(), "{:?}", warnings(&noisy));
+        let regions = noisy.frames.iter_mut().filter_map(|f| f.region.as_mut());
+        regions.for_each(|g| g.smoothing_radius = 1);
+        assert_eq!(warnings(&noisy).len(), 1);
+    }
 
     #[test]
     fn low_coverage_and_a_size_change_at_a_reinitialisation_are_warned() {
