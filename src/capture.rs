@@ -37,6 +37,7 @@ pub trait FrameSink: Send {
 #[derive(Debug)]
 pub struct ObjWriter {
     dir: PathBuf,
+    grids: crate::io::obj::GridWriter,
 }
 
 impl ObjWriter {
@@ -45,6 +46,7 @@ impl ObjWriter {
         std::fs::create_dir_all(dir).map_err(|e| DrapeError::io(dir, e))?;
         Ok(ObjWriter {
             dir: dir.to_path_buf(),
+            grids: crate::io::obj::GridWriter::default(),
         })
     }
 
@@ -57,9 +59,9 @@ impl ObjWriter {
 impl FrameSink for ObjWriter {
     fn write_frame(&mut self, result: &FrameResult, _frame: Option<&Frame>) -> Result<()> {
         match &result.grid {
-            Some(grid) => {
-                crate::io::obj::write_grid(&Self::path(&self.dir, result.summary.index), grid)
-            }
+            Some(grid) => self
+                .grids
+                .write(&Self::path(&self.dir, result.summary.index), grid),
             None => Ok(()),
         }
     }

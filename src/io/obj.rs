@@ -15,13 +15,26 @@ pub fn grid_to_obj(grid: &Grid) -> String {
 
 /// Streams the OBJ text of [`grid_to_obj`] into `w`.
 pub fn write_obj(w: &mut dyn std::io::Write, grid: &Grid) -> std::io::Result<()> {
+    write_vertices(w, grid)?;
+    write_uvs_and_faces(w, grid.rows, grid.cols)
+}
+
+/// The header and the `v` lines: what changes from frame to frame.
+fn write_vertices(w: &mut dyn std::io::Write, grid: &Grid) -> std::io::Result<()> {
     writeln!(w, "# drape grid {} {}", grid.rows, grid.cols)?;
     for p in &grid.positions {
         writeln!(w, "v {:.7} {:.7} {:.7}", p[0], p[1], p[2])?;
     }
-    // The UVs and faces of `Grid::uvs` and `Grid::faces`, in their order, without building
-    // them (a 128x128 grid's faces are 0.8 MB).
-    let (rows, cols) = (grid.rows, grid.cols);
+    Ok(())
+}
+
+/// The `vt` and `f` lines of a `rows x cols` grid: the UVs and faces of `Grid::uvs` and
+/// `Grid::faces`, in their order, without building them (a 128x128 grid's faces are 0.8 MB).
+fn write_uvs_and_faces(
+    w: &mut dyn std::io::Write,
+    rows: usize,
+    cols: usize,
+) -> std::io::Result<()> {
     for r in 0..rows {
         for c in 0..cols {
             let u = c as f64 / (cols.max(2) - 1) as f64;
@@ -42,14 +55,44 @@ pub fn write_obj(w: &mut dyn std::io::Write, grid: &Grid) -> std::io::Result<()>
 
 /// Writes a grid as OBJ, atomically.
 pub fn write_grid(path: &Path, grid: &Grid) -> Result<()> {
-    if !grid.is_finite() {
-        return Err(DrapeError::format(
-            path,
-            None,
-            "refusing to write a mesh with non-finite coordinates",
-        ));
+    GridWriter::default().write(path, grid)
+}
+
+/// Writes the grids of one capture as OBJ, keeping the `vt` and `f` lines of the last grid
+/// shape: they are the same for every frame, and formatting them was about two thirds of a
+/// frame's write time at 128x128.
+#[derive(Debug, Default)]
+pub struct GridWriter {
+    /// The grid shape `(rows, cols)` and its `vt` and `f` lines.
+    tail: Option<((usize, usize), Vec<u8>)>,
+}
+
+impl GridWriter {
+    /// Writes `grid` to `path` atomically, the same bytes as [`write_obj`]; refuses a grid with
+    /// non-finite coordinates.
+    pub fn write(&mut self, path: &Path, grid: &Grid) -> Result<()> {
+        if !grid.is_finite() {
+            return Err(DrapeError::format(
+                path,
+                None,
+                "refusing to write a mesh with non-finite coordinates",
+            ));
+        }
+        let shape = (grid.rows, grid.cols);
+        let tail = match &mut self.tail {
+            Some((s, tail)) if *s == shape => tail,
+            slot => {
+                let mut tail = Vec::new();
+                write_uvs_and_faces(&mut tail, grid.rows, grid.cols)
+                    .map_err(|e| DrapeError::io(path, e))?;
+                &mut slot.insert((shape, tail)).1
+            }
+        };
+        crate::io::atomic::write_atomic_with(path, |w| {
+            write_vertices(w, grid)?;
+            w.write_all(tail)
+        })
     }
-    crate::io::atomic::write_atomic_with(path, |w| write_obj(w, grid))
 }
 
 /// Reads a grid written by [`write_grid`] (needs the `# drape grid R C` header).
@@ -129,6 +172,26 @@ mod tests {
             })
             .collect();
         assert_eq!(f, want);
+    }
+
+    #[test]
+    fn the_writer_of_a_capture_writes_every_frame_as_grid_to_obj_does() {
+        let dir = tempfile::tempdir().unwrap();
+        let mut writer = GridWriter::default();
+        // Two frames of one shape (the kept lines reused), then another shape (made anew).
+        for (k, (rows, cols)) in [(3, 4), (3, 4), (4, 3)].into_iter().enumerate() {
+            let mut g = Grid::zeros(rows, cols);
+            for (i, p) in g.positions.iter_mut().enumerate() {
+                *p = [i as f64 * 0.1 + k as f64, 0.5, 1.0];
+            }
+            let path = dir.path().join(format!("{k}.obj"));
+            writer.write(&path, &g).unwrap();
+            assert_eq!(std::fs::read_to_string(&path).unwrap(), grid_to_obj(&g));
+        }
+        let mut bad = Grid::zeros(2, 2);
+        bad.positions[1][0] = f64::NAN;
+        let err = writer.write(&dir.path().join("bad.obj"), &bad).unwrap_err();
+        assert!(err.to_string().contains("non-finite"), "{err}");
     }
 
     #[test]
