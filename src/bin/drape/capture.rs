@@ -491,11 +491,20 @@ fn print_region(r: &CaptureReport) {
         let how = if averaged == 0 {
             "raw interior depths".to_string()
         } else {
-            format!("interior depths averaged over up to {widest}x{widest} pixels in {averaged} of {} frames", smoothed.len())
+            let over = if r.layout == "clouds" {
+                format!("the {} nearest directions", widest * widest)
+            } else {
+                format!("{widest}x{widest} pixels")
+            };
+            format!(
+                "interior depths averaged over up to {over} in {averaged} of {} frames",
+                smoothed.len()
+            )
         };
+        // Clouds' coordinates are read as metres by the averaging rule (README, "Depth noise").
         println!(
-            "  depth noise  {:.2} mm (median frame); {how}",
-            1e3 * noise[noise.len() / 2]
+            "  depth noise  {} (median frame); {how}",
+            crate::capture_summary::length(r, noise[noise.len() / 2], 2)
         );
     }
     let warned: Vec<_> = r

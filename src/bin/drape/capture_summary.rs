@@ -40,7 +40,7 @@ fn fitted(r: &CaptureReport) -> impl Iterator<Item = (usize, &FitQuality)> {
 
 /// A length in the capture's units: millimetres for range images (metres), plain numbers for
 /// clouds (the file's units).
-fn length(r: &CaptureReport, v: f64, precision: usize) -> String {
+pub fn length(r: &CaptureReport, v: f64, precision: usize) -> String {
     if r.layout == "range" {
         format!("{:.*} mm", precision, 1e3 * v)
     } else {
