@@ -115,6 +115,10 @@ pub struct CaptureReport {
     /// How the first fitted frame's grid was placed (see `fit::placement`).
     #[serde(default)]
     pub placement: Option<crate::fit::placement::PlacementSummary>,
+    /// The factor the first fitted frame set on the bending weight (`fit::folds`; 1 when not
+    /// lowered): the fit's bending weight is `options.weights.bending` times it.
+    #[serde(default = "one")]
+    pub bending_factor: f64,
     /// Warnings about the whole capture (a grid denser than the data, a plane placement that left
     /// the data's boundary well beyond the grid).
     #[serde(default)]
@@ -314,11 +318,17 @@ pub fn run_with(
     report.placement = tracker.placement();
     report.warnings.extend(tracker.density_warning());
     report.warnings.extend(tracker.placement_warning());
+    report.warnings.extend(tracker.folds_note());
+    report.bending_factor = tracker.bending_factor();
     report.totals = totals(&report.frames, seq.len(), start.elapsed().as_secs_f64());
     match outcome.and_then(|()| finish(seq, &mut report, sinks)) {
         Ok(()) => Ok(report),
         Err(e) => Err(stop(report, e)),
     }
+}
+
+fn one() -> f64 {
+    1.0
 }
 
 /// The report before the first frame: the sequence, the options, no frames.
@@ -334,6 +344,7 @@ fn empty_report(seq: &Sequence, options: CaptureOptions) -> CaptureReport {
         developed_size: None,
         data_density: None,
         placement: None,
+        bending_factor: 1.0,
         warnings: seq.warnings.clone(),
         totals: Totals {
             frames: seq.len(),

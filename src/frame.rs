@@ -23,6 +23,11 @@ pub struct Frame {
     /// an outline drape found: such flags follow every outline of the data, the rims of holes
     /// included, which the tracked mesh tells from the sheet's edge (`fit::inner_outline`).
     pub flagged_boundary: bool,
+    /// The depth noise of the points as delivered (the sensor's measured noise, divided by the
+    /// side of the window its depths were averaged over), data units; `None` when not measured
+    /// (clouds with `boundary` flags). The first frame's fit compares it with the data's distance
+    /// from the mesh (`fit::folds`).
+    pub noise: Option<f64>,
 }
 
 /// A range image's depths in metres, mask not applied, and where the sheet's points are.
@@ -108,6 +113,7 @@ impl Frame {
             boundary: self.boundary.iter().map(f).collect(),
             camera: self.camera,
             flagged_boundary: self.flagged_boundary,
+            noise: self.noise.map(|n| n * s),
             observed: self.observed.as_ref().map(|o| {
                 Arc::new(ObservedDepth {
                     width: o.width,

@@ -78,6 +78,7 @@ pub fn range_image_frame(
         seg.frame.all_points().copied(),
     );
     seg.frame.observed = Some(Arc::new(observed));
+    seg.frame.noise = seg.region.as_ref().and_then(|r| r.delivered_noise());
     let mut color = color;
     if let Some(c) = color.as_mut() {
         keep_rows(c, color_rows(&seg.frame, k, depth.height));
@@ -241,6 +242,7 @@ pub fn cloud_frame(
         // Only clouds whose sheet is chosen: they are in the sensor's frame already (the choice
         // sees them from the origin), and flagged clouds may be in any frame.
         average_cloud_noise(&mut frame, region.as_mut(), opts);
+        frame.noise = region.as_ref().and_then(|r| r.delivered_noise());
     }
     let loaded = LoadedFrame {
         frame,
@@ -414,6 +416,7 @@ mod tests {
         // margin.
         let frame = Frame {
             flagged_boundary: false,
+            noise: None,
             interior: vec![[0.0, 0.1, 1.0], [0.0, -0.2, 1.0]],
             boundary: vec![[0.05, 0.05, 2.0]],
             camera: None,

@@ -124,6 +124,10 @@ impl Settings {
             || replace_in(&mut fit, "lm", &field, &value);
         if placed {
             self.fit = from_object(fit).map_err(bad)?;
+            // A bending weight asked for is the one used (`fit::folds`).
+            if field == "bending_weight" {
+                self.fit.fold_bending = false;
+            }
             return Ok(());
         }
         Err(bad(format!(
@@ -303,6 +307,11 @@ mod tests {
                 .get(&name)
                 .unwrap_or_else(|| panic!("{name} not readable"));
             t.set(&name, v).unwrap_or_else(|e| panic!("{name}: {e}"));
+            if name == "bending-weight" {
+                // A bending weight asked for is kept as given (`fit::folds`).
+                assert!(s.fit.fold_bending && !t.fit.fold_bending);
+                t.fit.fold_bending = true;
+            }
             assert_eq!(t, s, "{name}");
         }
     }

@@ -133,6 +133,13 @@ pub struct Region {
 }
 
 impl Region {
+    /// The depth noise of the points as delivered to the fit: the measured noise divided by the
+    /// side of the window the depths were averaged over (`2 r + 1`); `None` when not measured.
+    pub fn delivered_noise(&self) -> Option<f64> {
+        let sigma = self.depth_noise.filter(|&s| s > 0.0)?;
+        Some(sigma / (2 * self.smoothing_radius + 1) as f64)
+    }
+
     /// The description of candidate `chosen` of `cands` (`runner` its runner-up, as [`choose`]
     /// returns them), at median depth `distance`, in a frame of `frame` pixels or points of
     /// which `total` are candidates. The contour, occluder and noise figures start at zero.

@@ -74,6 +74,7 @@ fn jacobian_matches_finite_differences() {
     let term = Appearance::new(&reference, &x, &f, &options()).unwrap();
     let data = DataIndex::new(&crate::Frame {
         flagged_boundary: false,
+        noise: None,
         interior: vec![[0.0, 0.0, 1.0]; 4],
         boundary: vec![[0.0, 0.0, 1.0]; 4],
         camera: None,

@@ -450,6 +450,7 @@ mod tests {
         };
         let frame = Frame {
             flagged_boundary: false,
+            noise: None,
             interior,
             boundary,
             camera: Some(camera),

@@ -202,6 +202,7 @@ mod tests {
             .collect();
         let data = DataIndex::new(&Frame {
             flagged_boundary: false,
+            noise: None,
             interior: g.inner_vertices().iter().map(|&v| g.positions[v]).collect(),
             boundary,
             camera: None,
@@ -236,6 +237,7 @@ mod tests {
             .collect();
         let data = DataIndex::new(&Frame {
             flagged_boundary: false,
+            noise: None,
             interior: vec![[0.0, 0.0, 100.0]],
             boundary,
             camera: None,

@@ -343,6 +343,7 @@ mod tests {
             .collect();
         let data = DataIndex::new(&Frame {
             flagged_boundary: false,
+            noise: None,
             interior: vec![[0.0, 0.0, 1.0]],
             boundary: Vec::new(),
             camera: None,

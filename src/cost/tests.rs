@@ -35,6 +35,7 @@ fn setup(grid: &Grid) -> (Correspondences, DataIndex) {
     let boundary: Vec<[f64; 3]> = (0..60).map(|k| [k as f64 * 0.01, -0.07, 1.02]).collect();
     let data = DataIndex::new(&Frame {
         flagged_boundary: false,
+        noise: None,
         interior,
         boundary,
         camera: None,
@@ -175,6 +176,7 @@ fn data_terms_are_zero_on_the_data() {
     let border = g.border_vertices();
     let frame = Frame {
         flagged_boundary: false,
+        noise: None,
         interior: inner.iter().map(|&v| g.positions[v]).collect(),
         boundary: border.iter().map(|&v| g.positions[v]).collect(),
         camera: None,
@@ -219,6 +221,7 @@ fn x84_rejects_vertices_over_planted_outliers() {
     }
     let frame = Frame {
         flagged_boundary: false,
+        noise: None,
         interior,
         boundary: vec![[0.0, 0.0, 1.0]],
         camera: None,

@@ -125,6 +125,7 @@ fn export_registered_points_get_the_uv_below_them() {
     let g = flat(3, 5, 0.1);
     let frame = Frame {
         flagged_boundary: false,
+        noise: None,
         interior: vec![[0.2, 0.1, 1.003], [0.1, 0.05, 0.99]],
         boundary: vec![[0.0, 0.0, 1.0], [0.5, 0.3, 1.0]],
         camera: None,

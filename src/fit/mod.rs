@@ -6,6 +6,7 @@ pub mod bench_support;
 pub mod coarse;
 pub mod density;
 pub mod extent;
+pub mod folds;
 pub mod init;
 pub(crate) mod inner_outline;
 pub mod material;

@@ -30,6 +30,15 @@ pub struct CaptureOptions {
     /// How the first frame's grid is placed (`fit::placement`). Default `grown`.
     #[serde(default)]
     pub placement: super::placement::Placement,
+    /// Whether the first frame may lower the bending weight for folds smaller than the sheet
+    /// (`fit::folds`). Default true; setting the bending weight by name (`bending-weight`, as
+    /// the command line does) turns it off.
+    #[serde(default = "yes")]
+    pub fold_bending: bool,
+}
+
+fn yes() -> bool {
+    true
 }
 
 impl Default for CaptureOptions {
@@ -43,6 +52,7 @@ impl Default for CaptureOptions {
             appearance: Default::default(),
             coarse_to_fine: Default::default(),
             placement: Default::default(),
+            fold_bending: true,
         }
     }
 }

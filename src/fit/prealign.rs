@@ -187,6 +187,7 @@ mod tests {
         let border = g.border_vertices();
         let data = DataIndex::new(&Frame {
             flagged_boundary: false,
+            noise: None,
             interior: inner.iter().map(|&v| g.positions[v]).collect(),
             boundary: border
                 .iter()
@@ -236,6 +237,7 @@ mod tests {
         let (inner, border) = (g.inner_vertices(), g.border_vertices());
         let data = DataIndex::new(&Frame {
             flagged_boundary: false,
+            noise: None,
             interior: inner.iter().map(|&v| moved(g.positions[v])).collect(),
             boundary: border.iter().map(|&v| moved(g.positions[v])).collect(),
             camera: None,

@@ -59,6 +59,7 @@ fn sparse_and_dense_agree() {
     let boundary = (0..60).map(|i| [i as f64 * 0.002, -0.001, 1.0]).collect();
     let data = DataIndex::new(&Frame {
         flagged_boundary: false,
+        noise: None,
         interior,
         boundary,
         camera: None,

@@ -18,19 +18,6 @@ pub const SIZE_CHANGE_WARNING: f64 = 0.05;
 /// millimetres puts a sheet at 1 m 5 m away).
 pub const PLAUSIBLE_DISTANCE: [f64; 2] = [0.15, 4.0];
 
-/// The data lying farther from the mesh than this many times the sensor's depth noise (median
-/// figures over the fitted frames) is warned about, when the excess is also over
-/// [`RESIDUAL_EXCESS_WARNING`]. Measured (60 frames, 15x20, 1 mm noise): the ratio is 0.9-1.25
-/// on every README sequence that the fit follows, 1.4 on the stretching `wave` with
-/// `--material cloth`, 1.8 with the default paper weights (2.6 mm RMS at its worst frame), 1.9-6.4
-/// on isometric waves of 0.45-0.8 m sheets that the bending smooths away (1.5-5.9 mm RMS).
-pub const RESIDUAL_RATIO_WARNING: f64 = 1.5;
-
-/// The data's excess distance from the mesh over the depth noise, `sqrt(d^2 - noise^2)`, above
-/// which [`RESIDUAL_RATIO_WARNING`] applies, metres (a light sensor's 0.5 mm noise makes a ratio
-/// of 1.6 out of a 0.65 mm excess on a well-fitted wave).
-pub const RESIDUAL_EXCESS_WARNING: f64 = 1e-3;
-
 fn fitted(r: &CaptureReport) -> impl Iterator<Item = (usize, &FitQuality)> {
     r.frames
         .iter()
@@ -156,10 +143,10 @@ pub fn warnings(r: &CaptureReport) -> Vec<String> {
     out
 }
 
-/// The warning of [`RESIDUAL_RATIO_WARNING`]: the data lie farther from the mesh than the
-/// sensor's noise explains. The noise is each frame's measured depth noise, divided by the side
-/// of the window its depths were averaged over (`2 r + 1`); frames without a measured noise
-/// (clouds with `boundary` flags) are left out.
+/// The data lie farther from the mesh than the sensor's noise explains: the rule of
+/// [`drape::fit::folds::unexplained`] on the medians, over the fitted frames, of the data's
+/// distance and of the noise as delivered (`Region::delivered_noise`); frames without a
+/// measured noise (clouds with `boundary` flags) are left out.
 fn residual_warning(r: &CaptureReport) -> Option<String> {
     let (residuals, noise): (Vec<f64>, Vec<f64>) = r
         .frames
@@ -167,20 +154,14 @@ fn residual_warning(r: &CaptureReport) -> Option<String> {
         .filter(|f| f.status == FrameStatus::Fitted)
         .filter_map(|f| {
             let q = f.fit_quality.as_ref()?;
-            let g = f.region.as_ref()?;
-            let sigma = g.depth_noise.filter(|&s| s > 0.0)?;
-            Some((
-                q.data_to_mesh_rms,
-                sigma / (2 * g.smoothing_radius + 1) as f64,
-            ))
+            Some((q.data_to_mesh_rms, f.region.as_ref()?.delivered_noise()?))
         })
         .unzip();
     if residuals.is_empty() {
         return None;
     }
     let (d, sigma) = (median(&residuals), median(&noise));
-    let excess = (d * d - sigma * sigma).max(0.0).sqrt();
-    if d <= RESIDUAL_RATIO_WARNING * sigma || excess <= RESIDUAL_EXCESS_WARNING {
+    if !drape::fit::folds::unexplained(d, sigma) {
         return None;
     }
     Some(format!(
@@ -204,8 +185,9 @@ mod tests {
     use drape::io::sequence::{ReadOptions, Sequence};
     use drape::synth::{self, SynthKind, SynthOptions};
 
-    /// The median data-to-mesh RMS over the depth noise, and the warnings, of a 3-frame
-    /// capture of an isometric wave (wavelength 0.25 m) on a sheet of `sheet` metres.
+    /// The median data-to-mesh RMS over the depth noise, and the report, of a 3-frame capture
+    /// of an isometric wave (wavelength 0.25 m) on a sheet of `sheet` metres, with the bending
+    /// weight kept as given.
     fn wave_capture(sheet: &str) -> (f64, CaptureReport) {
         let tmp = tempfile::tempdir().unwrap();
         let dir = tmp.path().join("seq");
@@ -217,7 +199,11 @@ mod tests {
         synth::write(&synth::generate(SynthKind::IsoWave, &opts).unwrap(), &dir).unwrap();
         let seq = Sequence::open(&dir, ReadOptions::default()).unwrap();
         let mut objs = ObjWriter::new(&tmp.path().join("out")).unwrap();
-        let options = CaptureOptions::default();
+        // The sheet's own bending (the first frame's rule of `fit::folds` would lower it).
+        let options = CaptureOptions {
+            fold_bending: false,
+            ..CaptureOptions::default()
+        };
         let r = capture::run(&seq, options, &mut [&mut objs], &mut |_| {}).unwrap();
         let fitted: Vec<_> = r
             .frames

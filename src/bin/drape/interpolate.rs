@@ -41,7 +41,7 @@ pub fn run(args: Args) -> Result<()> {
         MethodArg::Isometric => Method::Isometric,
     };
     let options = IsometricOptions {
-        bending: report.options.weights.bending,
+        bending: report.options.weights.bending * report.bending_factor,
         inextensibility: report.options.weights.inextensibility,
         ..IsometricOptions::default()
     };

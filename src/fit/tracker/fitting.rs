@@ -85,7 +85,7 @@ impl Tracker {
         let (rows, cols) = (self.options.rows, self.options.cols);
         let disc = Discretisation::new(rows, cols, extent);
         let spacing = disc.reference;
-        let cost = build_cost(&disc, &self.options.weights, None, None);
+        let cost = build_cost(&disc, &self.weights(), None, None);
         let corr = self.correspondences(spacing);
         let mut problem = FrameProblem::new(cost, data, corr, &self.pattern);
         let s = self
@@ -133,7 +133,7 @@ impl Tracker {
         };
         let mut cost = build_cost(
             &sheet.disc,
-            &self.options.weights,
+            &self.weights(),
             previous,
             Some((&sheet.edges, &sheet.rest)),
         );
@@ -145,7 +145,7 @@ impl Tracker {
             if let Some(t) = cost.terms.iter_mut().find(|t| t.name() == "bending") {
                 *t = Box::new(Bending {
                     reference: Some(reference),
-                    ..crate::fit::problem::bending_term(&sheet.disc, &self.options.weights)
+                    ..crate::fit::problem::bending_term(&sheet.disc, &self.weights())
                 });
             }
         }
@@ -173,6 +173,7 @@ impl Tracker {
             None => problem.evaluate(&x, None),
         };
         let cost_before = problem.term_costs();
+        let weights = self.weights();
         let s = match self.coarse.as_mut() {
             Some(coarse) => {
                 let (s, w) = coarse.minimize(
@@ -181,7 +182,7 @@ impl Tracker {
                     &mut x,
                     previous,
                     sheet.size,
-                    &self.options.weights,
+                    &weights,
                     &self.options.lm,
                     self.options.x84_floor,
                     sheet.spacing,

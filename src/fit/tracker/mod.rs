@@ -210,6 +210,10 @@ pub struct Tracker {
     /// Leave `fit_quality` out of fitted frames' summaries, for the caller to measure
     /// ([`Tracker::quality_inputs`]; the folder capture does it on another thread).
     defer_quality: bool,
+    /// The factor on the bending weight set by the first frame ([`super::folds`]; 1 when not
+    /// lowered), and the note on it for the report.
+    bending_factor: f64,
+    folds_note: Option<String>,
 }
 
 impl Tracker {
@@ -246,6 +250,8 @@ impl Tracker {
             keyframe: None,
             refreshed: false,
             defer_quality: false,
+            bending_factor: 1.0,
+            folds_note: None,
         })
     }
 
@@ -298,6 +304,27 @@ impl Tracker {
     /// the data's boundary well beyond the grid.
     pub fn placement_warning(&self) -> Option<String> {
         self.placement_warning.clone()
+    }
+
+    /// The weights the fit uses: the options', the bending times the factor the first frame
+    /// set ([`super::folds`]).
+    pub(crate) fn weights(&self) -> crate::cost::Weights {
+        crate::cost::Weights {
+            bending: self.options.weights.bending * self.bending_factor,
+            ..self.options.weights
+        }
+    }
+
+    /// The factor on the bending weight the first frame set ([`super::folds`]; 1 when not
+    /// lowered).
+    pub fn bending_factor(&self) -> f64 {
+        self.bending_factor
+    }
+
+    /// The first frame's note when it lowered the bending weight for folds smaller than the
+    /// sheet ([`super::folds`]).
+    pub fn folds_note(&self) -> Option<String> {
+        self.folds_note.clone()
     }
 
     /// The first frame's placement ([`super::placement`]), once initialised.
@@ -495,12 +522,22 @@ impl Tracker {
         work: &mut Work,
         times: &mut StageTimes,
     ) -> std::result::Result<Step, String> {
-        let (x, sheet) = self.initialise(frame, data, work, times)?;
+        let (mut x, mut sheet) = self.initialise(frame, data, work, times)?;
         // The first frame is fitted on the grid alone (`super::coarse`): it starts from the
         // converged size-measuring fit, and a coarse correction there moved the mesh along the
         // sheet (64x64 against 15x20 on one `bend` frame: 0.90 mm RMS apart, against 0.74).
-        let coarse = self.coarse.take();
-        let fit = self.fit(x, None, &sheet, data, None, work, times);
+        let mut coarse = self.coarse.take();
+        let mut fit = self.fit(x.clone(), None, &sheet, data, None, work, times);
+        if let Some(note) = self.lower_bending_for_folds(frame, &sheet, &fit.x) {
+            // Placed and sized again with the lowered bending: the stiffer fits had flattened
+            // the folds, and a flattened fold is shorter (0.6 x 0.45 m wave over 60 frames: 0.83 -> 0.67 mm RMS, 99.59 -> 99.92 %
+            // completeness, against the size measured with the given bending).
+            self.coarse = coarse;
+            (x, sheet) = self.initialise(frame, data, work, times)?;
+            coarse = self.coarse.take();
+            fit = self.fit(x, None, &sheet, data, None, work, times);
+            self.folds_note = Some(note);
+        }
         self.coarse = coarse;
         let (rows, cols) = (self.options.rows, self.options.cols);
         let fitted = Grid {
@@ -514,6 +551,47 @@ impl Tracker {
             sheet,
             reinitialised: None,
         })
+    }
+
+    /// On the first frame, fitted at `x`: lowers the bending weight for folds smaller than the
+    /// sheet when the rule of [`super::folds`] says so, and returns the note on it.
+    fn lower_bending_for_folds(
+        &mut self,
+        frame: &Frame,
+        sheet: &Sheet,
+        x: &[[f64; 3]],
+    ) -> Option<String> {
+        let noise = frame
+            .noise
+            .filter(|&n| self.options.fold_bending && n < super::folds::MAX_NOISE)?;
+        let factor = super::folds::bending_factor(sheet.disc.reference)?;
+        let (rows, cols) = (self.options.rows, self.options.cols);
+        let grid = Grid {
+            rows,
+            cols,
+            positions: x.to_vec(),
+        };
+        let distance = sheet
+            .quality_inputs()
+            .measure(&grid, frame)
+            .data_to_mesh_rms;
+        if !super::folds::unexplained(distance, noise) {
+            return None;
+        }
+        self.bending_factor = factor;
+        Some(format!(
+            "the first frame's data lay {:.2} mm RMS from the mesh, {:.1}x the depth noise \
+             ({:.2} mm): folds smaller than this {:.2} x {:.2} m sheet, so the bending weight \
+             is lowered {} -> {:.3}, the bending of the default 0.32 x 0.24 m sheet (README, \
+             \"Sheet size and the bending weight\"; --bending-weight keeps a weight as given)",
+            1e3 * distance,
+            distance / noise,
+            1e3 * noise,
+            sheet.size[0],
+            sheet.size[1],
+            self.options.weights.bending,
+            self.weights().bending,
+        ))
     }
 
     /// Takes a finite fit as the frame's result: its summary (with the fit's quality), the

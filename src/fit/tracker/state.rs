@@ -32,6 +32,13 @@ pub struct TrackerState {
     /// The first frame's placement, once initialised.
     #[serde(default)]
     pub placement: Option<crate::fit::placement::PlacementSummary>,
+    /// The factor on the bending weight the first frame set (`fit::folds`; 1 when not
+    /// lowered).
+    #[serde(default = "one")]
+    pub bending_factor: f64,
+    /// The first frame's note when it lowered the bending weight.
+    #[serde(default)]
+    pub folds_note: Option<String>,
     /// Consecutive frames without usable data.
     pub missed: usize,
     /// RMS residuals of the last good frames, oldest first.
@@ -49,6 +56,10 @@ pub struct TrackerState {
     pub appearance_reference: Option<AppearanceReference>,
 }
 
+fn one() -> f64 {
+    1.0
+}
+
 impl Tracker {
     /// The state to save for a later [`Tracker::restore`].
     pub fn state(&self) -> TrackerState {
@@ -59,6 +70,8 @@ impl Tracker {
             placement_warning: self.placement_warning.clone(),
             placement: self.placement,
             developed_size: self.sheet.as_ref().map(|s| s.size),
+            bending_factor: self.bending_factor,
+            folds_note: self.folds_note.clone(),
             missed: self.missed,
             residuals: self.residuals.iter().copied().collect(),
             appearance_from: self.reference_from.clone(),
@@ -101,6 +114,14 @@ impl Tracker {
         self.density = state.density;
         self.placement_warning = state.placement_warning.clone();
         self.placement = state.placement;
+        if !(state.bending_factor > 0.0 && state.bending_factor <= 1.0) {
+            return Err(bad(format!(
+                "saved bending factor {} is not in (0, 1]",
+                state.bending_factor
+            )));
+        }
+        self.bending_factor = state.bending_factor;
+        self.folds_note = state.folds_note.clone();
         self.missed = state.missed;
         self.residuals = state.residuals.iter().copied().collect();
         if let Some((_, p)) = &state.appearance_from {
