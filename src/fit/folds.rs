@@ -47,7 +47,7 @@ pub const FOLD_LENGTH: f64 = 0.017;
 /// Whether data at RMS distance `distance` from the mesh are more than sensor noise `noise`
 /// explains (module docs); false without a positive noise.
 pub fn unexplained(distance: f64, noise: f64) -> bool {
-    if !(noise > 0.0) {
+    if noise.is_nan() || noise <= 0.0 {
         return false;
     }
     let excess = (distance * distance - noise * noise).max(0.0).sqrt();
