@@ -105,6 +105,10 @@ fn a_resumed_capture_keeps_the_lowered_bending() {
     assert!(whole.folds_note().is_some());
     let mut first = Tracker::new(options).unwrap();
     let mut resumed = run(&mut first, 0..2);
+    let mut bad = first.state();
+    bad.bending_factor = 0.0;
+    let err = Tracker::new(options).unwrap().restore(&bad).unwrap_err();
+    assert!(err.to_string().contains("bending factor 0"), "{err}");
     let mut second = Tracker::new(options).unwrap();
     second.restore(&first.state()).unwrap();
     assert_eq!(second.folds_note(), whole.folds_note());

@@ -530,8 +530,9 @@ impl Tracker {
         let mut fit = self.fit(x.clone(), None, &sheet, data, None, work, times);
         if let Some(note) = self.lower_bending_for_folds(frame, &sheet, &fit.x) {
             // Placed and sized again with the lowered bending: the stiffer fits had flattened
-            // the folds, and a flattened fold is shorter (0.6 x 0.45 m wave over 60 frames: 0.83 -> 0.67 mm RMS, 99.59 -> 99.92 %
-            // completeness, against the size measured with the given bending).
+            // the folds, and a flattened fold is shorter (0.6 x 0.45 m wave over 60 frames:
+            // 0.83 -> 0.67 mm RMS, 99.59 -> 99.92 % completeness, against the size measured
+            // with the given bending).
             self.coarse = coarse;
             (x, sheet) = self.initialise(frame, data, work, times)?;
             coarse = self.coarse.take();

@@ -88,6 +88,12 @@ impl Tracker {
             field: "resume",
             message,
         };
+        let factor = state.bending_factor;
+        if factor.is_nan() || factor <= 0.0 || factor > 1.0 {
+            return Err(bad(format!(
+                "saved bending factor {factor} is not in (0, 1]"
+            )));
+        }
         if let Some(c) = &state.current {
             if c.len() != rows * cols || c.iter().any(|p| p.iter().any(|v| !v.is_finite())) {
                 return Err(bad(format!("saved mesh does not fit a {rows}x{cols} grid")));
@@ -114,12 +120,6 @@ impl Tracker {
         self.density = state.density;
         self.placement_warning = state.placement_warning.clone();
         self.placement = state.placement;
-        if !(state.bending_factor > 0.0 && state.bending_factor <= 1.0) {
-            return Err(bad(format!(
-                "saved bending factor {} is not in (0, 1]",
-                state.bending_factor
-            )));
-        }
         self.bending_factor = state.bending_factor;
         self.folds_note = state.folds_note.clone();
         self.missed = state.missed;
