@@ -120,7 +120,8 @@ pub struct CaptureReport {
     #[serde(default = "one")]
     pub bending_factor: f64,
     /// Warnings about the whole capture (a grid denser than the data, a plane placement that left
-    /// the data's boundary well beyond the grid).
+    /// the data's boundary well beyond the grid, a bending weight lowered for folds smaller than
+    /// the sheet).
     #[serde(default)]
     pub warnings: Vec<String>,
     /// Totals.
