@@ -92,10 +92,11 @@ pub fn write_interpolated(
         filled_time_steps: timeline.missing(),
         meshes: Vec::new(),
     };
+    let mut objs = crate::io::obj::GridWriter::default();
     for (k, s) in timeline.samples(steps).into_iter().enumerate() {
         let grid = timeline.mesh(&s, isometric.as_mut())?;
         let file = crate::capture::output_folder::frame_file(k, "obj");
-        crate::io::obj::write_grid(&dir.join(&file), &grid)?;
+        objs.write(&dir.join(&file), &grid)?;
         let stretch = size.map(|s| {
             let v = super::vertex_stretch(&grid, s);
             v.iter().map(|x| x.abs()).sum::<f64>() / v.len() as f64
