@@ -148,19 +148,7 @@ pub fn warnings(r: &CaptureReport) -> Vec<String> {
 /// distance and of the noise as delivered (`Region::delivered_noise`); frames without a
 /// measured noise (clouds with `boundary` flags) are left out.
 fn residual_warning(r: &CaptureReport) -> Option<String> {
-    let (residuals, noise): (Vec<f64>, Vec<f64>) = r
-        .frames
-        .iter()
-        .filter(|f| f.status == FrameStatus::Fitted)
-        .filter_map(|f| {
-            let q = f.fit_quality.as_ref()?;
-            Some((q.data_to_mesh_rms, f.region.as_ref()?.delivered_noise()?))
-        })
-        .unzip();
-    if residuals.is_empty() {
-        return None;
-    }
-    let (d, sigma) = (median(&residuals), median(&noise));
+    let (d, sigma, frames) = residual_medians(r)?;
     if !drape::fit::folds::unexplained(d, sigma) {
         return None;
     }
@@ -173,8 +161,23 @@ fn residual_warning(r: &CaptureReport) -> Option<String> {
         length(r, d, 2),
         d / sigma,
         length(r, sigma, 2),
-        residuals.len()
+        frames
     ))
+}
+
+/// The medians, over the fitted frames with a measured noise, of the data's distance from the
+/// mesh and of the delivered noise, and the number of those frames; `None` without any.
+fn residual_medians(r: &CaptureReport) -> Option<(f64, f64, usize)> {
+    let (residuals, noise): (Vec<f64>, Vec<f64>) = r
+        .frames
+        .iter()
+        .filter(|f| f.status == FrameStatus::Fitted)
+        .filter_map(|f| {
+            let q = f.fit_quality.as_ref()?;
+            Some((q.data_to_mesh_rms, f.region.as_ref()?.delivered_noise()?))
+        })
+        .unzip();
+    (!residuals.is_empty()).then(|| (median(&residuals), median(&noise), residuals.len()))
 }
 
 #[cfg(test)]
@@ -205,23 +208,8 @@ mod tests {
             ..CaptureOptions::default()
         };
         let r = capture::run(&seq, options, &mut [&mut objs], &mut |_| {}).unwrap();
-        let fitted: Vec<_> = r
-            .frames
-            .iter()
-            .filter(|f| f.fit_quality.is_some())
-            .collect();
-        let d = median(
-            &fitted
-                .iter()
-                .map(|f| f.fit_quality.as_ref().unwrap().data_to_mesh_rms)
-                .collect::<Vec<_>>(),
-        );
-        let noise = median(
-            &fitted
-                .iter()
-                .map(|f| f.region.as_ref().unwrap().depth_noise.unwrap())
-                .collect::<Vec<_>>(),
-        );
+        let (d, noise, frames) = residual_medians(&r).unwrap();
+        assert_eq!(frames, 3);
         (d / noise, r)
     }
 
