@@ -36,8 +36,16 @@ use serde::{Deserialize, Serialize};
 use std::fmt;
 use std::str::FromStr;
 
-/// Depth of the background wall (a plane facing the camera), metres.
+/// Depth of the background wall (a plane facing the camera), metres, for a sheet at the default
+/// [`SynthOptions::distance`]; a farther sheet has it [`WALL_GAP`] behind its nominal centre.
 pub const WALL_DEPTH: f64 = 1.8;
+
+/// Least distance from the sheet's nominal centre to the wall behind it, metres.
+pub const WALL_GAP: f64 = 0.8;
+
+/// Nominal distance of the sheet's centre from the camera, metres, that the motions are written
+/// around ([`SynthOptions::distance`] moves them).
+pub const NOMINAL_DISTANCE: f64 = 1.0;
 
 /// Millimetres per metre: the depth images' scale (a pixel value of 1000 is 1 m).
 pub const DEPTH_SCALE: f64 = 1000.0;
@@ -151,6 +159,19 @@ pub struct SynthOptions {
     /// Hand, objects, rough mask, whole-scene or sparse clouds (default: none; see [`scene`]).
     #[serde(default)]
     pub scene: scene::Scene,
+    /// Distance of the sheet's nominal centre from the camera, metres (default 1): the whole
+    /// motion is moved along the optical axis by `distance - 1`; the depth noise grows with the
+    /// square of the depth.
+    #[serde(default = "nominal_distance")]
+    pub distance: f64,
+    /// The whole motion turned about the optical axis through the sheet's nominal centre,
+    /// degrees (default 0; 90 stands the sheet on its short side).
+    #[serde(default)]
+    pub turn: f64,
+}
+
+fn nominal_distance() -> f64 {
+    NOMINAL_DISTANCE
 }
 
 impl Default for SynthOptions {
@@ -175,6 +196,8 @@ impl Default for SynthOptions {
             background: true,
             color: None,
             scene: scene::Scene::default(),
+            distance: NOMINAL_DISTANCE,
+            turn: 0.0,
         }
     }
 }
@@ -236,10 +259,45 @@ impl SynthOptions {
                 format!("{} mm is not in [0, 100] mm", self.depth_noise_mm),
             ));
         }
+        if !(self.distance.is_finite() && (0.3..=5.0).contains(&self.distance)) {
+            return Err(invalid(
+                "distance",
+                format!("{} m is not in [0.3, 5] m", self.distance),
+            ));
+        }
+        if !(self.turn.is_finite() && (-360.0..=360.0).contains(&self.turn)) {
+            return Err(invalid(
+                "turn",
+                format!("{} degrees is not in [-360, 360]", self.turn),
+            ));
+        }
         if let Some(c) = &self.color {
             c.validate()?;
         }
         Ok(())
+    }
+
+    /// Depth of the wall behind the sheet, metres, with [`SynthOptions::background`]:
+    /// [`WALL_DEPTH`], or [`WALL_GAP`] behind a farther sheet's nominal centre.
+    pub fn wall_depth(&self) -> Option<f64> {
+        self.background
+            .then_some(WALL_DEPTH.max(self.distance + WALL_GAP))
+    }
+
+    /// The true surface of one frame seen from the options' view ([`SynthOptions::distance`],
+    /// [`SynthOptions::turn`]): the motion's grid turned about the optical axis through
+    /// `(0, 0, 1)` and moved along it. The defaults leave it as it is, bit for bit.
+    fn viewed(&self, mut grid: Grid) -> Grid {
+        if self.turn == 0.0 && self.distance == NOMINAL_DISTANCE {
+            return grid;
+        }
+        let (sin, cos) = self.turn.to_radians().sin_cos();
+        let shift = self.distance - NOMINAL_DISTANCE;
+        for p in &mut grid.positions {
+            let (x, y) = (p[0], p[1]);
+            *p = [cos * x - sin * y, sin * x + cos * y, p[2] + shift];
+        }
+        grid
     }
 
     /// The default scene seen by a quarter-resolution sensor (160x120, same field of view), with
@@ -322,8 +380,8 @@ pub fn generate_frame(kind: SynthKind, opts: &SynthOptions, index: usize) -> Res
 fn build_frame(kind: SynthKind, opts: &SynthOptions, index: usize) -> SynthFrame {
     let k = opts.camera;
     let surface = surface::SurfaceFrame::new(kind, index, opts.sheet_width, opts.sheet_height);
-    let truth = surface.grid(opts.truth_rows, opts.truth_cols);
-    let wall = opts.background.then_some(WALL_DEPTH);
+    let truth = opts.viewed(surface.grid(opts.truth_rows, opts.truth_cols));
+    let wall = opts.wall_depth();
     let mut render = sensor::render(&truth, &k, wall);
     scene::add_objects(&mut render, &truth, &k, &opts.scene);
     let stream_seed = opts.seed ^ ((kind as u64) << 56);
@@ -421,6 +479,14 @@ mod tests {
                 },
                 ..Default::default()
             },
+            SynthOptions {
+                distance: 0.1,
+                ..Default::default()
+            },
+            SynthOptions {
+                turn: f64::INFINITY,
+                ..Default::default()
+            },
         ];
         let fields = [
             "frames",
@@ -429,6 +495,8 @@ mod tests {
             "truth-rows",
             "depth-noise-mm",
             "width",
+            "distance",
+            "turn",
         ];
         for (o, f) in bad.iter().zip(fields) {
             match o.validate() {
@@ -436,6 +504,49 @@ mod tests {
                 other => panic!("expected InvalidOption for {f}, got {other:?}"),
             }
         }
+    }
+
+    #[test]
+    fn the_view_turns_and_moves_the_truth() {
+        let at = |distance: f64, turn: f64| {
+            let opts = SynthOptions {
+                frames: 1,
+                noise: false,
+                distance,
+                turn,
+                ..Default::default()
+            };
+            generate_frame(SynthKind::Bend, &opts, 5).unwrap()
+        };
+        let base = at(1.0, 0.0);
+        let moved = at(1.6, 90.0);
+        for (p, q) in base.truth.positions.iter().zip(&moved.truth.positions) {
+            // A quarter turn about the optical axis: (x, y) -> (-y, x); then 0.6 m farther.
+            let want = [-p[1], p[0], p[2] + 0.6];
+            for d in 0..3 {
+                assert!((q[d] - want[d]).abs() < 1e-12, "{q:?} against {want:?}");
+            }
+        }
+        // The wall stays behind the farther sheet: every depth pixel off the sheet reads it.
+        let wall = SynthOptions {
+            distance: 1.6,
+            ..Default::default()
+        }
+        .wall_depth()
+        .unwrap();
+        assert!((wall - 2.4).abs() < 1e-12, "{wall}");
+        let mut off_sheet = moved.silhouette.iter().zip(&moved.depth).filter(|(s, _)| **s == 0);
+        assert!(off_sheet.clone().count() > 100_000);
+        assert!(off_sheet.all(|(_, &d)| d == 2400));
+        // Stood on its short side, the sheet spans more rows than columns of the image.
+        let extent = |f: &SynthFrame, axis: usize| {
+            let (lo, hi) = f.points.iter().fold((f64::MAX, f64::MIN), |(lo, hi), p| {
+                (lo.min(p[axis] / p[2]), hi.max(p[axis] / p[2]))
+            });
+            hi - lo
+        };
+        assert!(extent(&base, 0) > extent(&base, 1));
+        assert!(extent(&moved, 1) > extent(&moved, 0));
     }
 
     #[test]

@@ -12,7 +12,7 @@
 //! `NNNNNN` is the frame index, zero-padded to six digits, from `000000`. Every file is written
 //! atomically; `truth.json` is written last, so its presence means the sequence is complete.
 
-use super::{SynthKind, SynthSequence, DEPTH_SCALE, WALL_DEPTH};
+use super::{SynthKind, SynthSequence, DEPTH_SCALE};
 use crate::error::{DrapeError, Result};
 use crate::grid::Grid;
 use crate::io::atomic::write_atomic;
@@ -70,7 +70,7 @@ impl TruthInfo {
             noise: o.noise,
             depth_noise_mm: o.depth_noise_mm,
             background: o.background,
-            wall_depth: o.background.then_some(WALL_DEPTH),
+            wall_depth: o.wall_depth(),
             scene: o.scene.clone(),
         }
     }

@@ -45,6 +45,8 @@ pub fn run(args: Args) -> Result<()> {
         camera: None,
         focal: None,
         sheet: None,
+        distance: None,
+        turn: None,
     })?;
     use clap::Parser;
     #[derive(Parser)]

@@ -75,6 +75,14 @@ pub struct Args {
     /// truth grid keeps a 5 mm spacing.
     #[arg(long, value_name = "WxH")]
     pub sheet: Option<String>,
+    /// Distance of the sheet's centre from the camera, metres (default 1; the motion is moved
+    /// along the optical axis, and the wall stays at least 0.8 m behind the sheet).
+    #[arg(long, value_name = "M")]
+    pub distance: Option<f64>,
+    /// The motion turned about the optical axis, degrees (default 0; 90 stands the sheet on its
+    /// short side).
+    #[arg(long, value_name = "DEG", allow_negative_numbers = true)]
+    pub turn: Option<f64>,
     /// Replace the sequence already in SEQ (its files are deleted first); without it, a folder
     /// holding a sequence is refused.
     #[arg(long)]
@@ -129,6 +137,8 @@ impl Args {
             ("noise-mm", self.noise_mm),
             ("color-noise", self.color_noise),
             ("color-blur", self.color_blur),
+            ("distance", self.distance),
+            ("turn", self.turn),
         ] {
             if let Some(x) = x {
                 pairs.push((name, crate::capture::number(name, x)?));
