@@ -25,6 +25,17 @@ use crate::frame::ObservedDepth;
 /// reach of the range images' occlusion test, [`super::contour::OCCLUSION_REACH`]).
 pub const OCCLUSION_CELLS: usize = super::contour::OCCLUSION_REACH;
 
+/// An occluder holds at least this many cells per cell of its silhouette against the background
+/// (range images: [`super::occluder::MIN_THICKNESS`], 3 pixels). A cell spans 1.5 of the cloud's
+/// angular spacings and the cut keeps the plain [`STEP_RATIO`] over [`super::occluder::STEP_REACH`]
+/// cells, so on the grid a smooth surface is cut from a slope of 54 degrees instead of the range
+/// images' 64: the band where an edge curls towards the sensor is cut wider, and its rim came out
+/// 3.2-3.4 cells thick (measured: a sheet's curled edge taken for a held object, and 1,535 of
+/// its points taken out, in a frame of `bend --scene-clouds --turn 45`, 1.20 mm RMS and 10 mm
+/// drift there). The parts that the hands of `bend --hand --scene-clouds` (seeds 1-3) leave in
+/// front are 4.25 cells thick or more, but one of 3.3, now left on the sheet.
+pub const MIN_THICKNESS: usize = 4;
+
 /// Depth units per median depth of the grid's image.
 const UNITS: f64 = 10_000.0;
 
@@ -76,6 +87,7 @@ pub fn cloud_occluders(points: &[[f64; 3]], jump_ratio: f64) -> Option<CloudOccl
     let step = Step {
         ratio: STEP_RATIO,
         noise,
+        min_thickness: MIN_THICKNESS,
     };
     let flags = attached_occluders(&image, nx, ny, step)?;
     let near = dilate(&flags, nx, ny, OCCLUSION_CELLS);
@@ -179,5 +191,34 @@ mod tests {
         assert!(!found.near_occluder[99 * 80 + 79]);
         // The sheet alone: nothing.
         assert!(cloud_occluders(&pts[..sheet], 0.03).is_none());
+    }
+
+    /// The whole-scene cloud's sheet cluster in frame `index` of a generated `bend` (seed 7).
+    fn bend_cluster(index: usize, turn: f64, hand: bool) -> Vec<[f64; 3]> {
+        use crate::synth::{generate_frame, scene::Scene, SynthKind, SynthOptions};
+        let opts = SynthOptions {
+            seed: 7,
+            turn,
+            scene: Scene {
+                scene_clouds: true,
+                hand,
+                ..Scene::default()
+            },
+            ..SynthOptions::default()
+        };
+        let f = generate_frame(SynthKind::Bend, &opts, index).unwrap();
+        let (keep, _) = super::super::cluster::sheet_cluster(&f.points, 0.03).unwrap();
+        let cluster = f.points.iter().zip(&keep).filter(|(_, &k)| k);
+        cluster.map(|(p, _)| *p).collect()
+    }
+
+    #[test]
+    fn a_curled_edge_seen_at_a_slant_stays_the_sheets_and_a_hand_does_not() {
+        // Frame 27 of `bend --scene-clouds --turn 45 --seed 7`: with the range images' 3 cells,
+        // a strip of 1,535 points along the edge that curls towards the sensor was taken out.
+        assert!(cloud_occluders(&bend_cluster(27, 45.0, false), 0.03).is_none());
+        // The same frame with a hand at the corner, unturned: the hand is still found.
+        let found = cloud_occluders(&bend_cluster(27, 0.0, true), 0.03).expect("the hand");
+        assert!(found.removed > 500, "{} points taken out", found.removed);
     }
 }

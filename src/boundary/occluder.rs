@@ -14,7 +14,7 @@
 //!    sheet's.
 //! 2. Another part of at least [`MIN_OCCLUDER_PIXELS`], and at least [`MIN_THICKNESS`] times
 //!    as many pixels as it has on its silhouette against the background (not the one- or
-//!    two-pixel rim of an edge that curls towards the sensor), is an **attached occluder** when it
+//!    two-pixel rim of an edge that curls towards the sensor; [`Step::min_thickness`]), is an **attached occluder** when it
 //!    cuts at least [`MIN_FRONT_STEPS`] pixels across a discontinuity, and [`FRONT_FACTOR`]
 //!    times as many as it has pixels next to a cut pixel nearer than they are. A cut pixel is
 //!    cut *by* the part of its nearest non-cut pixel within reach, and *across a
@@ -83,13 +83,17 @@ pub fn attached_occluders(z: &[u16], w: usize, h: usize, step: Step) -> Option<V
     occluders_in(z, w, h, step)
 }
 
-/// What counts as a depth step: a share of the depth, and a multiple of the sensor's noise.
+/// What counts as a depth step (a share of the depth, and a multiple of the sensor's noise),
+/// and how thick a part in front must be to be an occluder.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Step {
     /// Share of the depth ([`step_ratio`]).
     pub ratio: f64,
     /// The sensor's depth noise, raw units (0 when unknown).
     pub noise: f64,
+    /// An occluder holds at least this many pixels per pixel of its silhouette against the
+    /// background ([`MIN_THICKNESS`] on range images).
+    pub min_thickness: usize,
 }
 
 impl Step {
@@ -128,7 +132,7 @@ fn occluders_in(z: &[u16], w: usize, h: usize, step: Step) -> Option<Vec<u8>> {
         .map(|i| {
             i != main
                 && sizes[i] >= MIN_OCCLUDER_PIXELS
-                && sizes[i] >= MIN_THICKNESS * rims[i]
+                && sizes[i] >= step.min_thickness * rims[i]
                 && front[i] >= MIN_FRONT_STEPS
                 && front[i] >= FRONT_FACTOR * behind[i]
         })
@@ -341,6 +345,7 @@ mod tests {
         Step {
             ratio: STEP_RATIO,
             noise,
+            min_thickness: MIN_THICKNESS,
         }
     }
 
@@ -421,6 +426,7 @@ mod tests {
         let stereo = Step {
             ratio: step_ratio(365.0),
             noise: 3.0,
+            min_thickness: MIN_THICKNESS,
         };
         assert_eq!(stereo.at(1000.0), 18.0);
     }

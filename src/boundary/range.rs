@@ -115,6 +115,7 @@ pub fn range_frame(
         occluder::Step {
             ratio: occluder::step_ratio(k.fx.min(k.fy)),
             noise: raw_noise,
+            min_thickness: occluder::MIN_THICKNESS,
         },
     );
     if occluder_pixels > 0 {

@@ -535,7 +535,11 @@ mod tests {
         .wall_depth()
         .unwrap();
         assert!((wall - 2.4).abs() < 1e-12, "{wall}");
-        let mut off_sheet = moved.silhouette.iter().zip(&moved.depth).filter(|(s, _)| **s == 0);
+        let mut off_sheet = moved
+            .silhouette
+            .iter()
+            .zip(&moved.depth)
+            .filter(|(s, _)| **s == 0);
         assert!(off_sheet.clone().count() > 100_000);
         assert!(off_sheet.all(|(_, &d)| d == 2400));
         // Stood on its short side, the sheet spans more rows than columns of the image.
