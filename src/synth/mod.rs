@@ -170,7 +170,7 @@ pub struct SynthOptions {
     pub turn: f64,
 }
 
-fn nominal_distance() -> f64 {
+pub(crate) fn nominal_distance() -> f64 {
     NOMINAL_DISTANCE
 }
 

@@ -52,6 +52,13 @@ pub struct TruthInfo {
     /// Hand, objects, rough mask, whole-scene or sparse clouds.
     #[serde(default)]
     pub scene: super::scene::Scene,
+    /// Distance of the sheet's nominal centre from the camera, metres
+    /// ([`super::SynthOptions::distance`]; 1 in files written before it).
+    #[serde(default = "super::nominal_distance")]
+    pub distance: f64,
+    /// The motion's turn about the optical axis, degrees ([`super::SynthOptions::turn`]).
+    #[serde(default)]
+    pub turn: f64,
 }
 
 impl TruthInfo {
@@ -72,6 +79,8 @@ impl TruthInfo {
             background: o.background,
             wall_depth: o.wall_depth(),
             scene: o.scene.clone(),
+            distance: o.distance,
+            turn: o.turn,
         }
     }
 
