@@ -139,7 +139,8 @@ def synth(
     seed, clean, noise_mm, sensor ("standard", "stereo", "light"), color, color_noise,
     color_blur, no_background, hand, box_mask, near_box, scene_clouds, sparse_cloud, camera
     ("320x240" or (320, 240): the image size, the focal length scaled with it), focal
-    (pixels), sheet ("0.16x0.12" or (0.16, 0.12) metres); and the generator's other fields by
+    (pixels), sheet ("0.16x0.12" or (0.16, 0.12) metres), distance (metres), turn (degrees);
+    and the generator's other fields by
     name: width, height, fx, fy, cx, cy (the camera), sheet_width, sheet_height (metres),
     truth_rows, truth_cols."""
 

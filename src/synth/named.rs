@@ -7,7 +7,8 @@
 //! `sparse-cloud`, the conveniences `camera` (`"WxH"` pixels or `[w, h]`: the image size, with
 //! the focal length and principal point scaled from the default 640x480 at 525 px, the same
 //! field of view), `focal` (pixels, `fx` and `fy`) and `sheet` (`"WxH"` metres or `[w, h]`: the
-//! sheet's size, its truth grid keeping the default's 5 mm spacing), and every other field of
+//! sheet's size, its truth grid keeping the default's 5 mm spacing), the view's `distance`
+//! (metres) and `turn` (degrees), and every other field of
 //! [`SynthOptions`] by its name (`width`, `fx`, ..., `sheet-width`, `truth-rows`). A colour
 //! option without `color` is an error, not ignored.
 
@@ -253,6 +254,8 @@ mod tests {
         assert_eq!((o.truth_cols, o.truth_rows), (33, 25));
         let o = from_pairs([("sheet", json!([0.64, 0.48]))]).unwrap();
         assert_eq!((o.truth_cols, o.truth_rows), (129, 97));
+        let o = from_pairs([("distance", json!(1.5)), ("turn", json!(-30))]).unwrap();
+        assert_eq!((o.distance, o.turn), (1.5, -30.0));
         for (name, value, message) in [
             ("camera", json!("320"), "is not WIDTHxHEIGHT"),
             (
