@@ -14,7 +14,8 @@
 //!    sheet's.
 //! 2. Another part of at least [`MIN_OCCLUDER_PIXELS`], and at least [`MIN_THICKNESS`] times
 //!    as many pixels as it has on its silhouette against the background (not the one- or
-//!    two-pixel rim of an edge that curls towards the sensor; [`Step::min_thickness`]), is an **attached occluder** when it
+//!    two-pixel rim of an edge that curls towards the sensor; [`Step::min_thickness`] sets
+//!    the factor), is an **attached occluder** when it
 //!    cuts at least [`MIN_FRONT_STEPS`] pixels across a discontinuity, and [`FRONT_FACTOR`]
 //!    times as many as it has pixels next to a cut pixel nearer than they are. A cut pixel is
 //!    cut *by* the part of its nearest non-cut pixel within reach, and *across a
