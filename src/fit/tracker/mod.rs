@@ -522,18 +522,19 @@ impl Tracker {
         work: &mut Work,
         times: &mut StageTimes,
     ) -> std::result::Result<Step, String> {
-        let (mut x, mut sheet) = self.initialise(frame, data, work, times)?;
+        let (x, mut sheet) = self.initialise(frame, data, work, times)?;
         // The first frame is fitted on the grid alone (`super::coarse`): it starts from the
         // converged size-measuring fit, and a coarse correction there moved the mesh along the
         // sheet (64x64 against 15x20 on one `bend` frame: 0.90 mm RMS apart, against 0.74).
         let mut coarse = self.coarse.take();
-        let mut fit = self.fit(x.clone(), None, &sheet, data, None, work, times);
+        let mut fit = self.fit(x, None, &sheet, data, None, work, times);
         if let Some(note) = self.lower_bending_for_folds(frame, &sheet, &fit.x) {
             // Placed and sized again with the lowered bending: the stiffer fits had flattened
             // the folds, and a flattened fold is shorter (0.6 x 0.45 m wave over 60 frames:
             // 0.83 -> 0.67 mm RMS, 99.59 -> 99.92 % completeness, against the size measured
             // with the given bending).
             self.coarse = coarse;
+            let x;
             (x, sheet) = self.initialise(frame, data, work, times)?;
             coarse = self.coarse.take();
             fit = self.fit(x, None, &sheet, data, None, work, times);
