@@ -423,3 +423,52 @@ fn a_roll_past_half_a_turn_keeps_its_size_and_hides_its_ends() {
         .any(|f| f.cost_after.free_space.is_some()));
     assert!(report.frames[0].cost_after.free_space.is_none());
 }
+
+#[test]
+fn a_roll_with_colour_keeps_its_place_round_the_axis() {
+    // The same 30 frames with colour images (the depth images are the same bytes). Depth alone
+    // leaves the roll's turn about its own axis free once the ends are hidden, and the mesh
+    // slides round it (README, "The roll's slide is the mesh's own"); the appearance term holds
+    // it. Measured: drift 6.58 mm without colour, 2.02 mm with it (RMS 0.93 and 1.09 mm,
+    // completeness 95.5 and 95.8 %).
+    let dir = tempfile::tempdir().unwrap();
+    let (seq, out) = (dir.path().join("seq"), dir.path().join("out"));
+    let opts = SynthOptions {
+        frames: 30,
+        color: Some(drape::synth::color::ColorOptions::default()),
+        ..SynthOptions::default()
+    };
+    synth::write(&synth::generate(SynthKind::Roll, &opts).unwrap(), &seq).unwrap();
+    assert!(seq.join("color").is_dir());
+    capture_into(
+        &seq,
+        &out,
+        ReadOptions::default(),
+        CaptureOptions::default(),
+    );
+    let with = score(&seq, &out);
+    assert_eq!(with.summary.lost_frames, 0);
+    check(
+        "roll with colour",
+        figures("roll", &with),
+        0.0012,
+        0.95,
+        0.0025,
+    );
+    let depth_only = dir.path().join("depth-only");
+    capture_into(
+        &seq,
+        &depth_only,
+        ReadOptions {
+            use_color: false,
+            ..ReadOptions::default()
+        },
+        CaptureOptions::default(),
+    );
+    let (_, _, without, _) = figures("roll", &score(&seq, &depth_only));
+    let (_, _, drift, _) = figures("roll", &with);
+    assert!(
+        drift < 0.5 * without,
+        "drift {drift} m with colour, {without} without"
+    );
+}
