@@ -3,6 +3,7 @@
 //! without ground truth.
 
 use drape::capture::CaptureReport;
+use drape::fit::material::CLOTH_INEXTENSIBILITY_WEIGHT;
 use drape::fit::quality::median;
 use drape::fit::{FitQuality, FrameStatus};
 
@@ -85,14 +86,27 @@ pub fn warnings(r: &CaptureReport) -> Vec<String> {
         .iter()
         .min_by(|a, b| a.1.data_coverage.total_cmp(&b.1.data_coverage))
     {
+        // A stiff mesh cannot follow a sheet that stretches (measured: the generated `wave`,
+        // stretching by up to 10 %, leaves 9 of 30 frames under 90 % with `paper` and none with
+        // `cloth`).
+        let stiff = r.options.weights.inextensibility > CLOTH_INEXTENSIBILITY_WEIGHT;
         out.push(format!(
             "data coverage under {:.0}% in {} of {} fitted frames (lowest {:.1}% at frame {k}): \
              the mesh leaves part of the selected surface uncovered; check the surface, \
-             --depth-scale and intrinsics.json",
+             --depth-scale and intrinsics.json{}",
             100.0 * COVERAGE_WARNING,
             low.len(),
             all.len(),
-            100.0 * q.data_coverage
+            100.0 * q.data_coverage,
+            if stiff {
+                format!(
+                    "; a sheet that stretches (cloth) needs --material cloth (lambda_x \
+                     {CLOTH_INEXTENSIBILITY_WEIGHT}, here {})",
+                    r.options.weights.inextensibility
+                )
+            } else {
+                String::new()
+            }
         ));
     }
     let first = r
@@ -292,6 +306,19 @@ mod tests {
         assert!(
             w[0].contains("under 90% in 1 of 3") && w[0].contains("frame 1"),
             "{w:?}"
+        );
+        // The default `paper` mesh is stiff: the warning names the cloth preset; a capture
+        // with the cloth's weight does not.
+        assert!(
+            w[0].contains("--material cloth (lambda_x 0.3, here 10)"),
+            "{w:?}"
+        );
+        let mut cloth = r.clone();
+        cloth.options.weights.inextensibility = CLOTH_INEXTENSIBILITY_WEIGHT;
+        let wl = warnings(&cloth);
+        assert!(
+            wl[0].contains("under 90%") && !wl[0].contains("cloth"),
+            "{wl:?}"
         );
         assert!(
             w[1].contains("frame 2") && w[1].contains("size changed by +8."),
