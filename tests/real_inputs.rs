@@ -422,6 +422,11 @@ fn a_roll_past_half_a_turn_keeps_its_size_and_hides_its_ends() {
         .iter()
         .any(|f| f.cost_after.free_space.is_some()));
     assert!(report.frames[0].cost_after.free_space.is_none());
+    // Where both ends are turned away the report says so (frames 11-29 of these 30), and not
+    // on the first frame, whose ends face the sensor at 60 degrees.
+    let turned = |f: &drape::fit::FrameSummary| f.fit_quality.is_some_and(|q| q.ends_turned_away);
+    assert!(report.frames.iter().filter(|f| turned(f)).count() >= 10);
+    assert!(!turned(&report.frames[0]));
 }
 
 #[test]

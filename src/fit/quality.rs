@@ -17,6 +17,14 @@
 //!   the whole set's figures (the unit tests compare both).
 //! * **Stretch** of every 8-neighbour edge: `length / rest length - 1`, against the sequence's
 //!   rest lengths.
+//! * **Ends turned away**: both end columns, or both end rows, of the grid turned more than
+//!   [`ENDS_TURNED_DEGREES`] from the rays from the origin (the sensor) at a majority of their
+//!   vertices (`cost::grazing::vertex_turned_beyond`), as on a roll seen from its side. Between
+//!   two such ends, depth shows a surface the sheet can slide along unseen (on a cylinder, its
+//!   turn about its own axis), so where the mesh lies along it is not measured: the generated
+//!   roll's depth-only mesh slid up to 15 mm of arc there (README, "The roll's slide is the
+//!   mesh's own"), on frames 11-33 and 59 of its 60, while no frame of the other generated
+//!   kinds is flagged.
 //!
 //! The distance query ([`SurfaceDistance`]) finds the point's nearest grid vertex with a k-d
 //! tree and tests the (up to 8) triangles of the cells around it. This is exact whenever the
@@ -41,6 +49,10 @@ pub const COVERAGE_RMS_FACTOR: f64 = 3.0;
 /// the frame's order (interior then boundary), so that measuring stays cheap beside the fit.
 pub const QUALITY_MAX_POINTS: usize = 3000;
 
+/// A grid end turned more than this many degrees from the rays counts as turned away (the
+/// angle from which the fit's grazing rules start, `cost::grazing::START_DEGREES`).
+pub const ENDS_TURNED_DEGREES: f64 = crate::cost::grazing::START_DEGREES;
+
 /// Quality figures of one fitted frame (see the module docs). Lengths are in data units.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct FitQuality {
@@ -61,6 +73,10 @@ pub struct FitQuality {
     pub mesh_size: [f64; 2],
     /// Distance from the origin (the sensor, for range images) to the mesh's centroid.
     pub distance: f64,
+    /// Both end columns, or both end rows, turned away from the sensor (module docs): the
+    /// mesh's place along its surface between them is not measured by depth.
+    #[serde(default)]
+    pub ends_turned_away: bool,
 }
 
 /// Exact-enough point-to-surface distances to a grid mesh (see the module docs).
@@ -181,7 +197,28 @@ pub fn quality_from_distances(
         inlier_points: inliers.len(),
         mesh_size: super::init::developed_size(grid, &[]),
         distance: vec3::norm(centroid),
+        ends_turned_away: ends_turned_away(grid),
     }
+}
+
+/// Whether both end columns, or both end rows, of `grid` have a majority of their vertices
+/// turned more than [`ENDS_TURNED_DEGREES`] from their rays (module docs).
+pub fn ends_turned_away(grid: &Grid) -> bool {
+    let (rows, cols, x) = (grid.rows, grid.cols, &grid.positions);
+    if rows < 2 || cols < 2 || x.len() != rows * cols {
+        return false;
+    }
+    let turned = |side: &mut dyn Iterator<Item = usize>, n: usize| {
+        let k = side
+            .filter(|&i| {
+                crate::cost::grazing::vertex_turned_beyond(x, rows, cols, i, ENDS_TURNED_DEGREES)
+            })
+            .count();
+        2 * k > n
+    };
+    let column = |c: usize| turned(&mut (0..rows).map(|r| r * cols + c), rows);
+    let row = |r: usize| turned(&mut (0..cols).map(|c| r * cols + c), cols);
+    (column(0) && column(cols - 1)) || (row(0) && row(rows - 1))
 }
 
 /// The quality figures of `grid` fitted to `frame` (see the module docs), with the rest lengths

@@ -72,6 +72,29 @@ pub fn quality_lines(r: &CaptureReport) -> Vec<String> {
     ]
 }
 
+/// Frames fitted without colour whose grid has both ends turned away from the sensor
+/// (`fit_quality.ends_turned_away`): where the mesh lies along the surface between them is held
+/// only by the temporal term there.
+fn ends_turned_warning(r: &CaptureReport) -> Option<String> {
+    let frames: Vec<usize> = r
+        .frames
+        .iter()
+        .filter(|f| f.status == FrameStatus::Fitted && f.cost_after.appearance.is_none())
+        .filter(|f| f.fit_quality.is_some_and(|q| q.ends_turned_away))
+        .map(|f| f.index)
+        .collect();
+    let (first, last) = (frames.first()?, frames.last()?);
+    Some(format!(
+        "in {} fitted frames (the first {first}, the last {last}) both ends of the sheet are \
+         turned more than {:.0} \
+         degrees from the sensor (a roll seen from its side): depth does not show where the \
+         sheet lies along its surface between them, and the mesh may slide along it (up to 15 \
+         mm on the generated roll); colour images (SEQ/color/) hold it",
+        frames.len(),
+        drape::fit::quality::ENDS_TURNED_DEGREES
+    ))
+}
+
 /// Warnings about the fit: coverage under [`COVERAGE_WARNING`] in some frame, and a
 /// re-initialisation that changed the mesh's size by more than [`SIZE_CHANGE_WARNING`] from the
 /// previous fitted frame's.
@@ -130,6 +153,7 @@ pub fn warnings(r: &CaptureReport) -> Vec<String> {
         ));
     }
     out.extend(residual_warning(r));
+    out.extend(ends_turned_warning(r));
     let mut previous: Option<[f64; 2]> = None;
     for f in r.frames.iter().filter(|f| f.status == FrameStatus::Fitted) {
         let Some(q) = &f.fit_quality else { continue };
@@ -251,6 +275,39 @@ mod tests {
         let regions = noisy.frames.iter_mut().filter_map(|f| f.region.as_mut());
         regions.for_each(|g| g.smoothing_radius = 1);
         assert_eq!(warnings(&noisy).len(), 1);
+    }
+
+    #[test]
+    fn ends_turned_away_without_colour_are_warned_about() {
+        let tmp = tempfile::tempdir().unwrap();
+        let dir = tmp.path().join("seq");
+        let seq = synth::generate(SynthKind::Flat, &SynthOptions::quarter_resolution(4)).unwrap();
+        synth::write(&seq, &dir).unwrap();
+        let seq = Sequence::open(&dir, ReadOptions::default()).unwrap();
+        let options = CaptureOptions {
+            rows: 5,
+            cols: 6,
+            ..CaptureOptions::default()
+        };
+        let mut objs = ObjWriter::new(&tmp.path().join("out")).unwrap();
+        let mut r = capture::run(&seq, options, &mut [&mut objs], &mut |_| {}).unwrap();
+        assert!(ends_turned_warning(&r).is_none());
+        for k in [1, 3] {
+            r.frames[k].fit_quality.as_mut().unwrap().ends_turned_away = true;
+        }
+        let w = ends_turned_warning(&r).expect("two frames turned away");
+        assert!(
+            w.starts_with("in 2 fitted frames (the first 1, the last 3) both ends")
+                && w.contains("70 degrees")
+                && w.contains("SEQ/color/"),
+            "{w}"
+        );
+        assert!(warnings(&r).contains(&w));
+        // Frames fitted with the appearance term are held by it.
+        for k in [1, 3] {
+            r.frames[k].cost_after.appearance = Some(0.0);
+        }
+        assert!(ends_turned_warning(&r).is_none());
     }
 
     #[test]

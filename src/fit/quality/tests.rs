@@ -188,3 +188,50 @@ fn a_sample_of_the_points_gives_the_figures_of_all() {
     assert!((q.data_to_mesh_p95 - all.data_to_mesh_p95).abs() < 0.05 * all.data_to_mesh_p95);
     assert!((q.data_coverage - all.data_coverage).abs() < 0.01);
 }
+
+/// A `rows x cols` grid rolled along its columns round a cylinder of radius `radius` through
+/// `arc` degrees, its middle facing the sensor 1 m away (axis along y), then turned by `tilt`
+/// degrees about that axis.
+fn rolled(rows: usize, cols: usize, radius: f64, arc: f64, tilt: f64) -> Grid {
+    let mut positions = Vec::with_capacity(rows * cols);
+    for r in 0..rows {
+        for c in 0..cols {
+            let a = (arc * (c as f64 / (cols - 1) as f64 - 0.5) + tilt).to_radians();
+            let y = 0.2 * (r as f64 / (rows - 1) as f64 - 0.5);
+            positions.push([radius * a.sin(), y, 1.0 - radius * a.cos()]);
+        }
+    }
+    Grid {
+        rows,
+        cols,
+        positions,
+    }
+}
+
+#[test]
+fn ends_turned_away_only_when_both_ends_are_seen_edge_on() {
+    // A roll of 200 degrees: both ends 100 degrees round from the sensor.
+    assert!(ends_turned_away(&rolled(15, 20, 0.09, 200.0, 0.0)));
+    // Turned by 8 degrees about its axis, the ends at 92 and 108 degrees; by 35, one end
+    // comes round to 65 degrees and the sheet's place is seen there.
+    assert!(ends_turned_away(&rolled(15, 20, 0.09, 200.0, 8.0)));
+    assert!(!ends_turned_away(&rolled(15, 20, 0.09, 200.0, 35.0)));
+    // 120 degrees (the generated roll's first frame): ends at 60 degrees.
+    assert!(!ends_turned_away(&rolled(15, 20, 0.15, 120.0, 0.0)));
+    // Flat; a single row has no normal across it.
+    assert!(!ends_turned_away(&rolled(15, 20, 1e3, 0.02, 0.0)));
+    let mut one = rolled(2, 20, 0.09, 200.0, 0.0);
+    one.rows = 1;
+    one.positions.truncate(20);
+    assert!(!ends_turned_away(&one));
+    // Rolled along its rows instead (the grid transposed): the end rows.
+    let g = rolled(20, 15, 0.09, 200.0, 0.0);
+    let t = Grid {
+        rows: 15,
+        cols: 20,
+        positions: (0..15 * 20)
+            .map(|i| g.positions[(i % 20) * 15 + i / 20])
+            .collect(),
+    };
+    assert!(ends_turned_away(&t));
+}
