@@ -391,19 +391,30 @@ fn a_first_frame_curled_on_one_side_is_placed_at_its_full_size_when_grown() {
     }
 }
 
+/// The roll's first 30 frames (with colour images when `color` is given), written into a new
+/// temporary folder: the folder and the sequence's path in it.
+fn roll_30(
+    color: Option<drape::synth::color::ColorOptions>,
+) -> (tempfile::TempDir, std::path::PathBuf) {
+    let dir = tempfile::tempdir().unwrap();
+    let seq = dir.path().join("seq");
+    let opts = SynthOptions {
+        frames: 30,
+        color,
+        ..SynthOptions::default()
+    };
+    synth::write(&synth::generate(SynthKind::Roll, &opts).unwrap(), &seq).unwrap();
+    (dir, seq)
+}
+
 #[test]
 fn a_roll_past_half_a_turn_keeps_its_size_and_hides_its_ends() {
     // Frames 0-29 of the roll: 120 degrees of arc up to 200 at frame 20 (its ends behind the
     // roll) and back to 150. Measured (default options): 0.93 mm RMS, 95.5 % completeness, 6.6
     // mm drift; before the grown placement became the default and grazing parts were handled
     // (`cost::grazing`): 1.04 mm, 82.8 %, 13.8 mm.
-    let dir = tempfile::tempdir().unwrap();
-    let (seq, out) = (dir.path().join("seq"), dir.path().join("out"));
-    let opts = SynthOptions {
-        frames: 30,
-        ..SynthOptions::default()
-    };
-    synth::write(&synth::generate(SynthKind::Roll, &opts).unwrap(), &seq).unwrap();
+    let (dir, seq) = roll_30(None);
+    let out = dir.path().join("out");
     let report = capture_into(
         &seq,
         &out,
@@ -436,14 +447,8 @@ fn a_roll_with_colour_keeps_its_place_round_the_axis() {
     // slides round it (README, "The roll's slide is the mesh's own"); the appearance term holds
     // it. Measured: drift 6.58 mm without colour, 2.02 mm with it (RMS 0.93 and 1.09 mm,
     // completeness 95.5 and 95.8 %).
-    let dir = tempfile::tempdir().unwrap();
-    let (seq, out) = (dir.path().join("seq"), dir.path().join("out"));
-    let opts = SynthOptions {
-        frames: 30,
-        color: Some(drape::synth::color::ColorOptions::default()),
-        ..SynthOptions::default()
-    };
-    synth::write(&synth::generate(SynthKind::Roll, &opts).unwrap(), &seq).unwrap();
+    let (dir, seq) = roll_30(Some(drape::synth::color::ColorOptions::default()));
+    let out = dir.path().join("out");
     assert!(seq.join("color").is_dir());
     capture_into(
         &seq,

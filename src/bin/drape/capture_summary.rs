@@ -277,11 +277,13 @@ mod tests {
         assert_eq!(warnings(&noisy).len(), 1);
     }
 
-    #[test]
-    fn ends_turned_away_without_colour_are_warned_about() {
+    /// A 5x6 capture of `frames` frames of the generated `flat` at quarter resolution, with
+    /// the folder it was written to.
+    fn flat_capture(frames: usize) -> (tempfile::TempDir, CaptureReport) {
         let tmp = tempfile::tempdir().unwrap();
         let dir = tmp.path().join("seq");
-        let seq = synth::generate(SynthKind::Flat, &SynthOptions::quarter_resolution(4)).unwrap();
+        let seq =
+            synth::generate(SynthKind::Flat, &SynthOptions::quarter_resolution(frames)).unwrap();
         synth::write(&seq, &dir).unwrap();
         let seq = Sequence::open(&dir, ReadOptions::default()).unwrap();
         let options = CaptureOptions {
@@ -290,7 +292,13 @@ mod tests {
             ..CaptureOptions::default()
         };
         let mut objs = ObjWriter::new(&tmp.path().join("out")).unwrap();
-        let mut r = capture::run(&seq, options, &mut [&mut objs], &mut |_| {}).unwrap();
+        let r = capture::run(&seq, options, &mut [&mut objs], &mut |_| {}).unwrap();
+        (tmp, r)
+    }
+
+    #[test]
+    fn ends_turned_away_without_colour_are_warned_about() {
+        let (_tmp, mut r) = flat_capture(4);
         assert!(ends_turned_warning(&r).is_none());
         for k in [1, 3] {
             r.frames[k].fit_quality.as_mut().unwrap().ends_turned_away = true;
@@ -312,18 +320,7 @@ mod tests {
 
     #[test]
     fn low_coverage_and_a_size_change_at_a_reinitialisation_are_warned() {
-        let tmp = tempfile::tempdir().unwrap();
-        let dir = tmp.path().join("seq");
-        let seq = synth::generate(SynthKind::Flat, &SynthOptions::quarter_resolution(3)).unwrap();
-        synth::write(&seq, &dir).unwrap();
-        let seq = Sequence::open(&dir, ReadOptions::default()).unwrap();
-        let options = CaptureOptions {
-            rows: 5,
-            cols: 6,
-            ..CaptureOptions::default()
-        };
-        let mut objs = ObjWriter::new(&tmp.path().join("out")).unwrap();
-        let mut r = capture::run(&seq, options, &mut [&mut objs], &mut |_| {}).unwrap();
+        let (_tmp, mut r) = flat_capture(3);
         assert!(warnings(&r).is_empty(), "{:?}", warnings(&r));
         let lines = quality_lines(&r);
         assert!(lines[0].contains("developed") && lines[1].contains("coverage"));
