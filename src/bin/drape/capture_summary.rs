@@ -86,10 +86,9 @@ fn ends_turned_warning(r: &CaptureReport) -> Option<String> {
     let (first, last) = (frames.first()?, frames.last()?);
     Some(format!(
         "in {} fitted frames (the first {first}, the last {last}) both ends of the sheet are \
-         turned more than {:.0} \
-         degrees from the sensor (a roll seen from its side): depth does not show where the \
-         sheet lies along its surface between them, and the mesh may slide along it (up to 15 \
-         mm on the generated roll); colour images (SEQ/color/) hold it",
+         turned more than {:.0} degrees from the sensor (a roll seen from its side): depth does \
+         not show where the sheet lies along its surface between them, and the mesh may slide \
+         along it (up to 15 mm on the generated roll); colour images (SEQ/color/) hold it",
         frames.len(),
         drape::fit::quality::ENDS_TURNED_DEGREES
     ))
