@@ -91,6 +91,8 @@ def test_tracker_on_numpy_frames_equals_cli(sequence):
         assert mesh.shape == (15, 20, 3)
         assert np.abs(mesh - cli_vertices[i]).max() < TOL, f"frame {i}"
         assert tracker.summary["status"] == "fitted"
+        # A bend faces the sensor: its ends are not turned away (README, `fit_quality`).
+        assert tracker.summary["fit_quality"]["ends_turned_away"] is False
     assert tracker.frames == FRAMES
     assert tracker.faces.shape == (2 * 14 * 19, 3)
     # Fortran-ordered and strided arrays (a transpose, loadmat) are read in their logical order.
