@@ -216,8 +216,8 @@ pub fn ends_turned_away(grid: &Grid) -> bool {
             .count();
         2 * k > n
     };
-    let column = |c: usize| turned(&mut (0..rows).map(|r| r * cols + c), rows);
-    let row = |r: usize| turned(&mut (0..cols).map(|c| r * cols + c), cols);
+    let column = |c: usize| turned(&mut (0..rows).map(|r| grid.index(r, c)), rows);
+    let row = |r: usize| turned(&mut (0..cols).map(|c| grid.index(r, c)), cols);
     (column(0) && column(cols - 1)) || (row(0) && row(rows - 1))
 }
 
