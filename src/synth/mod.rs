@@ -151,6 +151,11 @@ pub struct SynthOptions {
     /// Standard deviation of the depth noise at 1 m, millimetres (default 1.0); it grows with the
     /// square of the depth.
     pub depth_noise_mm: f64,
+    /// Disparity quantisation, as a structured-light sensor's (a Kinect v1's levels are about
+    /// 2.9 mm apart at 1 m): the spacing of the depth levels at 1 m, millimetres, growing with
+    /// the square of the depth; applied after the noise. 0 (default): millimetres only.
+    #[serde(default)]
+    pub depth_step_mm: f64,
     /// A wall behind the sheet at [`WALL_DEPTH`] (default true).
     pub background: bool,
     /// Registered colour images of the printed sheet ([`color`]); `None` (default): none.
@@ -193,6 +198,7 @@ impl Default for SynthOptions {
             truth_cols: 65,
             noise: true,
             depth_noise_mm: 1.0,
+            depth_step_mm: 0.0,
             background: true,
             color: None,
             scene: scene::Scene::default(),
@@ -257,6 +263,12 @@ impl SynthOptions {
             return Err(invalid(
                 "depth-noise-mm",
                 format!("{} mm is not in [0, 100] mm", self.depth_noise_mm),
+            ));
+        }
+        if !(self.depth_step_mm.is_finite() && (0.0..=100.0).contains(&self.depth_step_mm)) {
+            return Err(invalid(
+                "depth-step-mm",
+                format!("{} mm is not in [0, 100] mm", self.depth_step_mm),
             ));
         }
         if !(self.distance.is_finite() && (0.3..=5.0).contains(&self.distance)) {
@@ -386,7 +398,11 @@ fn build_frame(kind: SynthKind, opts: &SynthOptions, index: usize) -> SynthFrame
     scene::add_objects(&mut render, &truth, &k, &opts.scene);
     let stream_seed = opts.seed ^ ((kind as u64) << 56);
     let mut scan = if opts.noise {
-        sensor::noisy_scan(&render, &k, opts.depth_noise_mm, stream_seed, index as u64)
+        let noise = sensor::Noise {
+            depth_mm: opts.depth_noise_mm,
+            step_mm: opts.depth_step_mm,
+        };
+        sensor::noisy_scan(&render, &k, noise, stream_seed, index as u64)
     } else {
         sensor::exact_scan(&render)
     };

@@ -1,7 +1,7 @@
 //! A generated sequence's options by the long names of `drape synth` (with `-` or `_`), one
 //! path for the command line and the Python package: [`from_pairs`] and [`set`].
 //!
-//! Names: `frames`, `seed`, `clean`, `noise-mm`, `sensor` (a noise preset: `standard`, `stereo`,
+//! Names: `frames`, `seed`, `clean`, `noise-mm`, `depth-step-mm`, `sensor` (a noise preset: `standard`, `stereo`,
 //! `light`), `color`, `color-noise`, `color-blur`, `color-gain`, `color-offset`,
 //! `no-background`, the scene's `hand`, `second-hand`, `box-mask`, `near-box`, `scene-clouds`,
 //! `sparse-cloud`, the conveniences `camera` (`"WxH"` pixels or `[w, h]`: the image size, with

@@ -5,7 +5,8 @@
 //! in this order: flying pixels at the silhouette (with a wall only: each pixel beside the depth
 //! edge takes, with probability 0.5, a depth mixed between sheet and wall), Gaussian depth noise
 //! with sigma = `depth_noise_mm * (z / 1 m)^2`, two to four disks of missing data on the sheet
-//! (0.6 to 1.5 cm radius), 0.5% outlier pixels with a random depth, quantisation to millimetres,
+//! (0.6 to 1.5 cm radius), 0.5% outlier pixels with a random depth, optionally a structured-light
+//! sensor's disparity quantisation (depth levels `step_mm * (z / 1 m)^2` apart), quantisation to millimetres,
 //! and a mask whose border is jittered by up to 2 px with an occasional blob (2 to 5 px radius)
 //! spilling out or biting in. [`exact_scan`] only quantises.
 
@@ -158,15 +159,29 @@ pub fn exact_scan(render: &Render) -> Scan {
     }
 }
 
+/// The depth artefacts' sizes at 1 m, millimetres.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Noise {
+    /// Standard deviation of the depth noise.
+    pub depth_mm: f64,
+    /// Spacing of the disparity-quantised depth levels (0: none).
+    pub step_mm: f64,
+}
+
+/// `z` (metres) on the nearest level of a disparity quantisation whose levels are `step_mm`
+/// apart at 1 m: the disparity `1 / z` rounded to multiples of `step_mm / 1000` per metre.
+pub fn disparity_level(z: f64, step_mm: f64) -> f64 {
+    let step = step_mm / super::DEPTH_SCALE;
+    if z > 0.0 && step > 0.0 {
+        1.0 / ((1.0 / (z * step)).round().max(1.0) * step)
+    } else {
+        z
+    }
+}
+
 /// The scan of a realistic sensor (see the module documentation). `seed` and `frame` select the
 /// random streams: the same values give the same scan. `k` is the camera of `render`.
-pub fn noisy_scan(
-    render: &Render,
-    k: &Intrinsics,
-    depth_noise_mm: f64,
-    seed: u64,
-    frame: u64,
-) -> Scan {
+pub fn noisy_scan(render: &Render, k: &Intrinsics, noise: Noise, seed: u64, frame: u64) -> Scan {
     let (w, h) = (render.width, render.height);
     let exact = &render.depth;
     let sheet = &render.sheet;
@@ -191,7 +206,7 @@ pub fn noisy_scan(
     }
 
     let mut rng = Rng::for_stream(seed, STREAM_NOISE, frame);
-    let sigma_at_1m = depth_noise_mm / super::DEPTH_SCALE;
+    let sigma_at_1m = noise.depth_mm / super::DEPTH_SCALE;
     for zi in z.iter_mut().filter(|zi| **zi > 0.0) {
         *zi += sigma_at_1m * *zi * *zi * rng.gaussian();
     }
@@ -221,7 +236,10 @@ pub fn noisy_scan(
     let silhouette = to_mask(sheet);
     let mask = noisy_mask(&silhouette, w, h, seed, frame);
     Scan {
-        depth: z.iter().map(|&zi| quantise(zi)).collect(),
+        depth: z
+            .iter()
+            .map(|&zi| quantise(disparity_level(zi, noise.step_mm)))
+            .collect(),
         mask,
         silhouette,
     }
@@ -317,13 +335,32 @@ mod tests {
         }
     }
 
+    const NOISE: Noise = Noise {
+        depth_mm: 1.0,
+        step_mm: 0.0,
+    };
+
+    #[test]
+    fn disparity_levels_are_spaced_with_the_square_of_the_depth() {
+        assert_eq!(disparity_level(1.234, 0.0), 1.234);
+        for (z, spacing) in [(1.0, 2.9e-3), (2.0, 11.6e-3), (0.5, 0.725e-3)] {
+            let level = disparity_level(z, 2.9);
+            assert!((level - z).abs() <= 0.51 * spacing, "{z} m -> {level} m");
+            let next = disparity_level(level + 1.01 * spacing, 2.9);
+            assert!(
+                (next - level - spacing).abs() < 0.05 * spacing,
+                "{z} m: {next}"
+            );
+        }
+    }
+
     #[test]
     fn noisy_scan_has_the_artefacts() {
         let (g, k) = truth(SynthKind::Bend, 3);
         let r = render(&g, &k, Some(WALL_DEPTH));
-        let s = noisy_scan(&r, &k, 1.0, 1, 3);
-        assert_eq!(s, noisy_scan(&r, &k, 1.0, 1, 3));
-        assert_ne!(s.depth, noisy_scan(&r, &k, 1.0, 2, 3).depth);
+        let s = noisy_scan(&r, &k, NOISE, 1, 3);
+        assert_eq!(s, noisy_scan(&r, &k, NOISE, 1, 3));
+        assert_ne!(s.depth, noisy_scan(&r, &k, NOISE, 2, 3).depth);
         let (w, h) = (k.width, k.height);
         let contour = outer_contour(&s.silhouette, w, h);
         let edge: Vec<bool> = (0..w * h)

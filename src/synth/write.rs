@@ -45,6 +45,10 @@ pub struct TruthInfo {
     pub noise: bool,
     /// Depth noise at 1 m, millimetres (standard deviation; only with `noise`).
     pub depth_noise_mm: f64,
+    /// Spacing of the depth levels at 1 m, millimetres (disparity quantisation,
+    /// [`super::SynthOptions::depth_step_mm`]; 0: millimetres only, and in files written before it).
+    #[serde(default)]
+    pub depth_step_mm: f64,
     /// Whether a wall stands behind the sheet.
     pub background: bool,
     /// Depth of the wall, metres; `null` without one.
@@ -76,6 +80,7 @@ impl TruthInfo {
             seed: o.seed,
             noise: o.noise,
             depth_noise_mm: o.depth_noise_mm,
+            depth_step_mm: o.depth_step_mm,
             background: o.background,
             wall_depth: o.wall_depth(),
             scene: o.scene.clone(),

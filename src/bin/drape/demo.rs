@@ -30,6 +30,7 @@ pub fn run(args: Args) -> Result<()> {
         seed: 1,
         clean: false,
         noise_mm: None,
+        depth_step_mm: None,
         sensor: crate::synth::SensorPreset::Standard,
         color: false,
         color_noise: None,

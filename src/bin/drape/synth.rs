@@ -27,6 +27,11 @@ pub struct Args {
     /// `--sensor` preset's.
     #[arg(long)]
     pub noise_mm: Option<f64>,
+    /// Disparity quantisation, as a structured-light sensor's: the depth levels' spacing at 1 m,
+    /// millimetres (about 2.9 on a Kinect v1), growing with the square of the depth; default 0
+    /// (millimetres only).
+    #[arg(long, value_name = "MM")]
+    pub depth_step_mm: Option<f64>,
     /// Noise preset: `standard` (1 mm depth noise at 1 m, colour noise 2 levels), `stereo`
     /// (3 mm, 3 levels) or `light` (a low-noise sensor: 0.5 mm, 1 level).
     #[arg(long, default_value = "standard")]
@@ -135,6 +140,7 @@ impl Args {
         }
         for (name, x) in [
             ("noise-mm", self.noise_mm),
+            ("depth-step-mm", self.depth_step_mm),
             ("color-noise", self.color_noise),
             ("color-blur", self.color_blur),
             ("distance", self.distance),
