@@ -85,6 +85,10 @@ fn the_default_one_millimetre_noise_keeps_the_raw_depths() {
     let (report, _) = capture(&seq, &dir.path().join("on"), &[]);
     // 1 mm of noise and 1 mm depth units: within 20 %.
     assert_noise(&report, 1e-3, 0.2, 0);
+    // Millimetre depths are no disparity levels (`boundary::depth_levels`).
+    for f in report["frames"].as_array().unwrap() {
+        assert!(f["region"]["depth_levels"].is_null(), "{}", f["region"]);
+    }
     capture(&seq, &dir.path().join("off"), &["--no-depth-smoothing"]);
     for k in 0..4 {
         let name = format!("frames/{k:06}.obj");
@@ -120,4 +124,59 @@ fn three_millimetre_noise_on_whole_scene_clouds_is_measured_and_averaged_away() 
         "{completeness} against {raw_completeness}"
     );
     assert!(drift < raw_drift, "drift {drift} against {raw_drift}");
+}
+
+#[test]
+fn a_structured_light_sensors_depth_levels_are_measured_and_averaged() {
+    use drape::synth::{self, SynthKind, SynthOptions, SynthSequence};
+    // Frames 18-27 of a generated `curl` (its edge curled steeply towards the sensor) on a
+    // Kinect v1's disparity levels, 2.9 mm apart at 1 m (`drape synth --depth-step-mm`).
+    let dir = tempfile::tempdir().unwrap();
+    let seq = dir.path().join("seq");
+    let opts = SynthOptions {
+        frames: 10,
+        depth_step_mm: 2.9,
+        ..SynthOptions::default()
+    };
+    let frames = (18..28)
+        .enumerate()
+        .map(|(k, i)| {
+            let mut f = synth::generate_frame(SynthKind::Curl, &opts, i).unwrap();
+            f.index = k;
+            f
+        })
+        .collect();
+    let sequence = SynthSequence {
+        kind: SynthKind::Curl,
+        options: opts.clone(),
+        intrinsics: opts.camera,
+        frames,
+    };
+    synth::write(&sequence, &seq).unwrap();
+    let (report, (rms, completeness, drift, _)) = capture(&seq, &dir.path().join("on"), &[]);
+    let (raw_report, (raw_rms, _, raw_drift, _)) =
+        capture(&seq, &dir.path().join("off"), &["--no-depth-smoothing"]);
+    for (r, radius) in [(&report, 1), (&raw_report, 0)] {
+        for f in r["frames"].as_array().unwrap() {
+            let g = &f["region"];
+            let z = g["distance"].as_f64().unwrap();
+            let levels = g["depth_levels"].as_f64().unwrap();
+            // The levels' spacing at the region's median depth, within 10 %.
+            let expected = 2.9e-3 * z * z;
+            assert!((levels / expected - 1.0).abs() < 0.1, "{levels} m at {z} m");
+            // A 3x3 window: the levels' spacing, 2.9 mm, is above the 1.5 mm target.
+            assert_eq!(g["smoothing_radius"].as_u64().unwrap(), radius);
+            // The steep flank seen in terraces is no object held in front (before the levels
+            // were measured, "occluders" of 84 and 607 pixels on frames 20 and 26).
+            assert_eq!(g["occluder"].as_u64().unwrap(), 0, "{g}");
+        }
+    }
+    // Measured: 0.28 against 0.42 mm RMS, 1.02 against 1.36 mm mean drift; completeness 98.6 %
+    // against 99.1 % (the averaged border stops 0.2 mm further inside on this sheet, which
+    // starts curled).
+    assert!(rms < 0.8 * raw_rms, "RMS {rms} against {raw_rms}");
+    assert!(rms < 0.4e-3, "RMS {rms}");
+    assert!(completeness >= 0.98, "completeness {completeness}");
+    assert!(drift < raw_drift, "drift {drift} against {raw_drift}");
+    assert!(drift < 2e-3, "drift {drift}");
 }

@@ -88,6 +88,7 @@ pub fn cloud_occluders(points: &[[f64; 3]], jump_ratio: f64) -> Option<CloudOccl
         ratio: STEP_RATIO,
         noise,
         min_thickness: MIN_THICKNESS,
+        levels: Default::default(),
     };
     let flags = attached_occluders(&image, nx, ny, step)?;
     let near = dilate(&flags, nx, ny, OCCLUSION_CELLS);

@@ -5,6 +5,7 @@ pub(crate) mod cloud_occluder;
 pub(crate) mod cluster;
 mod components;
 pub mod contour;
+pub mod depth_levels;
 pub mod depth_noise;
 pub(crate) mod direction_grid;
 pub mod occluder;

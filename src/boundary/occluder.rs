@@ -40,6 +40,7 @@
 //! nearer by 0.8 % is 5.7 sigma of a difference at 1 m, 2.8 sigma at 2 m); parts split off by
 //! noise are small and have as many steps behind as in front.
 
+use super::depth_levels::DepthLevels;
 use super::runs::Runs;
 
 /// A pixel is cut when a pixel within [`STEP_REACH`] is nearer by more than this share of its
@@ -95,13 +96,16 @@ pub struct Step {
     /// An occluder holds at least this many pixels per pixel of its silhouette against the
     /// background ([`MIN_THICKNESS`] on range images).
     pub min_thickness: usize,
+    /// The depth levels' spacing ([`super::depth_levels`]; the default: plain rounding).
+    pub levels: DepthLevels,
 }
 
 impl Step {
     /// The smallest step at depth `z` (raw units): [`Step::ratio`] of the depth and
-    /// [`STEP_NOISE`] times the noise.
+    /// [`STEP_NOISE`] times the noise, the larger, plus what the depth levels' spacing adds
+    /// beyond the unit's rounding (a slope seen in terraces differs by up to one level more).
     pub fn at(self, z: f64) -> f64 {
-        (self.ratio * z).max(STEP_NOISE * self.noise)
+        (self.ratio * z).max(STEP_NOISE * self.noise) + self.levels.excess(z)
     }
 }
 
@@ -347,6 +351,7 @@ mod tests {
             ratio: STEP_RATIO,
             noise,
             min_thickness: MIN_THICKNESS,
+            levels: DepthLevels::default(),
         }
     }
 
@@ -428,8 +433,18 @@ mod tests {
             ratio: step_ratio(365.0),
             noise: 3.0,
             min_thickness: MIN_THICKNESS,
+            levels: DepthLevels::default(),
         };
         assert_eq!(stereo.at(1000.0), 18.0);
+        // A structured-light sensor's levels 2.9 mm apart at 1 m add 1.9 mm beyond rounding.
+        let kinect = Step {
+            levels: DepthLevels {
+                per_square_depth: 2.9e-6,
+                median_depth: 1000.0,
+            },
+            ..step(1.0)
+        };
+        assert!((kinect.at(1000.0) - 9.9).abs() < 1e-9);
     }
 
     #[test]

@@ -41,10 +41,10 @@ use super::components::{
     candidate_depths, choose_component, depth_components, without_attached_occluders,
 };
 use super::contour::{ContourClass, ContourContext};
-use super::depth_noise;
 use super::occluder;
 use super::region::Region;
 use super::runs::Runs;
+use super::{depth_levels, depth_noise};
 use crate::frame::Frame;
 use crate::io::depth::DepthImage;
 use crate::io::intrinsics::Intrinsics;
@@ -105,6 +105,7 @@ pub fn range_frame(
     let stride = thinned_stride(opts.stride, out.surface_pixels);
     out.stride = stride;
     let raw_noise = depth_noise::noise_estimate(&context(images, &surface, k, opts), stride);
+    let levels = depth_levels::measure(&context(images, &surface, k, opts), stride);
     // 3b. Objects held against the sheet (a hand) leave its region; step 4 again without them.
     let (candidates, chosen, occluder_pixels) = without_attached_occluders(
         &z,
@@ -116,6 +117,7 @@ pub fn range_frame(
             ratio: occluder::step_ratio(k.fx.min(k.fy)),
             noise: raw_noise,
             min_thickness: occluder::MIN_THICKNESS,
+            levels,
         },
     );
     if occluder_pixels > 0 {
@@ -131,7 +133,9 @@ pub fn range_frame(
     // The sensor's noise, and the averaging of the interior depths it calls for.
     let noise = raw_noise / opts.depth_scale;
     let radius = if opts.depth_smoothing {
-        depth_noise::smoothing_radius(noise)
+        // Depths on levels wider than the noise are averaged as that noise would be.
+        let spacing = levels.typical_spacing().unwrap_or(0.0) / opts.depth_scale;
+        depth_noise::smoothing_radius(noise.max(spacing))
     } else {
         0
     };
@@ -146,6 +150,7 @@ pub fn range_frame(
         r.contour = contour;
         r.mixed = out.mixed_pixels;
         r.depth_noise = Some(noise);
+        r.depth_levels = levels.typical_spacing().map(|s| s / opts.depth_scale);
         r.smoothing_radius = radius;
         r
     });

@@ -122,6 +122,11 @@ pub struct Region {
     /// (`boundary::depth_noise`).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub depth_noise: Option<f64>,
+    /// Range images whose depths come on levels wider than their units (a structured-light
+    /// sensor's disparity quantisation): the levels' spacing at the region's median depth,
+    /// metres (`boundary::depth_levels`); absent otherwise.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub depth_levels: Option<f64>,
     /// Range images: the radius, pixels, of the window the interior points' depths were averaged
     /// over (0: the raw depths).
     #[serde(default)]
@@ -163,6 +168,7 @@ impl Region {
             mixed: 0,
             occluder: 0,
             depth_noise: None,
+            depth_levels: None,
             smoothing_radius: 0,
             border: cands[chosen].border,
         }
@@ -233,6 +239,7 @@ mod tests {
             mixed: 0,
             occluder: 0,
             depth_noise: None,
+            depth_levels: None,
             smoothing_radius: 0,
             border: 0.0,
         };

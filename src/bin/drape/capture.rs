@@ -501,9 +501,19 @@ fn print_region(r: &CaptureReport) {
                 smoothed.len()
             )
         };
+        let mut levels: Vec<f64> = regions.iter().filter_map(|g| g.depth_levels).collect();
+        levels.sort_by(f64::total_cmp);
+        let levels = match levels.get(levels.len() / 2) {
+            Some(&s) => format!(
+                ", on depth levels {} apart (a disparity sensor's; median of {} frames)",
+                crate::capture_summary::length(r, s, 2),
+                levels.len()
+            ),
+            None => String::new(),
+        };
         // Clouds' coordinates are read as metres by the averaging rule (README, "Depth noise").
         println!(
-            "  depth noise  {} (median frame); {how}",
+            "  depth noise  {} (median frame){levels}; {how}",
             crate::capture_summary::length(r, noise[noise.len() / 2], 2)
         );
     }
