@@ -13,6 +13,7 @@
 use crate::boundary::cloud_noise;
 use crate::boundary::cloud_occluder::cloud_occluders;
 use crate::boundary::cluster::sheet_cluster;
+use crate::boundary::depth_levels::{self, DepthLevels};
 use crate::boundary::range::range_frame;
 use crate::boundary::surface_edge::surface_edges;
 use crate::error::{DrapeError, Result};
@@ -168,6 +169,7 @@ pub fn cloud_frame(
     );
     let in_range = |p: &[f64; 3]| p.iter().all(|c| c.is_finite()) && p[2] >= near && p[2] <= far;
     let mut region = None;
+    let mut levels = DepthLevels::default();
     let detail = match boundary {
         Some(flags) => {
             for (p, &b) in points.iter().zip(flags).filter(|(p, _)| in_range(p)) {
@@ -193,9 +195,10 @@ pub fn cloud_frame(
                 }
                 None => kept,
             };
+            levels = depth_levels::measure_cloud(&sheet);
             // Objects held against the sheet (a hand) leave it; the outline next to them is an
             // occlusion, not the sheet's edge.
-            let (sheet, near_occluder) = match cloud_occluders(&sheet, opts.jump_ratio) {
+            let (sheet, near_occluder) = match cloud_occluders(&sheet, opts.jump_ratio, levels) {
                 Some(mut o) => {
                     if let Some(r) = region.as_mut() {
                         r.occluder = o.removed;
@@ -241,7 +244,7 @@ pub fn cloud_frame(
     if boundary.is_none() {
         // Only clouds whose sheet is chosen: they are in the sensor's frame already (the choice
         // sees them from the origin), and flagged clouds may be in any frame.
-        average_cloud_noise(&mut frame, region.as_mut(), opts);
+        average_cloud_noise(&mut frame, region.as_mut(), opts, levels);
         frame.noise = region.as_ref().and_then(|r| r.delivered_noise());
     }
     let loaded = LoadedFrame {
@@ -261,14 +264,16 @@ pub fn cloud_frame(
     (loaded, detail)
 }
 
-/// Measures the depth noise on a cloud's sheet and, above the target and unless
-/// `--no-depth-smoothing`, averages its points along their rays ([`cloud_noise`]); the noise
-/// and the window go into `region` when there is one (the region's `smoothing_radius` is the
-/// range images' window radius: 1 for 9 points, 2 for 25; 0 when nothing is averaged).
+/// Measures the depth noise on a cloud's sheet and, above the target (or its depth `levels`'
+/// spacing above it, as on range images: [`depth_levels`]) and unless `--no-depth-smoothing`,
+/// averages its points along their rays ([`cloud_noise`]); the noise, the levels' spacing and
+/// the window go into `region` when there is one (the region's `smoothing_radius` is the range
+/// images' window radius: 1 for 9 points, 2 for 25; 0 when nothing is averaged).
 fn average_cloud_noise(
     frame: &mut Frame,
     region: Option<&mut crate::boundary::region::Region>,
     opts: &ReadOptions,
+    levels: DepthLevels,
 ) {
     let sheet: Vec<[f64; 3]> = frame
         .interior
@@ -280,12 +285,15 @@ fn average_cloud_noise(
         return;
     };
     let noise = cloud_noise::noise_estimate(&windows);
-    let window = cloud_noise::window_size(noise).filter(|_| opts.depth_smoothing);
+    let spacing = levels.typical_spacing();
+    let window = cloud_noise::window_size(noise.max(spacing.unwrap_or(0.0)))
+        .filter(|_| opts.depth_smoothing);
     if let Some(n) = window {
         cloud_noise::smooth(&windows, &mut frame.interior, &mut frame.boundary, n);
     }
     if let Some(r) = region {
         r.depth_noise = Some(noise);
+        r.depth_levels = spacing;
         r.smoothing_radius = window.map_or(0, |n| ((n as f64).sqrt() as usize - 1) / 2);
     }
 }

@@ -126,51 +126,66 @@ fn three_millimetre_noise_on_whole_scene_clouds_is_measured_and_averaged_away() 
     assert!(drift < raw_drift, "drift {drift} against {raw_drift}");
 }
 
-#[test]
-fn a_structured_light_sensors_depth_levels_are_measured_and_averaged() {
-    use drape::synth::{self, SynthKind, SynthOptions, SynthSequence};
-    // Frames 18-27 of a generated `curl` (its edge curled steeply towards the sensor) on a
-    // Kinect v1's disparity levels, 2.9 mm apart at 1 m (`drape synth --depth-step-mm`).
-    let dir = tempfile::tempdir().unwrap();
-    let seq = dir.path().join("seq");
+/// Frames `frames` of a generated `kind` (with `opts`) on a Kinect v1's disparity levels, 2.9 mm
+/// apart at 1 m (`drape synth --depth-step-mm`), renumbered from 0, as a sequence in `seq`.
+fn on_disparity_levels(
+    kind: drape::synth::SynthKind,
+    opts: drape::synth::SynthOptions,
+    frames: std::ops::Range<usize>,
+    seq: &Path,
+) {
+    use drape::synth::{self, SynthOptions, SynthSequence};
     let opts = SynthOptions {
-        frames: 10,
+        frames: frames.len(),
         depth_step_mm: 2.9,
-        ..SynthOptions::default()
+        ..opts
     };
-    let frames = (18..28)
+    let frames = frames
         .enumerate()
         .map(|(k, i)| {
-            let mut f = synth::generate_frame(SynthKind::Curl, &opts, i).unwrap();
+            let mut f = synth::generate_frame(kind, &opts, i).unwrap();
             f.index = k;
             f
         })
         .collect();
     let sequence = SynthSequence {
-        kind: SynthKind::Curl,
+        kind,
         options: opts.clone(),
         intrinsics: opts.camera,
         frames,
     };
-    synth::write(&sequence, &seq).unwrap();
+    synth::write(&sequence, seq).unwrap();
+}
+
+/// Every frame of `report` has the levels' spacing within 10 % of 2.9 mm at 1 m (growing with
+/// the square of the region's median depth), averaging radius `radius` and no occluder.
+fn assert_levels(report: &serde_json::Value, radius: u64) {
+    for f in report["frames"].as_array().unwrap() {
+        let g = &f["region"];
+        let z = g["distance"].as_f64().unwrap();
+        let levels = g["depth_levels"].as_f64().unwrap();
+        let expected = 2.9e-3 * z * z;
+        assert!((levels / expected - 1.0).abs() < 0.1, "{levels} m at {z} m");
+        assert_eq!(g["smoothing_radius"].as_u64().unwrap(), radius);
+        // A steep flank seen in terraces is no object held in front.
+        assert_eq!(g["occluder"].as_u64().unwrap(), 0, "{g}");
+    }
+}
+
+#[test]
+fn a_structured_light_sensors_depth_levels_are_measured_and_averaged() {
+    use drape::synth::{SynthKind, SynthOptions};
+    // Frames 18-27 of a generated `curl`: its edge curled steeply towards the sensor.
+    let dir = tempfile::tempdir().unwrap();
+    let seq = dir.path().join("seq");
+    on_disparity_levels(SynthKind::Curl, SynthOptions::default(), 18..28, &seq);
     let (report, (rms, completeness, drift, _)) = capture(&seq, &dir.path().join("on"), &[]);
     let (raw_report, (raw_rms, _, raw_drift, _)) =
         capture(&seq, &dir.path().join("off"), &["--no-depth-smoothing"]);
-    for (r, radius) in [(&report, 1), (&raw_report, 0)] {
-        for f in r["frames"].as_array().unwrap() {
-            let g = &f["region"];
-            let z = g["distance"].as_f64().unwrap();
-            let levels = g["depth_levels"].as_f64().unwrap();
-            // The levels' spacing at the region's median depth, within 10 %.
-            let expected = 2.9e-3 * z * z;
-            assert!((levels / expected - 1.0).abs() < 0.1, "{levels} m at {z} m");
-            // A 3x3 window: the levels' spacing, 2.9 mm, is above the 1.5 mm target.
-            assert_eq!(g["smoothing_radius"].as_u64().unwrap(), radius);
-            // The steep flank seen in terraces is no object held in front (before the levels
-            // were measured, "occluders" of 84 and 607 pixels on frames 20 and 26).
-            assert_eq!(g["occluder"].as_u64().unwrap(), 0, "{g}");
-        }
-    }
+    // A 3x3 window: the levels' spacing, 2.9 mm, is above the 1.5 mm target. Before the levels
+    // were measured, "occluders" of 84 and 607 pixels on frames 20 and 26.
+    assert_levels(&report, 1);
+    assert_levels(&raw_report, 0);
     // Measured: 0.28 against 0.42 mm RMS, 1.02 against 1.36 mm mean drift; completeness 98.6 %
     // against 99.1 % (the averaged border stops 0.2 mm further inside on this sheet, which
     // starts curled).
@@ -179,4 +194,31 @@ fn a_structured_light_sensors_depth_levels_are_measured_and_averaged() {
     assert!(completeness >= 0.98, "completeness {completeness}");
     assert!(drift < raw_drift, "drift {drift} against {raw_drift}");
     assert!(drift < 2e-3, "drift {drift}");
+}
+
+#[test]
+fn whole_scene_clouds_on_disparity_levels() {
+    use drape::synth::{scene::Scene, SynthKind, SynthOptions};
+    // Frames 24-27 of a generated `bend` as whole-scene clouds without boundary flags; the
+    // levels are measured on the sheet cluster's z, read as metres.
+    let dir = tempfile::tempdir().unwrap();
+    let seq = dir.path().join("seq");
+    let scene = Scene {
+        scene_clouds: true,
+        ..Scene::default()
+    };
+    let opts = SynthOptions {
+        scene,
+        ..SynthOptions::default()
+    };
+    on_disparity_levels(SynthKind::Bend, opts, 24..28, &seq);
+    let clouds = ["--layout", "clouds"];
+    let (report, (rms, completeness, drift, _)) = capture(&seq, &dir.path().join("on"), &clouds);
+    // The 9-point window; before the levels were measured, a 1,363-point "occluder" on frame
+    // 26 (1.43 mm RMS there).
+    assert_levels(&report, 1);
+    // Measured: 0.37 mm RMS, 100.0 % completeness, 0.85 mm mean drift.
+    assert!(rms < 0.5e-3, "RMS {rms}");
+    assert!(completeness >= 0.995, "completeness {completeness}");
+    assert!(drift < 2.5e-3, "drift {drift}");
 }

@@ -17,6 +17,7 @@
 //!    get one: without it, a cloud keeps the paper's data terms.
 
 use super::cluster::DIRECTION_CELLS;
+use super::depth_levels::DepthLevels;
 use super::direction_grid::DirectionGrid;
 use super::occluder::{attached_occluders, window_min, Step, STEP_RATIO};
 use crate::frame::ObservedDepth;
@@ -59,8 +60,13 @@ pub struct CloudOccluders {
 pub const MARGIN_SHARE: f64 = 0.5;
 
 /// The occluders of the sheet cluster `points` (module docs), or `None` when there is none.
-/// `jump_ratio` is the depth-jump ratio of the read options.
-pub fn cloud_occluders(points: &[[f64; 3]], jump_ratio: f64) -> Option<CloudOccluders> {
+/// `jump_ratio` is the depth-jump ratio of the read options, `levels` the depth levels of the
+/// points' `z` ([`super::depth_levels::measure_cloud`]).
+pub fn cloud_occluders(
+    points: &[[f64; 3]],
+    jump_ratio: f64,
+    levels: DepthLevels,
+) -> Option<CloudOccluders> {
     let grid = DirectionGrid::new(points, DIRECTION_CELLS)?;
     let (nx, ny) = (grid.nx, grid.ny);
     let mut depths: Vec<f64> = grid
@@ -88,7 +94,7 @@ pub fn cloud_occluders(points: &[[f64; 3]], jump_ratio: f64) -> Option<CloudOccl
         ratio: STEP_RATIO,
         noise,
         min_thickness: MIN_THICKNESS,
-        levels: Default::default(),
+        levels: levels.scaled(UNITS / reference),
     };
     let flags = attached_occluders(&image, nx, ny, step)?;
     let near = dilate(&flags, nx, ny, OCCLUSION_CELLS);
@@ -183,7 +189,8 @@ mod tests {
                 pts.push([x * 0.98, y * 0.98, 0.98]);
             }
         }
-        let found = cloud_occluders(&pts, 0.03).expect("the finger is found");
+        let found =
+            cloud_occluders(&pts, 0.03, DepthLevels::default()).expect("the finger is found");
         assert_eq!(found.removed, 40 * 8);
         assert!(found.keep[..sheet].iter().all(|&k| k));
         assert!(found.keep[sheet..].iter().all(|&k| !k));
@@ -191,7 +198,7 @@ mod tests {
         assert!(found.near_occluder[15 * 80 + 23]);
         assert!(!found.near_occluder[99 * 80 + 79]);
         // The sheet alone: nothing.
-        assert!(cloud_occluders(&pts[..sheet], 0.03).is_none());
+        assert!(cloud_occluders(&pts[..sheet], 0.03, DepthLevels::default()).is_none());
     }
 
     /// The whole-scene cloud's sheet cluster in frame `index` of a generated `bend` (seed 7).
@@ -217,9 +224,12 @@ mod tests {
     fn a_curled_edge_seen_at_a_slant_stays_the_sheets_and_a_hand_does_not() {
         // Frame 27 of `bend --scene-clouds --turn 45 --seed 7`: with the range images' 3 cells,
         // a strip of 1,535 points along the edge that curls towards the sensor was taken out.
-        assert!(cloud_occluders(&bend_cluster(27, 45.0, false), 0.03).is_none());
+        assert!(
+            cloud_occluders(&bend_cluster(27, 45.0, false), 0.03, DepthLevels::default()).is_none()
+        );
         // The same frame with a hand at the corner, unturned: the hand is still found.
-        let found = cloud_occluders(&bend_cluster(27, 0.0, true), 0.03).expect("the hand");
+        let found = cloud_occluders(&bend_cluster(27, 0.0, true), 0.03, DepthLevels::default())
+            .expect("the hand");
         assert!(found.removed > 500, "{} points taken out", found.removed);
     }
 }

@@ -14,14 +14,21 @@
 //! quantises last. A spacing under [`MIN_SPACING`] units at the sheet's median depth is read as
 //! plain rounding (`c` = 0), so such images are read exactly as without this measurement.
 //!
+//! Clouds without boundary flags ([`measure_cloud`]): the same on the sheet cluster's `z`, read
+//! as metres ([`CLOUD_UNIT`], as the averaging rule reads them), the levels being the values
+//! that at least [`MIN_LEVEL_PIXELS`] points hold exactly (a cloud back-projected from integer
+//! depths keeps them; one moved into another frame has none and is read as before).
+//!
 //! Where the levels are used (both only on images whose levels are measured):
-//! - an occluder's step ([`super::occluder::Step::at`]) is one spacing, less the unit, larger;
+//! - an occluder's step ([`super::occluder::Step::at`]; for clouds on their direction grid,
+//!   [`super::cloud_occluder`]) is one spacing, less the unit, larger;
 //! - the interior depths are averaged ([`super::depth_noise::smoothing_radius`]) as if the noise
 //!   were the spacing at the sheet's median depth, when that is more than the measured noise: a
 //!   terrace's error is the same over its pixels, so a window smaller than a terrace reduces it
 //!   less than it reduces independent noise, and a closest-point data term is as loose inside a
 //!   band of terraces as inside a band of noise. At 1 m a Kinect v1's 2.9 mm levels give a 3x3
-//!   window, at 1.5 m (6.5 mm) 5x5.
+//!   window, at 1.5 m (6.5 mm) 5x5 (clouds: the 9 and 25 nearest directions,
+//!   [`super::cloud_noise`]).
 
 use super::contour::ContourContext;
 
@@ -30,16 +37,22 @@ use super::contour::ContourContext;
 pub const MIN_LEVEL_PIXELS: u32 = 3;
 /// Fewest pairs of consecutive levels for a measurement.
 pub const MIN_LEVEL_PAIRS: usize = 2;
-/// Levels closer than this many raw units at the sheet's median depth are plain rounding.
+/// Levels closer than this many units at the sheet's median depth are plain rounding.
 pub const MIN_SPACING: f64 = 1.5;
+/// The unit of a cloud's depths, read as metres (as the averaging rule reads them,
+/// [`super::cloud_noise`]): a cloud back-projected from millimetre depths is plain rounding.
+pub const CLOUD_UNIT: f64 = 1e-3;
 
-/// The levels' spacing `c z^2` (raw units, `c` per raw unit).
+/// The levels' spacing `c z^2` (in the depths' units).
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
 pub struct DepthLevels {
     /// `c`: the spacing at depth `z` is `c z^2` (0: plain rounding to units).
     pub per_square_depth: f64,
-    /// The sheet's median raw depth (0 with plain rounding).
+    /// The sheet's median depth (0 with plain rounding).
     pub median_depth: f64,
+    /// The depths' unit, their plain rounding (1 for a range image's raw depths; 0 with plain
+    /// rounding, where it is not needed).
+    pub unit: f64,
 }
 
 impl DepthLevels {
@@ -48,20 +61,32 @@ impl DepthLevels {
         self.per_square_depth > 0.0
     }
 
-    /// The spacing at the sheet's median depth, raw units; `None` with plain rounding.
+    /// The spacing at the sheet's median depth; `None` with plain rounding.
     pub fn typical_spacing(self) -> Option<f64> {
         self.quantised().then(|| self.spacing(self.median_depth))
     }
 
-    /// The spacing of the levels at raw depth `z`, raw units (1 with plain rounding).
+    /// The spacing of the levels at depth `z`, at least the unit.
     pub fn spacing(self, z: f64) -> f64 {
-        (self.per_square_depth * z * z).max(1.0)
+        (self.per_square_depth * z * z).max(self.unit)
     }
 
-    /// What the levels add to a difference of two depths near `z` beyond the unit's rounding,
-    /// raw units (0 with plain rounding).
+    /// What the levels add to a difference of two depths near `z` beyond the unit's rounding
+    /// (0 with plain rounding).
     pub fn excess(self, z: f64) -> f64 {
-        self.spacing(z) - 1.0
+        self.spacing(z) - self.unit
+    }
+
+    /// The same levels for depths multiplied by `factor` (a change of units).
+    pub fn scaled(self, factor: f64) -> DepthLevels {
+        if !self.quantised() || !(factor > 0.0) {
+            return DepthLevels::default();
+        }
+        DepthLevels {
+            per_square_depth: self.per_square_depth / factor,
+            median_depth: self.median_depth * factor,
+            unit: self.unit * factor,
+        }
     }
 }
 
@@ -74,27 +99,35 @@ pub fn measure(c: &ContourContext<'_>, stride: usize) -> DepthLevels {
         for u in (0..c.w).step_by(stride) {
             let d = c.z[v * c.w + u];
             if d != 0 && c.is_surface(u, v) {
-                depths.push(d);
+                depths.push(d as f64);
             }
         }
     }
-    levels_of(&depths)
+    levels_of(depths, 1.0)
 }
 
-/// [`measure`] on a list of raw depths (0 = none).
-pub fn levels_of(depths: &[u16]) -> DepthLevels {
-    let valid = || depths.iter().copied().filter(|&d| d != 0);
-    let (Some(lo), Some(hi)) = (valid().min(), valid().max()) else {
+/// The levels of a cloud's sheet points, their `z` read as metres ([`CLOUD_UNIT`]).
+pub fn measure_cloud(points: &[[f64; 3]]) -> DepthLevels {
+    levels_of(points.iter().map(|p| p[2]).collect(), CLOUD_UNIT)
+}
+
+/// [`measure`] on a list of depths in units `unit` (non-positive and non-finite ones left out).
+pub fn levels_of(mut depths: Vec<f64>, unit: f64) -> DepthLevels {
+    depths.retain(|d| d.is_finite() && *d > 0.0);
+    if depths.is_empty() {
         return DepthLevels::default();
-    };
-    let mut counts = vec![0u32; (hi - lo) as usize + 1];
-    for d in valid() {
-        counts[(d - lo) as usize] += 1;
     }
-    let levels: Vec<f64> = (0..counts.len())
-        .filter(|&i| counts[i] >= MIN_LEVEL_PIXELS)
-        .map(|i| lo as f64 + i as f64)
-        .collect();
+    depths.sort_unstable_by(f64::total_cmp);
+    let median = depths[depths.len() / 2];
+    let mut levels = Vec::new();
+    let mut start = 0;
+    while start < depths.len() {
+        let end = start + depths[start..].partition_point(|&d| d == depths[start]);
+        if end - start >= MIN_LEVEL_PIXELS as usize {
+            levels.push(depths[start]);
+        }
+        start = end;
+    }
     let mut ratios: Vec<f64> = levels
         .windows(2)
         .map(|p| {
@@ -107,16 +140,13 @@ pub fn levels_of(depths: &[u16]) -> DepthLevels {
     }
     let m = ratios.len() / 2;
     let (_, &mut c, _) = ratios.select_nth_unstable_by(m, f64::total_cmp);
-    let mut all: Vec<u16> = valid().collect();
-    let half = all.len() / 2;
-    let (_, &mut median, _) = all.select_nth_unstable(half);
-    let median = median as f64;
-    if c * median * median < MIN_SPACING {
+    if c * median * median < MIN_SPACING * unit {
         return DepthLevels::default();
     }
     DepthLevels {
         per_square_depth: c,
         median_depth: median,
+        unit,
     }
 }
 
@@ -127,12 +157,12 @@ mod tests {
 
     /// Depths in millimetres of a slope from 900 to 1100 mm, with a deterministic jitter of
     /// `noise` mm, on levels `step` mm apart at 1 m (0: rounding only).
-    fn slope(step: f64, noise: f64) -> Vec<u16> {
+    fn slope(step: f64, noise: f64) -> Vec<f64> {
         (0..20_000)
             .map(|i| {
                 let z = 0.9 + 0.2 * i as f64 / 20_000.0;
                 let jitter = noise * 1e-3 * ((i * 7919 % 1000) as f64 / 500.0 - 1.0);
-                (disparity_level(z + jitter, step) * 1000.0).round() as u16
+                (disparity_level(z + jitter, step) * 1000.0).round()
             })
             .collect()
     }
@@ -140,18 +170,21 @@ mod tests {
     #[test]
     fn rounding_to_units_is_no_quantisation() {
         for noise in [0.0, 1.0, 3.0] {
-            assert_eq!(levels_of(&slope(0.0, noise)), DepthLevels::default());
+            assert_eq!(levels_of(slope(0.0, noise), 1.0), DepthLevels::default());
         }
         assert_eq!(DepthLevels::default().typical_spacing(), None);
         assert_eq!(DepthLevels::default().excess(1000.0), 0.0);
-        assert_eq!(levels_of(&[]), DepthLevels::default());
-        assert_eq!(levels_of(&[1000, 1000, 1000]), DepthLevels::default());
+        assert_eq!(levels_of(vec![], 1.0), DepthLevels::default());
+        assert_eq!(levels_of(vec![1000.0; 3], 1.0), DepthLevels::default());
+        // A cloud of millimetre depths read as metres.
+        let metres = slope(0.0, 1.0).iter().map(|d| d / 1000.0).collect();
+        assert_eq!(levels_of(metres, CLOUD_UNIT), DepthLevels::default());
     }
 
     #[test]
     fn disparity_levels_are_measured() {
         for (step, noise) in [(2.9, 0.0), (2.9, 1.0), (6.0, 2.0), (2.0, 1.0)] {
-            let levels = levels_of(&slope(step, noise));
+            let levels = levels_of(slope(step, noise), 1.0);
             let at_1m = levels.spacing(1000.0);
             assert!((levels.median_depth - 1000.0).abs() <= 0.6 * step);
             let typical = levels.typical_spacing().unwrap();
@@ -165,8 +198,14 @@ mod tests {
     fn stray_depths_between_the_levels_are_not_levels() {
         let mut depths = slope(2.9, 1.0);
         // One stray pixel on each millimetre (outliers, flying pixels).
-        depths.extend(900..1100u16);
-        let at_1m = levels_of(&depths).spacing(1000.0);
+        depths.extend((900..1100).map(f64::from));
+        let levels = levels_of(depths, 1.0);
+        let at_1m = levels.spacing(1000.0);
         assert!((at_1m - 2.9).abs() < 0.3, "{at_1m}");
+        // The same in metres, and scaled back.
+        let metres = levels.scaled(1e-3);
+        assert!((metres.spacing(1.0) - 2.9e-3).abs() < 0.3e-3);
+        assert!((metres.scaled(1e3).spacing(1000.0) - at_1m).abs() < 1e-9);
+        assert!((metres.excess(1.0) - (metres.spacing(1.0) - 1e-3)).abs() < 1e-15);
     }
 }

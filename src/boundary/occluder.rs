@@ -441,6 +441,7 @@ mod tests {
             levels: DepthLevels {
                 per_square_depth: 2.9e-6,
                 median_depth: 1000.0,
+                unit: 1.0,
             },
             ..step(1.0)
         };
