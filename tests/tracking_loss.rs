@@ -74,3 +74,48 @@ fn empty_frames_and_a_jump_reinitialise_tracking() {
         }
     }
 }
+
+#[test]
+fn a_sheet_that_moves_far_between_two_frames_is_re_found_where_it_went() {
+    // Every third frame of the generated `flat` (about 66 mm and a few degrees between the
+    // first two): the second frame has no constant-velocity prediction yet, point-to-point ICP
+    // takes the motion out only a little at a time, and the fit is lost; the re-initialisation
+    // moves the last mesh onto the data's centroid before its ICP (`fit::reinit`). Before that
+    // candidate, the second frame stayed 9.1 mm RMS from the sheet, 88 % complete.
+    let opts = SynthOptions {
+        frames: 4,
+        ..SynthOptions::default()
+    };
+    let frames = (0..4)
+        .map(|k| {
+            let mut f = synth::generate_frame(SynthKind::Flat, &opts, 3 * k).unwrap();
+            f.index = k;
+            f
+        })
+        .collect();
+    let seq = synth::SynthSequence {
+        kind: SynthKind::Flat,
+        options: opts.clone(),
+        intrinsics: opts.camera,
+        frames,
+    };
+    let dir = tempfile::tempdir().unwrap();
+    let (seq_dir, out) = (dir.path().join("seq"), dir.path().join("out"));
+    synth::write(&seq, &seq_dir).unwrap();
+    let report = capture_into(
+        &seq_dir,
+        &out,
+        ReadOptions::default(),
+        CaptureOptions::default(),
+    );
+    assert!(report.frames[1]
+        .reinitialised
+        .as_deref()
+        .is_some_and(|r| r.contains("lost")));
+    // Measured: 0.35 mm RMS and 100 % on the second frame; the third 0.67 mm and 98.5 %.
+    for f in &score(&seq_dir, &out).frames {
+        let (rms, c) = (f.rms.unwrap(), f.completeness.unwrap());
+        assert!(rms < 0.8e-3, "frame {}: RMS {rms} m", f.index);
+        assert!(c > 0.98, "frame {}: completeness {c}", f.index);
+    }
+}

@@ -79,7 +79,7 @@ impl DepthLevels {
 
     /// The same levels for depths multiplied by `factor` (a change of units).
     pub fn scaled(self, factor: f64) -> DepthLevels {
-        if !self.quantised() || !(factor > 0.0) {
+        if !self.quantised() || factor.is_nan() || factor <= 0.0 {
             return DepthLevels::default();
         }
         DepthLevels {

@@ -53,8 +53,19 @@ pub fn subgrid(rows: usize, cols: usize, limit: usize) -> Option<(Vec<usize>, Ve
     })
 }
 
-/// Moves `x` (shape (R*C, 3)) rigidly onto the data; returns the largest distance a vertex
-/// moved, in data units.
+/// What a pre-alignment did, in data units.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Alignment {
+    /// The largest distance a vertex moved.
+    pub moved: f64,
+    /// The largest distance a vertex moved in the last ICP iteration: under
+    /// [`PREALIGN_STOP_STEP`] reference spacings when the motion converged, more when the
+    /// iterations ran out first (a motion much larger than the data's spacing, which
+    /// point-to-point ICP takes out a little at a time).
+    pub last_step: f64,
+}
+
+/// Moves `x` (shape (R*C, 3)) rigidly onto the data.
 pub fn prealign(
     x: &mut [[f64; 3]],
     data: &DataIndex,
@@ -62,7 +73,7 @@ pub fn prealign(
     boundary_weight: f64,
     border_factors: Option<&[f64]>,
     spacing: f64,
-) -> f64 {
+) -> Alignment {
     let layout = corr.layout.filter(|&(r, c)| r * c == x.len());
     let Some((cols, (sub_rows, sub_cols))) = layout
         .and_then(|(rows, cols)| subgrid(rows, cols, PREALIGN_VERTICES).map(|sub| (cols, sub)))
@@ -104,7 +115,7 @@ pub fn prealign(
 }
 
 /// The ICP of [`prealign`] on `x`, each motion also applied to `all` when given (the whole grid
-/// of a subgrid `x`); returns the largest distance a vertex of `all` (else `x`) moved.
+/// of a subgrid `x`); the distances are those of `all` (else `x`).
 fn align_rigidly(
     x: &mut [[f64; 3]],
     mut all: Option<&mut [[f64; 3]]>,
@@ -113,7 +124,7 @@ fn align_rigidly(
     boundary_weight: f64,
     border_factors: Option<&[f64]>,
     spacing: f64,
-) -> f64 {
+) -> Alignment {
     let start = all.as_deref().unwrap_or(x).to_vec();
     let moved_most = |x: &[[f64; 3]]| {
         x.iter()
@@ -124,6 +135,7 @@ fn align_rigidly(
     let mut src = Vec::with_capacity(x.len());
     let mut dst = Vec::with_capacity(x.len());
     let mut w = Vec::with_capacity(x.len());
+    let mut last_step = 0.0;
     for _ in 0..PREALIGN_ITERATIONS {
         corr.refresh(x, data);
         src.clear();
@@ -163,11 +175,15 @@ fn align_rigidly(
             Some(all) => apply(all),
             None => moved_here,
         };
+        last_step = moved;
         if moved < PREALIGN_STOP_STEP * spacing {
             break;
         }
     }
-    moved_most(all.as_deref().unwrap_or(x))
+    Alignment {
+        moved: moved_most(all.as_deref().unwrap_or(x)),
+        last_step,
+    }
 }
 
 #[cfg(test)]
@@ -198,7 +214,7 @@ mod tests {
         });
         let mut corr = Correspondences::new(inner, border, 0.05);
         let mut x = g.positions.clone();
-        prealign(&mut x, &data, &mut corr, 1.5, factors, 0.02)
+        prealign(&mut x, &data, &mut corr, 1.5, factors, 0.02).moved
     }
 
     #[test]

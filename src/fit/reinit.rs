@@ -1,13 +1,17 @@
 //! Re-initialisation that keeps the sheet's shape: the last good mesh is placed on the new
 //! frame rigidly, with a wide basin, before the non-rigid fit starts from it.
 //!
-//! Candidates: the mesh's centroid moved onto the data's centroid and its principal axes turned
-//! onto the data's (the two in-plane axes matched largest to largest, with the four sign choices
-//! that keep a rotation), plus the mesh where it was. Each candidate is refined by the robust
+//! Candidates: the mesh where it was; when its ICP (below) still crawls after its iterations
+//! ([`CRAWL_STEP`]: a sheet that moved far between two frames, which point-to-point ICP takes
+//! out a little at a time), the mesh moved unturned onto the data's centroid; and the mesh's
+//! centroid moved onto the data's centroid and its principal axes turned onto the data's (the
+//! two in-plane axes matched largest to largest, with the four sign choices that keep a
+//! rotation). Each candidate is refined by the robust
 //! rigid ICP of [`super::prealign`], then scored both ways: the mean distance (capped at
 //! [`SCORE_CAP_SPACINGS`] grid spacings) from the mesh vertices to the data and from a sample of
-//! the data to the mesh vertices. The best-scoring candidate is kept, where a turned candidate
-//! must score below [`TURN_ADVANTAGE`] times the mesh refined where it was. A bent sheet is therefore
+//! the data to the mesh vertices. The best-scoring candidate is kept, where the moved one must
+//! score below [`SHIFT_ADVANTAGE`] and a turned one below [`TURN_ADVANTAGE`] times the mesh
+//! refined where it was. A bent sheet is therefore
 //! placed bent, never as a flat rectangle.
 
 use super::prealign::prealign;
@@ -22,6 +26,16 @@ pub const SCORE_CAP_SPACINGS: f64 = 10.0;
 /// A candidate turned onto the data's axes is taken only when its score is below this share of
 /// the score of the mesh refined where it was.
 pub const TURN_ADVANTAGE: f64 = 0.5;
+/// When the ICP from where the mesh was still moves a vertex farther than this many grid
+/// spacings in its last iteration, the mesh moved onto the data's centroid is a candidate too
+/// (module docs).
+pub const CRAWL_STEP: f64 = 0.03;
+/// ... and is taken only when its score is below this share of the score of the mesh refined
+/// where it was. The score's distances from the data to the nearest vertex keep about half the
+/// grid's spacing however well a mesh is placed (8.4 mm at 15x20 on a mesh placed on the
+/// sheet, against 14.0 mm on one 66 mm off after its ICP; 18.2 against 18.2 mm after the
+/// 10 empty frames of `tests/real_inputs.rs`, where both fit the sheet).
+pub const SHIFT_ADVANTAGE: f64 = 0.8;
 /// Data points sampled for the score and the principal axes.
 const SAMPLE: usize = 4000;
 
@@ -69,17 +83,37 @@ pub fn place_shape(
     }
     let cap = SCORE_CAP_SPACINGS * spacing;
     let mut best: Option<(f64, Vec<[f64; 3]>)> = None;
-    for (k, mut x) in candidates.into_iter().enumerate() {
-        prealign(&mut x, data, corr, boundary_weight, None, spacing);
+    let mut turned = candidates.split_off(1);
+    let mut unturned = candidates;
+    let mut k = 0;
+    while k < unturned.len() + turned.len() {
+        let mut x = if k < unturned.len() {
+            std::mem::take(&mut unturned[k])
+        } else {
+            std::mem::take(&mut turned[k - unturned.len()])
+        };
+        let alignment = prealign(&mut x, data, corr, boundary_weight, None, spacing);
         let mut score = two_way_score(&x, &sample, data, cap);
-        if k > 0 {
+        if k >= unturned.len() {
             // A turned candidate must be clearly better than the mesh where it was: a sheet
             // is nearly symmetric, and turning it without need would swap its material points.
             score /= TURN_ADVANTAGE;
+        } else if k > 0 {
+            // So must the mesh moved onto the data's centroid, by less: moving it without need
+            // would slide its material points.
+            score /= SHIFT_ADVANTAGE;
+        }
+        if k == 0 && alignment.last_step > CRAWL_STEP * spacing {
+            // The ICP from where the mesh was still crawls: the sheet moved far.
+            if let (Some((cm, _)), Some((cd, _))) = (frame_of(shape), frame_of(&sample)) {
+                let shift = vec3::sub(cd, cm);
+                unturned.push(shape.iter().map(|p| vec3::add(*p, shift)).collect());
+            }
         }
         if best.as_ref().is_none_or(|(s, _)| score < *s) {
             best = Some((score, x));
         }
+        k += 1;
     }
     best.map(|(_, x)| x).unwrap_or_else(|| shape.to_vec())
 }

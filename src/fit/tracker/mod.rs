@@ -444,7 +444,8 @@ impl Tracker {
             self.options.weights.boundary,
             border_factors.as_deref(),
             sheet.spacing,
-        );
+        )
+        .moved;
         times.closest_points += t.elapsed().as_secs_f64();
         let t = Instant::now();
         self.split_holes(frame, &x, &sheet, data);
