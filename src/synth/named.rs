@@ -2,7 +2,7 @@
 //! path for the command line and the Python package: [`from_pairs`] and [`set`].
 //!
 //! Names: `frames`, `seed`, `clean`, `noise-mm`, `depth-step-mm`, `sensor` (a noise preset: `standard`, `stereo`,
-//! `light`), `color`, `color-noise`, `color-blur`, `color-gain`, `color-offset`,
+//! `light`, `structured`), `color`, `color-noise`, `color-blur`, `color-gain`, `color-offset`,
 //! `no-background`, the scene's `hand`, `second-hand`, `box-mask`, `near-box`, `scene-clouds`,
 //! `sparse-cloud`, the conveniences `camera` (`"WxH"` pixels or `[w, h]`: the image size, with
 //! the focal length and principal point scaled from the default 640x480 at 525 px, the same
@@ -29,6 +29,9 @@ pub enum Sensor {
     Stereo,
     /// A low-noise ("light") sensor: 0.5 mm at 1 m, colour noise 1 level.
     Light,
+    /// Structured light (a Kinect v1): 1 mm at 1 m on disparity levels 2.9 mm apart at 1 m
+    /// ([`SynthOptions::depth_step_mm`]), colour noise 2 levels.
+    Structured,
 }
 
 impl Sensor {
@@ -38,6 +41,15 @@ impl Sensor {
             Sensor::Standard => (1.0, 2.0),
             Sensor::Stereo => (3.0, 3.0),
             Sensor::Light => (0.5, 1.0),
+            Sensor::Structured => (1.0, 2.0),
+        }
+    }
+
+    /// The spacing of the depth's disparity levels at 1 m, millimetres (0: none).
+    pub fn depth_step_mm(self) -> f64 {
+        match self {
+            Sensor::Structured => 2.9,
+            _ => 0.0,
         }
     }
 
@@ -47,14 +59,20 @@ impl Sensor {
             Sensor::Standard => "standard",
             Sensor::Stereo => "stereo",
             Sensor::Light => "light",
+            Sensor::Structured => "structured",
         }
     }
 
     /// The preset named `name`.
     pub fn named(name: &str) -> Option<Sensor> {
-        [Sensor::Standard, Sensor::Stereo, Sensor::Light]
-            .into_iter()
-            .find(|s| s.name() == name)
+        [
+            Sensor::Standard,
+            Sensor::Stereo,
+            Sensor::Light,
+            Sensor::Structured,
+        ]
+        .into_iter()
+        .find(|s| s.name() == name)
     }
 }
 
@@ -94,12 +112,14 @@ pub fn set(opts: &mut SynthOptions, name: &str, value: Value) -> Result<()> {
     };
     match cli.as_str() {
         "sensor" => {
-            let sensor = value
-                .as_str()
-                .and_then(Sensor::named)
-                .ok_or_else(|| bad(format!("expected standard, stereo or light, got {value}")))?;
+            let sensor = value.as_str().and_then(Sensor::named).ok_or_else(|| {
+                bad(format!(
+                    "expected standard, stereo, light or structured, got {value}"
+                ))
+            })?;
             let (depth, color) = sensor.levels();
             opts.depth_noise_mm = depth;
+            opts.depth_step_mm = sensor.depth_step_mm();
             if let Some(c) = opts.color.as_mut() {
                 c.noise = color;
             }
@@ -293,6 +313,16 @@ mod tests {
         .unwrap();
         let c = o.color.unwrap();
         assert_eq!((o.depth_noise_mm, c.noise, c.blur), (2.0, 0.5, 1.5));
+        // The structured-light preset puts the depths on disparity levels; the step given
+        // before it still wins.
+        let o = from_pairs([("sensor", json!("structured"))]).unwrap();
+        assert_eq!((o.depth_noise_mm, o.depth_step_mm), (1.0, 2.9));
+        let o = from_pairs([
+            ("depth_step_mm", json!(4.0)),
+            ("sensor", json!("structured")),
+        ]);
+        assert_eq!(o.unwrap().depth_step_mm, 4.0);
+        assert_eq!(from_pairs([]).unwrap().depth_step_mm, 0.0);
     }
 
     #[test]

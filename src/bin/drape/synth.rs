@@ -33,7 +33,8 @@ pub struct Args {
     #[arg(long, value_name = "MM")]
     pub depth_step_mm: Option<f64>,
     /// Noise preset: `standard` (1 mm depth noise at 1 m, colour noise 2 levels), `stereo`
-    /// (3 mm, 3 levels) or `light` (a low-noise sensor: 0.5 mm, 1 level).
+    /// (3 mm, 3 levels), `light` (a low-noise sensor: 0.5 mm, 1 level) or `structured` (a
+    /// Kinect v1: 1 mm on disparity levels 2.9 mm apart at 1 m, 2 levels).
     #[arg(long, default_value = "standard")]
     pub sensor: SensorPreset,
     /// Also write registered colour images `color/NNNNNN.png` of the printed sheet.
@@ -103,6 +104,9 @@ pub enum SensorPreset {
     Stereo,
     /// A low-noise ("light") sensor: 0.5 mm at 1 m, colour noise 1 level.
     Light,
+    /// Structured light (a Kinect v1): 1 mm at 1 m on disparity levels 2.9 mm apart at 1 m,
+    /// colour noise 2 levels.
+    Structured,
 }
 
 impl From<SensorPreset> for synth::named::Sensor {
@@ -111,6 +115,7 @@ impl From<SensorPreset> for synth::named::Sensor {
             SensorPreset::Standard => synth::named::Sensor::Standard,
             SensorPreset::Stereo => synth::named::Sensor::Stereo,
             SensorPreset::Light => synth::named::Sensor::Light,
+            SensorPreset::Structured => synth::named::Sensor::Structured,
         }
     }
 }
