@@ -8,8 +8,9 @@
 //! A sensor whose depths are only rounded to its units (a time-of-flight camera, this
 //! project's default generated sequences) has levels one unit apart.
 //!
-//! [`measure`]: over the sheet's pixels on the interior points' stride, the depths that at least [`MIN_LEVEL_PIXELS`] pixels
-//! hold are the levels; each pair of consecutive levels gives its gap over the square of its
+//! [`measure`]: over the sheet's pixels on the interior points' stride, the depths that at least
+//! [`MIN_LEVEL_PIXELS`] pixels hold are the levels, if they hold [`MIN_ON_LEVELS`] of the pixels
+//! (else the depths are too few for their range to tell); each pair of consecutive levels gives its gap over the square of its
 //! mean depth, and `c` is the median of these. Noise does not fill the gaps: the sensor
 //! quantises last. A spacing under [`MIN_SPACING`] units at the sheet's median depth is read as
 //! plain rounding (`c` = 0), so such images are read exactly as without this measurement.
@@ -37,6 +38,10 @@ use super::contour::ContourContext;
 pub const MIN_LEVEL_PIXELS: u32 = 3;
 /// Fewest pairs of consecutive levels for a measurement.
 pub const MIN_LEVEL_PAIRS: usize = 2;
+/// The levels hold at least this share of the depths (a sensor's levels hold all but its
+/// outliers; where the depths are too few for their range, so that many units hold fewer
+/// than [`MIN_LEVEL_PIXELS`], the units that do are no levels).
+pub const MIN_ON_LEVELS: f64 = 0.9;
 /// Levels closer than this many units at the sheet's median depth are plain rounding.
 pub const MIN_SPACING: f64 = 1.5;
 /// The unit of a cloud's depths, read as metres (as the averaging rule reads them,
@@ -120,13 +125,17 @@ pub fn levels_of(mut depths: Vec<f64>, unit: f64) -> DepthLevels {
     depths.sort_unstable_by(f64::total_cmp);
     let median = depths[depths.len() / 2];
     let mut levels = Vec::new();
-    let mut start = 0;
+    let (mut start, mut on_levels) = (0, 0);
     while start < depths.len() {
         let end = start + depths[start..].partition_point(|&d| d == depths[start]);
         if end - start >= MIN_LEVEL_PIXELS as usize {
             levels.push(depths[start]);
+            on_levels += end - start;
         }
         start = end;
+    }
+    if (on_levels as f64) < MIN_ON_LEVELS * depths.len() as f64 {
+        return DepthLevels::default();
     }
     let mut ratios: Vec<f64> = levels
         .windows(2)
@@ -179,6 +188,22 @@ mod tests {
         // A cloud of millimetre depths read as metres.
         let metres = slope(0.0, 1.0).iter().map(|d| d / 1000.0).collect();
         assert_eq!(levels_of(metres, CLOUD_UNIT), DepthLevels::default());
+    }
+
+    #[test]
+    fn too_few_depths_for_their_range_are_no_levels() {
+        // 450 exact millimetre depths drawn over 300 mm (a steep, small sheet without noise):
+        // 1.5 a millimetre, so the millimetres held by 3 or more are a few, far apart.
+        let mut state = 7u64;
+        let sparse: Vec<f64> = (0..450)
+            .map(|_| {
+                state = state
+                    .wrapping_mul(6364136223846793005)
+                    .wrapping_add(1442695040888963407);
+                (800.0 + 300.0 * (state >> 11) as f64 / (1u64 << 53) as f64).round()
+            })
+            .collect();
+        assert_eq!(levels_of(sparse, 1.0), DepthLevels::default());
     }
 
     #[test]
