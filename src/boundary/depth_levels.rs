@@ -22,7 +22,7 @@
 //!
 //! Where the levels are used (both only on images whose levels are measured):
 //! - an occluder's step ([`super::occluder::Step::at`]; for clouds on their direction grid,
-//!   [`super::cloud_occluder`]) is one spacing, less the unit, larger;
+//!   `boundary::cloud_occluder`) is one spacing, less the unit, larger;
 //! - the interior depths are averaged ([`super::depth_noise::smoothing_radius`]) as if the noise
 //!   were the spacing at the sheet's median depth, when that is more than the measured noise: a
 //!   terrace's error is the same over its pixels, so a window smaller than a terrace reduces it
