@@ -33,6 +33,10 @@ pub struct FrameSummary {
     /// Set when tracking was lost and the grid was placed anew on this frame: why.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub reinitialised: Option<String>,
+    /// Set when the frame was placed anew (after lost tracking, a gap or a jump) and its fit is
+    /// still lost by the tracking-health rule: why. Its mesh may be off the sheet.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub still_lost: Option<String>,
     /// Data points used: non-boundary and boundary.
     pub points: [usize; 2],
     /// LM termination reason (fitted frames).

@@ -153,6 +153,20 @@ pub fn warnings(r: &CaptureReport) -> Vec<String> {
     }
     out.extend(residual_warning(r));
     out.extend(ends_turned_warning(r));
+    let still_lost: Vec<_> = r
+        .frames
+        .iter()
+        .filter_map(|f| Some((f, f.still_lost.as_ref()?)))
+        .collect();
+    if let Some((first, why)) = still_lost.first() {
+        out.push(format!(
+            "{} frames placed anew are still lost by the tracking-health rule (first: frame {} ({}), \
+             {why}): their meshes may be off the sheet",
+            still_lost.len(),
+            first.index,
+            first.name
+        ));
+    }
     let mut previous: Option<[f64; 2]> = None;
     for f in r.frames.iter().filter(|f| f.status == FrameStatus::Fitted) {
         let Some(q) = &f.fit_quality else { continue };
@@ -375,6 +389,22 @@ mod tests {
         );
         assert!(
             w[1].contains("frame 2") && w[1].contains("size changed by +8."),
+            "{w:?}"
+        );
+    }
+
+    #[test]
+    fn a_frame_still_lost_after_its_placement_is_warned() {
+        let (_tmp, mut r) = flat_capture(3);
+        assert!(warnings(&r).is_empty(), "{:?}", warnings(&r));
+        assert!(r.frames.iter().all(|f| f.still_lost.is_none()));
+        r.frames[2].reinitialised = Some("tracking lost".into());
+        r.frames[2].still_lost = Some("58% of border vertices matched".into());
+        let w = warnings(&r);
+        assert!(
+            w.len() == 1
+                && w[0].starts_with("1 frames placed anew are still lost")
+                && w[0].contains("frame 2 (000002), 58% of border"),
             "{w:?}"
         );
     }

@@ -633,12 +633,15 @@ impl Tracker {
         times.quality += t.elapsed().as_secs_f64();
         times.total += start.elapsed().as_secs_f64();
         let tracked = reinitialised.is_none() && self.missed == 0;
+        // A frame placed anew is checked again: the placement may not have found the sheet.
+        let still_lost = reinitialised.as_ref().and_then(|_| self.lost(&fit));
         let mut summary = FrameSummary {
             index,
             name: name.to_string(),
             status: FrameStatus::Fitted,
             reason: None,
             reinitialised,
+            still_lost,
             points: [frame.interior.len(), frame.boundary.len()],
             termination: Some(fit.termination),
             iterations: work.iterations,
@@ -707,6 +710,7 @@ impl Tracker {
                 status,
                 reason: Some(reason),
                 reinitialised: None,
+                still_lost: None,
                 points: [0, 0],
                 termination: None,
                 iterations: 0,
