@@ -10,13 +10,14 @@
 //!
 //! [`measure`]: over the sheet's pixels on the interior points' stride, the depths that at least
 //! [`MIN_LEVEL_PIXELS`] pixels hold are the levels, if they hold [`MIN_ON_LEVELS`] of the pixels
-//! (else the depths are too few for their range to tell); each pair of consecutive levels gives its gap over the square of its
-//! mean depth, and `c` is the median of these. Noise does not fill the gaps: the sensor
+//! (else the depths are too few for their range to tell); each pair of consecutive levels
+//! gives its gap over the square of its mean depth, and `c` is the median of these. Noise does not fill the gaps: the sensor
 //! quantises last. A spacing under [`MIN_SPACING`] units at the sheet's median depth is read as
 //! plain rounding (`c` = 0), so such images are read exactly as without this measurement.
 //!
 //! Clouds without boundary flags ([`measure_cloud`]): the same on the sheet cluster's `z`, read
-//! as metres ([`CLOUD_UNIT`], as the averaging rule reads them), the levels being the values
+//! as metres ([`CLOUD_UNIT`], as the averaging rule reads them; a cloud whose median depth is
+//! beyond [`CLOUD_METRES_UP_TO`] is in millimetres, unit 1), the levels being the values
 //! that at least [`MIN_LEVEL_PIXELS`] points hold exactly (a cloud back-projected from integer
 //! depths keeps them; one moved into another frame has none and is read as before).
 //!
@@ -47,6 +48,9 @@ pub const MIN_SPACING: f64 = 1.5;
 /// The unit of a cloud's depths, read as metres (as the averaging rule reads them,
 /// [`super::cloud_noise`]): a cloud back-projected from millimetre depths is plain rounding.
 pub const CLOUD_UNIT: f64 = 1e-3;
+/// ... unless its median depth is more than this: no sheet is seen that far in metres, so the
+/// cloud is in millimetres (or a finer unit) and its unit is 1.
+pub const CLOUD_METRES_UP_TO: f64 = 100.0;
 
 /// The levels' spacing `c z^2` (in the depths' units).
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
@@ -111,9 +115,15 @@ pub fn measure(c: &ContourContext<'_>, stride: usize) -> DepthLevels {
     levels_of(depths, 1.0)
 }
 
-/// The levels of a cloud's sheet points, their `z` read as metres ([`CLOUD_UNIT`]).
+/// The levels of a cloud's sheet points, their `z` read as metres ([`CLOUD_UNIT`]), or as
+/// whole units beyond [`CLOUD_METRES_UP_TO`].
 pub fn measure_cloud(points: &[[f64; 3]]) -> DepthLevels {
-    levels_of(points.iter().map(|p| p[2]).collect(), CLOUD_UNIT)
+    let mut z: Vec<f64> = points.iter().map(|p| p[2]).collect();
+    let unit = match crate::stats::median_in_place(&mut z) {
+        Some(m) if m > CLOUD_METRES_UP_TO => 1.0,
+        _ => CLOUD_UNIT,
+    };
+    levels_of(z, unit)
 }
 
 /// [`measure`] on a list of depths in units `unit` (non-positive and non-finite ones left out).
@@ -185,9 +195,16 @@ mod tests {
         assert_eq!(DepthLevels::default().excess(1000.0), 0.0);
         assert_eq!(levels_of(vec![], 1.0), DepthLevels::default());
         assert_eq!(levels_of(vec![1000.0; 3], 1.0), DepthLevels::default());
-        // A cloud of millimetre depths read as metres.
+        // A cloud of millimetre depths read as metres, and one in millimetres.
         let metres = slope(0.0, 1.0).iter().map(|d| d / 1000.0).collect();
         assert_eq!(levels_of(metres, CLOUD_UNIT), DepthLevels::default());
+        let points = |depths: Vec<f64>| -> Vec<[f64; 3]> {
+            depths.into_iter().map(|z| [0.0, 0.0, z]).collect()
+        };
+        let millimetres = points(slope(0.0, 1.0));
+        assert_eq!(measure_cloud(&millimetres), DepthLevels::default());
+        let kinect = points(slope(2.9, 1.0).iter().map(|d| d / 1000.0).collect());
+        assert!((measure_cloud(&kinect).spacing(1.0) - 2.9e-3).abs() < 0.3e-3);
     }
 
     #[test]
