@@ -118,22 +118,30 @@ pub fn measure(c: &ContourContext<'_>, stride: usize) -> DepthLevels {
 /// The levels of a cloud's sheet points, their `z` read as metres ([`CLOUD_UNIT`]), or as
 /// whole units beyond [`CLOUD_METRES_UP_TO`].
 pub fn measure_cloud(points: &[[f64; 3]]) -> DepthLevels {
-    let mut z: Vec<f64> = points.iter().map(|p| p[2]).collect();
-    let unit = match crate::stats::median_in_place(&mut z) {
-        Some(m) if m > CLOUD_METRES_UP_TO => 1.0,
-        _ => CLOUD_UNIT,
-    };
-    levels_of(z, unit)
+    let z = points.iter().map(|p| p[2]).collect();
+    levels_in_units(z, |median| {
+        if median > CLOUD_METRES_UP_TO {
+            1.0
+        } else {
+            CLOUD_UNIT
+        }
+    })
 }
 
 /// [`measure`] on a list of depths in units `unit` (non-positive and non-finite ones left out).
-pub fn levels_of(mut depths: Vec<f64>, unit: f64) -> DepthLevels {
+pub fn levels_of(depths: Vec<f64>, unit: f64) -> DepthLevels {
+    levels_in_units(depths, |_| unit)
+}
+
+/// [`levels_of`] with the unit given by the depths' median.
+fn levels_in_units(mut depths: Vec<f64>, unit_at: impl Fn(f64) -> f64) -> DepthLevels {
     depths.retain(|d| d.is_finite() && *d > 0.0);
     if depths.is_empty() {
         return DepthLevels::default();
     }
     depths.sort_unstable_by(f64::total_cmp);
     let median = depths[depths.len() / 2];
+    let unit = unit_at(median);
     let mut levels = Vec::new();
     let (mut start, mut on_levels) = (0, 0);
     while start < depths.len() {

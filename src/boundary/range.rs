@@ -104,8 +104,9 @@ pub fn range_frame(
     out.surface_pixels = count(&surface);
     let stride = thinned_stride(opts.stride, out.surface_pixels);
     out.stride = stride;
-    let raw_noise = depth_noise::noise_estimate(&context(images, &surface, k, opts), stride);
-    let levels = depth_levels::measure(&context(images, &surface, k, opts), stride);
+    let on_surface = context(images, &surface, k, opts);
+    let raw_noise = depth_noise::noise_estimate(&on_surface, stride);
+    let levels = depth_levels::measure(&on_surface, stride);
     // 3b. Objects held against the sheet (a hand) leave its region; step 4 again without them.
     let (candidates, chosen, occluder_pixels) = without_attached_occluders(
         &z,

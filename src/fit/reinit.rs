@@ -57,8 +57,9 @@ pub fn place_shape(
     let all: Vec<[f64; 3]> = frame.all_points().copied().collect();
     let step = all.len().div_ceil(SAMPLE).max(1);
     let sample: Vec<[f64; 3]> = all.iter().step_by(step).copied().collect();
-    let mut candidates = vec![shape.to_vec()];
-    if let (Some((cm, am)), Some((cd, ad))) = (frame_of(shape), frame_of(&sample)) {
+    let frames = frame_of(shape).zip(frame_of(&sample));
+    let mut turned = Vec::new();
+    if let Some(((cm, am), (cd, ad))) = frames {
         for (s1, s2) in [(1.0, 1.0), (1.0, -1.0), (-1.0, 1.0), (-1.0, -1.0)] {
             let b2 = vec3::scale(ad[2], s2);
             let b1 = vec3::scale(ad[1], s1);
@@ -73,7 +74,7 @@ pub fn place_shape(
                     vec3::scale(b[2], coords[2]),
                 )
             };
-            candidates.push(
+            turned.push(
                 shape
                     .iter()
                     .map(|p| vec3::add(cd, rotate(vec3::sub(*p, cm))))
@@ -83,37 +84,30 @@ pub fn place_shape(
     }
     let cap = SCORE_CAP_SPACINGS * spacing;
     let mut best: Option<(f64, Vec<[f64; 3]>)> = None;
-    let mut turned = candidates.split_off(1);
-    let mut unturned = candidates;
-    let mut k = 0;
-    while k < unturned.len() + turned.len() {
-        let mut x = if k < unturned.len() {
-            std::mem::take(&mut unturned[k])
-        } else {
-            std::mem::take(&mut turned[k - unturned.len()])
-        };
+    // Refines candidate `x` and keeps it when its score over `advantage` is the best so far.
+    let mut consider = |mut x: Vec<[f64; 3]>, advantage: f64| {
         let alignment = prealign(&mut x, data, corr, boundary_weight, None, spacing);
-        let mut score = two_way_score(&x, &sample, data, cap);
-        if k >= unturned.len() {
-            // A turned candidate must be clearly better than the mesh where it was: a sheet
-            // is nearly symmetric, and turning it without need would swap its material points.
-            score /= TURN_ADVANTAGE;
-        } else if k > 0 {
-            // So must the mesh moved onto the data's centroid, by less: moving it without need
-            // would slide its material points.
-            score /= SHIFT_ADVANTAGE;
-        }
-        if k == 0 && alignment.last_step > CRAWL_STEP * spacing {
-            // The ICP from where the mesh was still crawls: the sheet moved far.
-            if let (Some((cm, _)), Some((cd, _))) = (frame_of(shape), frame_of(&sample)) {
-                let shift = vec3::sub(cd, cm);
-                unturned.push(shape.iter().map(|p| vec3::add(*p, shift)).collect());
-            }
-        }
+        let score = two_way_score(&x, &sample, data, cap) / advantage;
         if best.as_ref().is_none_or(|(s, _)| score < *s) {
             best = Some((score, x));
         }
-        k += 1;
+        alignment
+    };
+    let here = consider(shape.to_vec(), 1.0);
+    if let Some(((cm, _), (cd, _))) = frames.filter(|_| here.last_step > CRAWL_STEP * spacing) {
+        // The ICP from where the mesh was still crawls: the sheet moved far. The mesh moved
+        // onto the data's centroid must be clearly better: moving it without need would slide
+        // its material points.
+        let shift = vec3::sub(cd, cm);
+        consider(
+            shape.iter().map(|p| vec3::add(*p, shift)).collect(),
+            SHIFT_ADVANTAGE,
+        );
+    }
+    for x in turned {
+        // A turned candidate must be clearly better than the mesh where it was: a sheet is
+        // nearly symmetric, and turning it without need would swap its material points.
+        consider(x, TURN_ADVANTAGE);
     }
     best.map(|(_, x)| x).unwrap_or_else(|| shape.to_vec())
 }

@@ -94,6 +94,24 @@ fn ends_turned_warning(r: &CaptureReport) -> Option<String> {
     ))
 }
 
+/// Frames placed anew that the tracking-health rule still finds lost (`still_lost`): their
+/// count, and the first with its reason.
+fn still_lost_warning(r: &CaptureReport) -> Option<String> {
+    let still_lost: Vec<_> = r
+        .frames
+        .iter()
+        .filter_map(|f| Some((f, f.still_lost.as_ref()?)))
+        .collect();
+    let (first, why) = still_lost.first()?;
+    Some(format!(
+        "{} frames placed anew are still lost by the tracking-health rule (first: frame {} ({}), \
+         {why}): their meshes may be off the sheet",
+        still_lost.len(),
+        first.index,
+        first.name
+    ))
+}
+
 /// Warnings about the fit: coverage under [`COVERAGE_WARNING`] in some frame, and a
 /// re-initialisation that changed the mesh's size by more than [`SIZE_CHANGE_WARNING`] from the
 /// previous fitted frame's.
@@ -153,20 +171,7 @@ pub fn warnings(r: &CaptureReport) -> Vec<String> {
     }
     out.extend(residual_warning(r));
     out.extend(ends_turned_warning(r));
-    let still_lost: Vec<_> = r
-        .frames
-        .iter()
-        .filter_map(|f| Some((f, f.still_lost.as_ref()?)))
-        .collect();
-    if let Some((first, why)) = still_lost.first() {
-        out.push(format!(
-            "{} frames placed anew are still lost by the tracking-health rule (first: frame {} ({}), \
-             {why}): their meshes may be off the sheet",
-            still_lost.len(),
-            first.index,
-            first.name
-        ));
-    }
+    out.extend(still_lost_warning(r));
     let mut previous: Option<[f64; 2]> = None;
     for f in r.frames.iter().filter(|f| f.status == FrameStatus::Fitted) {
         let Some(q) = &f.fit_quality else { continue };
