@@ -19,6 +19,37 @@ pub fn synth_into(dir: &Path, kind: SynthKind, frames: usize) {
     synth::write(&seq, dir).expect("write");
 }
 
+/// Writes to `dir` the generated frames `picked` of `kind` (with `opts`, whose frame count is
+/// set to theirs), renumbered from 0.
+pub fn write_picked_frames(
+    kind: SynthKind,
+    opts: SynthOptions,
+    picked: &[usize],
+    dir: &Path,
+) -> SynthSequence {
+    let opts = SynthOptions {
+        frames: picked.len(),
+        ..opts
+    };
+    let frames = picked
+        .iter()
+        .enumerate()
+        .map(|(k, &i)| {
+            let mut f = synth::generate_frame(kind, &opts, i).expect("generate");
+            f.index = k;
+            f
+        })
+        .collect();
+    let seq = SynthSequence {
+        kind,
+        options: opts.clone(),
+        intrinsics: opts.camera,
+        frames,
+    };
+    synth::write(&seq, dir).expect("write");
+    seq
+}
+
 /// Captures `seq_dir` into `out_dir` with the given options; returns the report.
 pub fn capture_into(
     seq_dir: &Path,

@@ -317,21 +317,8 @@ fn reinitialisation_on_a_bent_sheet_keeps_the_shape() {
 /// Frames `from..from + frames` of a generated `curl`, renumbered from 0, as a sequence in `dir`:
 /// a sheet that is already curled on its first frame.
 fn curled_from(from: usize, frames: usize, dir: &std::path::Path) {
-    let opts = SynthOptions {
-        frames: from + frames,
-        ..SynthOptions::default()
-    };
-    let full = synth::generate(SynthKind::Curl, &opts).unwrap();
-    let mut kept: Vec<_> = full.frames[from..].to_vec();
-    for (k, f) in kept.iter_mut().enumerate() {
-        f.index = k;
-    }
-    let seq = synth::SynthSequence {
-        frames: kept,
-        options: SynthOptions { frames, ..opts },
-        ..full
-    };
-    synth::write(&seq, dir).unwrap();
+    let picked: Vec<usize> = (from..from + frames).collect();
+    write_picked_frames(SynthKind::Curl, SynthOptions::default(), &picked, dir);
 }
 
 #[test]

@@ -134,27 +134,11 @@ fn on_disparity_levels(
     frames: std::ops::Range<usize>,
     seq: &Path,
 ) {
-    use drape::synth::{self, SynthOptions, SynthSequence};
-    let opts = SynthOptions {
-        frames: frames.len(),
+    let opts = drape::synth::SynthOptions {
         depth_step_mm: 2.9,
         ..opts
     };
-    let frames = frames
-        .enumerate()
-        .map(|(k, i)| {
-            let mut f = synth::generate_frame(kind, &opts, i).unwrap();
-            f.index = k;
-            f
-        })
-        .collect();
-    let sequence = SynthSequence {
-        kind,
-        options: opts.clone(),
-        intrinsics: opts.camera,
-        frames,
-    };
-    synth::write(&sequence, seq).unwrap();
+    write_picked_frames(kind, opts, &frames.collect::<Vec<_>>(), seq);
 }
 
 /// Every frame of `report` has the levels' spacing within 10 % of 2.9 mm at 1 m (growing with

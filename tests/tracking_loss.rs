@@ -82,26 +82,14 @@ fn a_sheet_that_moves_far_between_two_frames_is_re_found_where_it_went() {
     // takes the motion out only a little at a time, and the fit is lost; the re-initialisation
     // moves the last mesh onto the data's centroid before its ICP (`fit::reinit`). Before that
     // candidate, the second frame stayed 9.1 mm RMS from the sheet, 88 % complete.
-    let opts = SynthOptions {
-        frames: 4,
-        ..SynthOptions::default()
-    };
-    let frames = (0..4)
-        .map(|k| {
-            let mut f = synth::generate_frame(SynthKind::Flat, &opts, 3 * k).unwrap();
-            f.index = k;
-            f
-        })
-        .collect();
-    let seq = synth::SynthSequence {
-        kind: SynthKind::Flat,
-        options: opts.clone(),
-        intrinsics: opts.camera,
-        frames,
-    };
     let dir = tempfile::tempdir().unwrap();
     let (seq_dir, out) = (dir.path().join("seq"), dir.path().join("out"));
-    synth::write(&seq, &seq_dir).unwrap();
+    write_picked_frames(
+        SynthKind::Flat,
+        SynthOptions::default(),
+        &[0, 3, 6, 9],
+        &seq_dir,
+    );
     let report = capture_into(
         &seq_dir,
         &out,
