@@ -30,9 +30,11 @@
 //! vertex has turned past 70 degrees ([`super::grazing`]), bending carries the visible sheet's
 //! curvature ([`super::bending`]); elsewhere the plain regularisers shape the hidden part.
 
+use super::correspondences::PARALLEL_VERTICES;
 use crate::frame::ObservedDepth;
 use crate::grid::vec3;
 use crate::io::intrinsics::Intrinsics;
+use rayon::prelude::*;
 
 /// Something is nearer than a vertex when its depth is less by more than this share of the
 /// vertex's depth (8 mm at 1 m: above the sensor noise, below a hand's distance to the sheet).
@@ -74,7 +76,16 @@ pub fn sight(
     {
         return vec![Sight::Seen; x.len()];
     }
-    let normals: Vec<[f64; 3]> = (0..n).map(|i| grid_normal(x, rows, cols, i)).collect();
+    let parallel = n >= PARALLEL_VERTICES;
+    let normals: Vec<[f64; 3]> = if parallel {
+        (0..n)
+            .into_par_iter()
+            .with_min_len(256)
+            .map(|i| grid_normal(x, rows, cols, i))
+            .collect()
+    } else {
+        (0..n).map(|i| grid_normal(x, rows, cols, i)).collect()
+    };
     // The sheet's majority side: the sign of (normal . ray) over the vertices.
     let facing: f64 = normals
         .iter()
@@ -83,40 +94,53 @@ pub fn sight(
         .sum();
     let side = if facing >= 0.0 { 1.0 } else { -1.0 };
     let cos_turned = TURNED_DEGREES.to_radians().cos();
-    let in_view: Vec<bool> = x.iter().map(|p| is_in_view(p, camera, observed)).collect();
+    let in_view: Vec<bool> = if parallel {
+        x.par_iter()
+            .with_min_len(256)
+            .map(|p| is_in_view(p, camera, observed))
+            .collect()
+    } else {
+        x.iter().map(|p| is_in_view(p, camera, observed)).collect()
+    };
     let mostly_in_view = 2 * in_view.iter().filter(|&&s| s).count() > n;
-    x.iter()
-        .zip(&normals)
-        .zip(&in_view)
-        .map(|((p, nv), &seen)| {
-            if !seen {
-                // Out of the field of view: the sensor cannot see it, and its closest data point
-                // would be the last one inside the image, which pulls the sheet's part beyond
-                // the image border back into the view.
-                return if mostly_in_view {
-                    Sight::OutOfView
-                } else {
-                    Sight::Seen
-                };
-            }
-            let Some(by_sheet) = nearer_than(p, camera, observed) else {
-                return Sight::Seen;
-            };
-            if !by_sheet {
-                return Sight::BehindObject;
-            }
-            let (ln, lp) = (vec3::norm(*nv), vec3::norm(*p));
-            if ln == 0.0 || lp == 0.0 {
-                return Sight::Seen;
-            }
-            let cos = side * vec3::dot(*nv, *p) / (ln * lp);
-            if cos < cos_turned {
-                Sight::BehindSheet
+    let of = |((p, nv), &seen): ((&[f64; 3], &[f64; 3]), &bool)| -> Sight {
+        if !seen {
+            // Out of the field of view: the sensor cannot see it, and its closest data point
+            // would be the last one inside the image, which pulls the sheet's part beyond
+            // the image border back into the view.
+            return if mostly_in_view {
+                Sight::OutOfView
             } else {
                 Sight::Seen
-            }
-        })
-        .collect()
+            };
+        }
+        let Some(by_sheet) = nearer_than(p, camera, observed) else {
+            return Sight::Seen;
+        };
+        if !by_sheet {
+            return Sight::BehindObject;
+        }
+        let (ln, lp) = (vec3::norm(*nv), vec3::norm(*p));
+        if ln == 0.0 || lp == 0.0 {
+            return Sight::Seen;
+        }
+        let cos = side * vec3::dot(*nv, *p) / (ln * lp);
+        if cos < cos_turned {
+            Sight::BehindSheet
+        } else {
+            Sight::Seen
+        }
+    };
+    if parallel {
+        x.par_iter()
+            .zip(&normals)
+            .zip(&in_view)
+            .with_min_len(256)
+            .map(of)
+            .collect()
+    } else {
+        x.iter().zip(&normals).zip(&in_view).map(of).collect()
+    }
 }
 
 /// Whether `p` projects into the pixels the frame was read from ([`ObservedDepth::view`]).
