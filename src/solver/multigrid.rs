@@ -15,7 +15,11 @@
 //!
 //! **V-cycle.** One forward block Gauss-Seidel sweep (3x3 vertex blocks) before the coarse
 //! correction, one backward sweep after it, a sparse Cholesky solve on the coarsest level: a
-//! symmetric positive definite preconditioner, so CG applies.
+//! symmetric positive definite preconditioner, so CG applies. The sweeps run on the calling
+//! thread: sweeping on both cores as a wavefront, bit for bit the same, was built three times
+//! (sessions 19, 25 and 27) and was never faster in a capture on this project's 2-core
+//! machines (docs/speed-history.md, "The V-cycle's Gauss-Seidel sweeps on two threads as a
+//! wavefront"; read it before a fourth try).
 //!
 //! **Stopping.** CG stops when the residual's norm falls under [`MultigridOptions::tolerance`]
 //! times the right-hand side's (1e-3 by default: an inexact Newton step; 1e-2 to 1e-6 gave the
