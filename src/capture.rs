@@ -146,6 +146,15 @@ pub struct ReadSettings {
     /// Whether noisy depths were averaged (`ReadOptions::depth_smoothing`).
     #[serde(default = "crate::io::sequence::yes")]
     pub depth_smoothing: bool,
+    /// The least averaging radius asked for (`ReadOptions::min_smoothing_radius`).
+    #[serde(default)]
+    pub min_smoothing_radius: usize,
+    /// Nearest depth used, metres (`ReadOptions::min_depth`).
+    #[serde(default)]
+    pub min_depth: Option<f64>,
+    /// The region of interest, `[x0, y0, x1, y1]` (`ReadOptions::roi`).
+    #[serde(default)]
+    pub roi: Option<[usize; 4]>,
 }
 
 impl ReadSettings {
@@ -157,6 +166,9 @@ impl ReadSettings {
             jump_ratio: o.jump_ratio,
             max_depth: o.max_depth,
             depth_smoothing: o.depth_smoothing,
+            min_smoothing_radius: o.min_smoothing_radius,
+            min_depth: o.min_depth,
+            roi: o.roi,
         }
     }
 }

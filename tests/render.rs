@@ -287,6 +287,43 @@ fn overlay_draws_grid_and_boundary_where_they_are() {
 }
 
 #[test]
+fn the_overlay_reads_the_frames_as_the_capture_did() {
+    // A region of interest that cuts the sheet and a nearest depth: the capture's reading
+    // options are in its report, and the overlay's frames are read with them, so its boundary
+    // points are the capture's (before session 27 the report left both out, and the overlay
+    // drew the boundary of the whole sheet).
+    let tmp = tempfile::tempdir().unwrap();
+    let (seq, out) = (tmp.path().join("seq"), tmp.path().join("out"));
+    let opts = SynthOptions {
+        frames: 2,
+        ..SynthOptions::default()
+    };
+    synth::write(&synth::generate(SynthKind::Bend, &opts).unwrap(), &seq).unwrap();
+    let read = ReadOptions {
+        roi: Some([0, 0, 360, 480]),
+        min_depth: Some(0.5),
+        ..ReadOptions::default()
+    };
+    let report = common::capture_into(&seq, &out, read, CaptureOptions::default());
+    let folder = CaptureFolder::open(&out).unwrap();
+    assert_eq!(folder.read.roi, Some([0, 0, 360, 480]));
+    assert_eq!(folder.read.min_depth, Some(0.5));
+    let sequence = folder.open_range_sequence().unwrap();
+    let whole = drape::io::sequence::Sequence::open(&seq, ReadOptions::default()).unwrap();
+    for (k, summary) in report.frames.iter().enumerate() {
+        let frame = sequence.load(k).unwrap();
+        assert_eq!(
+            [frame.frame.interior.len(), frame.frame.boundary.len()],
+            summary.points,
+            "frame {k}"
+        );
+        assert!(frame.boundary_pixels.iter().all(|&[u, _]| u < 360));
+        // Without the region the sheet is whole: more points.
+        assert!(whole.load(k).unwrap().frame.interior.len() > frame.frame.interior.len());
+    }
+}
+
+#[test]
 fn cli_renders_frames_contact_sheet_gif_and_video() {
     let f = fixture();
     let tmp = tempfile::tempdir().unwrap();

@@ -99,6 +99,48 @@ fn the_default_one_millimetre_noise_keeps_the_raw_depths() {
 }
 
 #[test]
+fn a_least_averaging_radius_averages_the_default_noise_too() {
+    // `--min-smoothing-radius 1`: 3x3 averaging at 1 mm of noise, which is read raw by default.
+    let dir = tempfile::tempdir().unwrap();
+    let seq = dir.path().join("seq");
+    synth(&seq, "8", &[]);
+    let (_, (raw_rms, raw_completeness, _, _)) = capture(&seq, &dir.path().join("raw"), &[]);
+    let (report, (rms, completeness, drift, _)) = capture(
+        &seq,
+        &dir.path().join("on"),
+        &["--min-smoothing-radius", "1"],
+    );
+    assert_noise(&report, 1e-3, 0.2, 1);
+    assert_eq!(report["read"]["min_smoothing_radius"], 1);
+    // Measured: 0.233 against 0.350 mm mean RMS, 100.0 against 99.99 % completeness, 1.01
+    // against 1.09 mm mean drift.
+    assert!(rms < 0.8 * raw_rms, "RMS {rms} against {raw_rms}");
+    assert!(
+        completeness >= raw_completeness - 1e-3,
+        "{completeness} against {raw_completeness}"
+    );
+    assert!(drift < 1.5e-3, "drift {drift}");
+    // It averages depths: refused together with the raw depths, and beyond a 5x5 window.
+    for bad in [
+        &["--min-smoothing-radius", "1", "--no-depth-smoothing"][..],
+        &["--min-smoothing-radius", "3"][..],
+    ] {
+        let out = dir.path().join("bad");
+        let mut args = vec![
+            "capture",
+            seq.to_str().unwrap(),
+            "-o",
+            out.to_str().unwrap(),
+        ];
+        args.extend_from_slice(bad);
+        let o = drape(&args);
+        assert!(!o.status.success(), "{bad:?} accepted");
+        assert!(text(&o).contains("min-smoothing-radius"), "{}", text(&o));
+        assert!(!out.join("frames").exists(), "{bad:?} wrote frames");
+    }
+}
+
+#[test]
 fn three_millimetre_noise_on_whole_scene_clouds_is_measured_and_averaged_away() {
     // Clouds without the boundary property: the sheet's cluster, its outline on the surface,
     // then the noise along the rays (`boundary::cloud_noise`).

@@ -33,9 +33,8 @@ use super::contour::ContourContext;
 /// above which depths are averaged at all).
 pub const TARGET_NOISE: f64 = 1.5e-3;
 
-/// The largest averaging radius, pixels (a 5x5 window: about 9 mm at 1 m with a 525 px focal
-/// length, under a 15x20 grid's spacing on a 0.32 m sheet).
-pub const MAX_RADIUS: usize = 2;
+/// The largest averaging radius, pixels ([`crate::io::sequence::MOST_SMOOTHING_RADIUS`]).
+pub const MAX_RADIUS: usize = crate::io::sequence::MOST_SMOOTHING_RADIUS;
 
 /// The averaging radius for a depth noise of `sigma` metres (module docs).
 pub fn smoothing_radius(sigma: f64) -> usize {

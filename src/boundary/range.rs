@@ -136,7 +136,7 @@ pub fn range_frame(
     let radius = if opts.depth_smoothing {
         // Depths on levels wider than the noise are averaged as that noise would be.
         let spacing = levels.typical_spacing().unwrap_or(0.0) / opts.depth_scale;
-        depth_noise::smoothing_radius(noise.max(spacing))
+        depth_noise::smoothing_radius(noise.max(spacing)).max(opts.min_smoothing_radius)
     } else {
         0
     };

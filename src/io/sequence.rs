@@ -80,7 +80,18 @@ pub struct ReadOptions {
     /// (`boundary::depth_noise`; default true; false keeps the raw depths, as the paper).
     #[serde(default = "yes")]
     pub depth_smoothing: bool,
+    /// Range images: average the interior depths over at least `2 r + 1` pixels square, `r`
+    /// this radius (0 to [`MOST_SMOOTHING_RADIUS`]), whatever the measured
+    /// noise; 0 (the default) averages by the noise alone. It lowers the RMS to the true
+    /// surface at 1 mm of noise by 18-42 % on the generated sequences (README, "Depth noise").
+    #[serde(default)]
+    pub min_smoothing_radius: usize,
 }
+
+/// The largest radius over which range images' depths are averaged, pixels (a 5x5 window:
+/// about 9 mm at 1 m with a 525 px focal length, under a 15x20 grid's spacing on a 0.32 m
+/// sheet; `boundary::depth_noise`).
+pub const MOST_SMOOTHING_RADIUS: usize = 2;
 
 /// `true`, the serde default of the flags that are on by default.
 pub(crate) fn yes() -> bool {
@@ -100,6 +111,7 @@ impl Default for ReadOptions {
             jump_ratio: 0.03,
             use_color: true,
             depth_smoothing: true,
+            min_smoothing_radius: 0,
         }
     }
 }
@@ -153,6 +165,23 @@ impl ReadOptions {
             return bad(
                 "jump-ratio",
                 format!("must be a positive number, got {}", self.jump_ratio),
+            );
+        }
+        let most = MOST_SMOOTHING_RADIUS;
+        if self.min_smoothing_radius > most {
+            return bad(
+                "min-smoothing-radius",
+                format!(
+                    "must be at most {most} (a {0}x{0} window), got {1}",
+                    2 * most + 1,
+                    self.min_smoothing_radius
+                ),
+            );
+        }
+        if self.min_smoothing_radius > 0 && !self.depth_smoothing {
+            return bad(
+                "min-smoothing-radius",
+                "averages depths, which --no-depth-smoothing turns off: give one of the two".into(),
             );
         }
         Ok(())

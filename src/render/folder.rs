@@ -107,6 +107,9 @@ impl CaptureFolder {
             max_depth: r.max_depth,
             jump_ratio: r.jump_ratio,
             depth_smoothing: r.depth_smoothing,
+            min_smoothing_radius: r.min_smoothing_radius,
+            min_depth: r.min_depth,
+            roi: r.roi,
             ..ReadOptions::default()
         });
         Ok(CaptureFolder {

@@ -40,6 +40,17 @@ pub struct Args {
     /// taken from local planes).
     #[arg(long)]
     pub no_depth_smoothing: bool,
+    /// Range images: average the interior depths over at least (2N+1)x(2N+1) pixels (N = 1 or
+    /// 2) whatever the measured noise; 0, the default, averages only above 1.5 mm of noise. At
+    /// 1 mm of noise, 1 lowers the RMS to the surface by 18-42 % on the generated sequences
+    /// (with `--boundary-weight 2`, the mean drift too; README, "Depth noise").
+    #[arg(
+        long,
+        value_name = "N",
+        default_value_t = 0,
+        conflicts_with = "no_depth_smoothing"
+    )]
+    pub min_smoothing_radius: usize,
     /// Keep every N-th pixel (in x and y) as a non-boundary data point; lowered on a frame
     /// whose sheet would keep fewer than 2,500 such points (a small or distant sheet, a
     /// low-resolution sensor).
@@ -220,6 +231,7 @@ impl Args {
             ("depth-scale", number("depth-scale", self.depth_scale)?),
             ("no-mask", json!(self.no_mask)),
             ("depth-smoothing", json!(!self.no_depth_smoothing)),
+            ("min-smoothing-radius", json!(self.min_smoothing_radius)),
             ("stride", json!(self.stride)),
             ("max-depth", optional("max-depth", self.max_depth)?),
             ("min-depth", optional("min-depth", self.min_depth)?),
