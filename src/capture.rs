@@ -201,6 +201,10 @@ pub struct Stopped {
     pub error: DrapeError,
     /// The partial report.
     pub report: Box<CaptureReport>,
+    /// Whether the capture stopped before it changed anything in the output folder (a
+    /// `--resume` refused: another sequence, other options, a damaged checkpoint): the folder's
+    /// own report is then kept as it was, not replaced by this empty one.
+    pub untouched: bool,
 }
 
 impl std::fmt::Display for Stopped {
@@ -273,7 +277,12 @@ pub fn run_with(
     let first = match run.checkpoint {
         Some(c) => match open_checkpoint(c, seq, &options, &mut tracker, &mut report) {
             Ok(first) => first,
-            Err(e) => return Err(stop(report, e)),
+            Err(e) => {
+                // Refused before anything was written (see `open_checkpoint`).
+                let mut stopped = stop(report, e);
+                stopped.untouched = c.resume;
+                return Err(stopped);
+            }
         },
         None => 0,
     };
@@ -581,6 +590,7 @@ fn stop(mut report: CaptureReport, error: DrapeError) -> Stopped {
     Stopped {
         error,
         report: Box::new(report),
+        untouched: false,
     }
 }
 

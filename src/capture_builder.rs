@@ -196,7 +196,9 @@ impl Capture {
                 Ok(Captured { report, meshes })
             }
             Err(stopped) => {
-                capture::write_report(&report_path, &stopped.report)?;
+                if !stopped.untouched {
+                    capture::write_report(&report_path, &stopped.report)?;
+                }
                 Err(stopped.error)
             }
         }

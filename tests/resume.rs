@@ -123,18 +123,35 @@ fn resume_with_other_options_is_refused() {
         .status()
         .unwrap()
         .success());
-    let o = drape()
-        .arg("capture")
-        .arg(&seq)
-        .arg("-o")
-        .arg(&out)
-        .args(["-q", "--resume", "--grid", "9x12"])
-        .output()
-        .unwrap();
-    assert!(!o.status.success());
-    assert!(
-        String::from_utf8_lossy(&o.stderr).contains("cannot resume"),
-        "{}",
-        String::from_utf8_lossy(&o.stderr)
-    );
+    // The finished capture's report and journal, which a refused resume must leave as they
+    // are (before session 27 it replaced the report by an empty partial one).
+    let report = std::fs::read(out.join("report.json")).unwrap();
+    let journal = std::fs::read(out.join("progress.jsonl")).unwrap();
+    for other in [
+        &["--grid", "9x12"][..],
+        &["--roi", "0,0,400,480"][..],
+        &["--min-depth", "0.2"][..],
+    ] {
+        let o = drape()
+            .arg("capture")
+            .arg(&seq)
+            .arg("-o")
+            .arg(&out)
+            .args(["-q", "--resume"])
+            .args(other)
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(!o.status.success(), "{other:?}");
+        assert!(err.contains("cannot resume"), "{other:?}: {err}");
+        assert!(err.contains("left as it was"), "{other:?}: {err}");
+        assert!(
+            std::fs::read(out.join("report.json")).unwrap() == report,
+            "{other:?}"
+        );
+        assert!(
+            std::fs::read(out.join("progress.jsonl")).unwrap() == journal,
+            "{other:?}"
+        );
+    }
 }

@@ -52,7 +52,7 @@ fn a_stopped_capture_keeps_the_partial_report_and_converts_with_question_mark() 
     let seq = small_sequence(tmp.path());
 
     let mut sink = FailingSink { fail_at: 2 };
-    let Stopped { error, report } =
+    let Stopped { error, report, .. } =
         capture::run(&seq, options(), &mut [&mut sink], &mut |_| {}).unwrap_err();
     assert!(error.to_string().contains("disk full"), "{error}");
     assert!(!report.complete);

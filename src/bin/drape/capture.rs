@@ -362,7 +362,15 @@ pub fn run(args: Args) -> Result<CaptureReport> {
     let report_path = folder.report();
     let report = match outcome {
         Ok(r) => r,
-        Err(capture::Stopped { error, report }) => {
+        Err(capture::Stopped {
+            error,
+            untouched: true,
+            ..
+        }) => {
+            return Err(error)
+                .with_context(|| format!("not resumed, {} left as it was", args.output.display()));
+        }
+        Err(capture::Stopped { error, report, .. }) => {
             capture::write_report(&report_path, &report)?;
             return Err(error).with_context(|| {
                 format!(
