@@ -155,6 +155,10 @@ pub struct ReadSettings {
     /// The region of interest, `[x0, y0, x1, y1]` (`ReadOptions::roi`).
     #[serde(default)]
     pub roi: Option<[usize; 4]>,
+    /// Whether colour images were read when present (`ReadOptions::use_color`; off with
+    /// `--no-color` or a colour weight of 0).
+    #[serde(default = "crate::io::sequence::yes")]
+    pub use_color: bool,
 }
 
 impl ReadSettings {
@@ -169,6 +173,7 @@ impl ReadSettings {
             min_smoothing_radius: o.min_smoothing_radius,
             min_depth: o.min_depth,
             roi: o.roi,
+            use_color: o.use_color,
         }
     }
 }

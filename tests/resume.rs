@@ -155,3 +155,46 @@ fn resume_with_other_options_is_refused() {
         );
     }
 }
+
+#[test]
+fn resume_checks_the_colour_images_too() {
+    // Colour is read: turning it off, or a colour image of a frame already done that changed,
+    // refuses the resume (before session 27 both went on, the first fitting the rest of the
+    // frames without colour).
+    let tmp = tempfile::tempdir().unwrap();
+    let seq = tmp.path().join("seq");
+    let out = tmp.path().join("out");
+    assert!(drape()
+        .args(["synth", "bend"])
+        .arg(&seq)
+        .args(["--frames", "3", "--color"])
+        .status()
+        .unwrap()
+        .success());
+    let capture = |extra: &[&str]| {
+        drape()
+            .arg("capture")
+            .arg(&seq)
+            .arg("-o")
+            .arg(&out)
+            .arg("-q")
+            .args(extra)
+            .output()
+            .unwrap()
+    };
+    assert!(capture(&[]).status.success());
+    assert!(capture(&["--resume"]).status.success());
+    let o = capture(&["--resume", "--no-color"]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(!o.status.success());
+    assert!(err.contains("reading options differ"), "{err}");
+    let colour = seq.join("color/000001.png");
+    let mut image = image::open(&colour).unwrap().to_rgb8();
+    image.get_pixel_mut(0, 0).0[0] ^= 0xff;
+    image.save(&colour).unwrap();
+    let o = capture(&["--resume"]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(!o.status.success());
+    assert!(err.contains("cannot resume"), "{err}");
+    assert!(err.contains("000001"), "{err}");
+}

@@ -1,6 +1,7 @@
 //! What makes a checkpoint's sequence the same one on `--resume`: its reading options, its
 //! camera, a fingerprint of its frame list, and for every frame already done a fingerprint of
-//! its files (kept in the frame's journal entry, `input_fingerprint`).
+//! its files (kept in the frame's journal entry, `input_fingerprint`): the depth image or
+//! cloud, the mask, and the colour image when colour is read.
 
 use super::ReadSettings;
 use crate::fit::FrameSummary;
@@ -21,7 +22,7 @@ impl SequenceIdentity {
     pub(super) fn of(seq: &Sequence) -> SequenceIdentity {
         let mut list = String::new();
         for f in &seq.frames {
-            for p in std::iter::once(&f.path).chain(f.mask.as_ref()) {
+            for p in std::iter::once(&f.path).chain(&f.mask).chain(&f.color) {
                 let rel = p.strip_prefix(&seq.root).unwrap_or(p);
                 list.push_str(&rel.to_string_lossy());
                 list.push('\n');
@@ -43,6 +44,7 @@ pub(super) fn frame_fingerprint(seq: &Sequence, k: usize) -> Option<String> {
     let f = &seq.frames[k];
     let mut paths = vec![f.path.as_path()];
     paths.extend(f.mask.as_deref());
+    paths.extend(f.color.as_deref());
     crate::io::fingerprint::fingerprint_files(&paths).ok()
 }
 
