@@ -198,3 +198,47 @@ fn resume_checks_the_colour_images_too() {
     assert!(err.contains("cannot resume"), "{err}");
     assert!(err.contains("000001"), "{err}");
 }
+
+#[test]
+fn resume_writes_the_same_per_frame_outputs_or_is_refused() {
+    // meshes/ (--ply) and registered/ (--registered) hold one file per frame: a resume that
+    // drops a flag would leave the folder with the frames before the interruption only, one
+    // that adds it the frames after (before session 27 both went on, exit 0).
+    let tmp = tempfile::tempdir().unwrap();
+    let seq = tmp.path().join("seq");
+    let out = tmp.path().join("out");
+    assert!(drape()
+        .args(["synth", "flat"])
+        .arg(&seq)
+        .args(["--frames", "3"])
+        .status()
+        .unwrap()
+        .success());
+    let capture = |extra: &[&str]| {
+        drape()
+            .arg("capture")
+            .arg(&seq)
+            .arg("-o")
+            .arg(&out)
+            .arg("-q")
+            .args(extra)
+            .output()
+            .unwrap()
+    };
+    assert!(capture(&["--ply"]).status.success());
+    assert!(capture(&["--resume", "--ply"]).status.success());
+    for (extra, needle) in [
+        (&["--resume"][..], "resume with --ply too"),
+        (
+            &["--resume", "--ply", "--registered"][..],
+            "resume without --registered",
+        ),
+    ] {
+        let o = capture(extra);
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(!o.status.success(), "{extra:?}");
+        assert!(err.contains(needle), "{extra:?}: {err}");
+    }
+    assert!(!out.join("registered").exists());
+    assert_eq!(std::fs::read_dir(out.join("meshes")).unwrap().count(), 3);
+}

@@ -164,6 +164,39 @@ impl OutputFolder {
         std::fs::create_dir_all(&self.root).map_err(|e| DrapeError::io(&self.root, e))
     }
 
+    /// On a resume, checks that this run writes the same per-frame outputs as the interrupted
+    /// one: each of `outputs` is a folder of `OUT` (`meshes/`, `registered/`), the flag that
+    /// writes it, and whether this run gives the flag. A folder that the interrupted run wrote
+    /// must be asked for again (else it would hold only the frames before the interruption),
+    /// and one it did not write cannot be started once frames are done (they would have none);
+    /// the error names the flag and what to do.
+    pub fn check_resumed_outputs(&self, outputs: &[(PathBuf, &str, bool)]) -> Result<()> {
+        let done = std::fs::read_dir(self.frames_dir())
+            .map(|d| d.flatten().count())
+            .unwrap_or(0);
+        for (dir, flag, asked) in outputs {
+            let written = dir.is_dir();
+            let name = dir.file_name().unwrap_or_default().to_string_lossy();
+            let message = match (written, *asked) {
+                (true, false) => format!(
+                    "the interrupted run wrote {name}/ ({flag}): resume with {flag} too, so \
+                     that every frame has its file there"
+                ),
+                (false, true) if done > 0 => format!(
+                    "the interrupted run did not write {name}/: {flag} now would leave the \
+                     {done} frames done without their file there; resume without {flag}, or \
+                     start again with --force"
+                ),
+                _ => continue,
+            };
+            return Err(DrapeError::FolderInUse {
+                path: self.root.clone(),
+                message,
+            });
+        }
+        Ok(())
+    }
+
     /// Deletes temporary files of interrupted atomic writes of the capture's files in `OUT`.
     fn remove_temporaries(&self) -> Result<()> {
         let Ok(dir) = std::fs::read_dir(&self.root) else {

@@ -298,6 +298,12 @@ pub fn run(args: Args) -> Result<CaptureReport> {
         (_, true) => Reuse::Resume,
         _ => Reuse::Refuse,
     })?;
+    if args.resume {
+        folder.check_resumed_outputs(&[
+            (folder.meshes_dir(), "--ply", args.ply),
+            (folder.registered_dir(), "--registered", args.registered),
+        ])?;
+    }
     let frames_dir = folder.frames_dir();
     let mut objs = ObjWriter::new(&frames_dir)?;
     let mut meshes = args
