@@ -203,14 +203,16 @@ fn resume_checks_the_colour_images_too() {
 fn resume_writes_the_same_per_frame_outputs_or_is_refused() {
     // meshes/ (--ply) and registered/ (--registered) hold one file per frame: a resume that
     // drops a flag would leave the folder with the frames before the interruption only, one
-    // that adds it the frames after (before session 27 both went on, exit 0).
+    // that adds it the frames after (before session 27 both went on, exit 0). A finished
+    // capture writes no frame on resume, so a flag may be dropped there.
     let tmp = tempfile::tempdir().unwrap();
     let seq = tmp.path().join("seq");
     let out = tmp.path().join("out");
+    let frames = 60;
     assert!(drape()
         .args(["synth", "flat"])
         .arg(&seq)
-        .args(["--frames", "3"])
+        .args(["--frames", &frames.to_string()])
         .status()
         .unwrap()
         .success());
@@ -225,8 +227,25 @@ fn resume_writes_the_same_per_frame_outputs_or_is_refused() {
             .output()
             .unwrap()
     };
-    assert!(capture(&["--ply"]).status.success());
-    assert!(capture(&["--resume", "--ply"]).status.success());
+    let mut child = drape()
+        .arg("capture")
+        .arg(&seq)
+        .arg("-o")
+        .arg(&out)
+        .args(["-q", "--ply"])
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    let journal = out.join("progress.jsonl");
+    let t = Instant::now();
+    while lines(&journal) < 5 && t.elapsed() < Duration::from_secs(60) {
+        std::thread::sleep(Duration::from_millis(2));
+    }
+    child.kill().unwrap();
+    child.wait().unwrap();
+    let done = lines(&journal);
+    assert!(done >= 5 && done < frames, "killed after {done} frames");
     for (extra, needle) in [
         (&["--resume"][..], "resume with --ply too"),
         (
@@ -240,5 +259,12 @@ fn resume_writes_the_same_per_frame_outputs_or_is_refused() {
         assert!(err.contains(needle), "{extra:?}: {err}");
     }
     assert!(!out.join("registered").exists());
-    assert_eq!(std::fs::read_dir(out.join("meshes")).unwrap().count(), 3);
+    assert_eq!(lines(&journal), done);
+    assert!(capture(&["--resume", "--ply"]).status.success());
+    assert_eq!(
+        std::fs::read_dir(out.join("meshes")).unwrap().count(),
+        frames
+    );
+    // Finished: resuming without --ply writes nothing, and is allowed.
+    assert!(capture(&["--resume"]).status.success());
 }

@@ -164,21 +164,26 @@ impl OutputFolder {
         std::fs::create_dir_all(&self.root).map_err(|e| DrapeError::io(&self.root, e))
     }
 
-    /// On a resume, checks that this run writes the same per-frame outputs as the interrupted
-    /// one: each of `outputs` is a folder of `OUT` (`meshes/`, `registered/`), the flag that
-    /// writes it, and whether this run gives the flag. A folder that the interrupted run wrote
-    /// must be asked for again (else it would hold only the frames before the interruption),
-    /// and one it did not write cannot be started once frames are done (they would have none);
-    /// the error names the flag and what to do.
-    pub fn check_resumed_outputs(&self, outputs: &[(PathBuf, &str, bool)]) -> Result<()> {
-        let done = std::fs::read_dir(self.frames_dir())
-            .map(|d| d.flatten().count())
+    /// On a resume of a capture of `frames` frames, checks that this run writes the same
+    /// per-frame outputs as the interrupted one: each of `outputs` is a folder of `OUT`
+    /// (`meshes/`, `registered/`), the flag that writes it, and whether this run gives the
+    /// flag. While frames remain, a folder that the interrupted run wrote must be asked for
+    /// again (else it would hold only the frames before the interruption); one it did not write
+    /// cannot be started once frames are done (they would have none). The frames done are the
+    /// journal's lines; the error names the flag and what to do.
+    pub fn check_resumed_outputs(
+        &self,
+        frames: usize,
+        outputs: &[(PathBuf, &str, bool)],
+    ) -> Result<()> {
+        let done = std::fs::read_to_string(self.progress())
+            .map(|t| t.lines().filter(|l| !l.trim().is_empty()).count())
             .unwrap_or(0);
         for (dir, flag, asked) in outputs {
             let written = dir.is_dir();
             let name = dir.file_name().unwrap_or_default().to_string_lossy();
             let message = match (written, *asked) {
-                (true, false) => format!(
+                (true, false) if done < frames => format!(
                     "the interrupted run wrote {name}/ ({flag}): resume with {flag} too, so \
                      that every frame has its file there"
                 ),
@@ -218,10 +223,34 @@ impl OutputFolder {
     /// Reads `OUT/report.json` in full; errors name the file.
     pub fn read_report(&self) -> Result<CaptureReport> {
         let path = self.report();
-        let text = std::fs::read_to_string(&path).map_err(|e| DrapeError::io(&path, e))?;
+        let text = match std::fs::read_to_string(&path) {
+            Ok(t) => t,
+            Err(e) if e.kind() == std::io::ErrorKind::NotFound => {
+                return Err(DrapeError::Sequence {
+                    path,
+                    message: self.missing_report(),
+                })
+            }
+            Err(e) => return Err(DrapeError::io(&path, e)),
+        };
         serde_json::from_str(&text).map_err(|e| {
             DrapeError::format(&path, None, format!("not a drape capture report: {e}"))
         })
+    }
+
+    /// Why `OUT/report.json` is missing, for the error: an interrupted capture (its checkpoint
+    /// is there, and how to finish it), or no capture at all.
+    pub fn missing_report(&self) -> String {
+        if self.state().is_file() || self.progress().is_file() {
+            format!(
+                "missing: the capture in {} was interrupted (its checkpoint is there); finish \
+                 it with `drape capture SEQ -o {} --resume` and the same options",
+                self.root.display(),
+                self.root.display()
+            )
+        } else {
+            "missing (not a capture folder written by `drape capture`?)".into()
+        }
     }
 
     /// Reads the outline of `OUT/report.json` (the fields other commands need), tolerating

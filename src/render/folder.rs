@@ -58,10 +58,9 @@ impl CaptureFolder {
         }
         let folder = crate::capture::output_folder::OutputFolder::new(root);
         let report_path = folder.report();
-        let raw = folder.read_outline()?.ok_or_else(|| {
-            let hint = "not a capture folder written by `drape capture`?";
-            seq_err(&report_path, format!("missing ({hint})"))
-        })?;
+        let raw = folder
+            .read_outline()?
+            .ok_or_else(|| seq_err(&report_path, folder.missing_report()))?;
         let sequence = raw.sequence.clone().ok_or_else(|| {
             DrapeError::format(&report_path, None, "not a drape report: no \"sequence\"")
         })?;

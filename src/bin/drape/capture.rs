@@ -299,10 +299,13 @@ pub fn run(args: Args) -> Result<CaptureReport> {
         _ => Reuse::Refuse,
     })?;
     if args.resume {
-        folder.check_resumed_outputs(&[
-            (folder.meshes_dir(), "--ply", args.ply),
-            (folder.registered_dir(), "--registered", args.registered),
-        ])?;
+        folder.check_resumed_outputs(
+            seq.len(),
+            &[
+                (folder.meshes_dir(), "--ply", args.ply),
+                (folder.registered_dir(), "--registered", args.registered),
+            ],
+        )?;
     }
     let frames_dir = folder.frames_dir();
     let mut objs = ObjWriter::new(&frames_dir)?;
