@@ -15,41 +15,46 @@ fn lines(path: &Path) -> usize {
         .unwrap_or(0)
 }
 
-#[test]
-fn killed_then_resumed_equals_uninterrupted() {
-    let tmp = tempfile::tempdir().unwrap();
-    let seq = tmp.path().join("seq");
-    let (a, b) = (tmp.path().join("a"), tmp.path().join("b"));
-    let frames = 60;
-    let ok = drape()
-        .args(["synth", "flat"])
-        .arg(&seq)
+/// `drape synth KIND SEQ --frames N EXTRA...`, which must succeed.
+fn synth(kind: &str, seq: &Path, frames: usize, extra: &[&str]) {
+    assert!(drape()
+        .args(["synth", kind])
+        .arg(seq)
         .args(["--frames", &frames.to_string()])
+        .args(extra)
         .status()
-        .unwrap();
-    assert!(ok.success());
-    let ok = drape()
-        .arg("capture")
-        .arg(&seq)
-        .arg("-o")
-        .arg(&a)
-        .arg("-q")
-        .status()
-        .unwrap();
-    assert!(ok.success());
+        .unwrap()
+        .success());
+}
 
-    // Start a second run and kill it part-way.
+/// `drape capture SEQ -o OUT -q EXTRA...`.
+fn capture(seq: &Path, out: &Path, extra: &[&str]) -> std::process::Output {
+    drape()
+        .arg("capture")
+        .arg(seq)
+        .arg("-o")
+        .arg(out)
+        .arg("-q")
+        .args(extra)
+        .output()
+        .unwrap()
+}
+
+/// Starts `drape capture SEQ -o OUT -q EXTRA...` and kills it once its journal holds 5 frames;
+/// returns the frames done (checked to be at least 5 and fewer than `frames`).
+fn capture_killed_part_way(seq: &Path, out: &Path, extra: &[&str], frames: usize) -> usize {
     let mut child = drape()
         .arg("capture")
-        .arg(&seq)
+        .arg(seq)
         .arg("-o")
-        .arg(&b)
+        .arg(out)
         .arg("-q")
+        .args(extra)
         .stdout(Stdio::null())
         .stderr(Stdio::null())
         .spawn()
         .unwrap();
-    let journal = b.join("progress.jsonl");
+    let journal = out.join("progress.jsonl");
     let t = Instant::now();
     while lines(&journal) < 5 && t.elapsed() < Duration::from_secs(60) {
         std::thread::sleep(Duration::from_millis(2));
@@ -61,6 +66,20 @@ fn killed_then_resumed_equals_uninterrupted() {
         done >= 5 && done < frames,
         "the run was not interrupted part-way ({done} frames done)"
     );
+    done
+}
+
+#[test]
+fn killed_then_resumed_equals_uninterrupted() {
+    let tmp = tempfile::tempdir().unwrap();
+    let seq = tmp.path().join("seq");
+    let (a, b) = (tmp.path().join("a"), tmp.path().join("b"));
+    let frames = 60;
+    synth("flat", &seq, frames, &[]);
+    assert!(capture(&seq, &a, &[]).status.success());
+
+    // Start a second run and kill it part-way.
+    capture_killed_part_way(&seq, &b, &[], frames);
     assert!(
         !b.join("report.json").exists(),
         "a killed run left a report that looks complete"
@@ -73,15 +92,7 @@ fn killed_then_resumed_equals_uninterrupted() {
         );
     }
 
-    let out = drape()
-        .arg("capture")
-        .arg(&seq)
-        .arg("-o")
-        .arg(&b)
-        .arg("-q")
-        .arg("--resume")
-        .output()
-        .unwrap();
+    let out = capture(&seq, &b, &["--resume"]);
     assert!(
         out.status.success(),
         "{}",
@@ -107,22 +118,8 @@ fn resume_with_other_options_is_refused() {
     let tmp = tempfile::tempdir().unwrap();
     let seq = tmp.path().join("seq");
     let out = tmp.path().join("out");
-    assert!(drape()
-        .args(["synth", "flat"])
-        .arg(&seq)
-        .args(["--frames", "3"])
-        .status()
-        .unwrap()
-        .success());
-    assert!(drape()
-        .arg("capture")
-        .arg(&seq)
-        .arg("-o")
-        .arg(&out)
-        .arg("-q")
-        .status()
-        .unwrap()
-        .success());
+    synth("flat", &seq, 3, &[]);
+    assert!(capture(&seq, &out, &[]).status.success());
     // The finished capture's report and journal, which a refused resume must leave as they
     // are (before session 27 it replaced the report by an empty partial one).
     let report = std::fs::read(out.join("report.json")).unwrap();
@@ -132,15 +129,7 @@ fn resume_with_other_options_is_refused() {
         &["--roi", "0,0,400,480"][..],
         &["--min-depth", "0.2"][..],
     ] {
-        let o = drape()
-            .arg("capture")
-            .arg(&seq)
-            .arg("-o")
-            .arg(&out)
-            .args(["-q", "--resume"])
-            .args(other)
-            .output()
-            .unwrap();
+        let o = capture(&seq, &out, &[&["--resume"][..], other].concat());
         let err = String::from_utf8_lossy(&o.stderr);
         assert!(!o.status.success(), "{other:?}");
         assert!(err.contains("cannot resume"), "{other:?}: {err}");
@@ -164,24 +153,8 @@ fn resume_checks_the_colour_images_too() {
     let tmp = tempfile::tempdir().unwrap();
     let seq = tmp.path().join("seq");
     let out = tmp.path().join("out");
-    assert!(drape()
-        .args(["synth", "bend"])
-        .arg(&seq)
-        .args(["--frames", "3", "--color"])
-        .status()
-        .unwrap()
-        .success());
-    let capture = |extra: &[&str]| {
-        drape()
-            .arg("capture")
-            .arg(&seq)
-            .arg("-o")
-            .arg(&out)
-            .arg("-q")
-            .args(extra)
-            .output()
-            .unwrap()
-    };
+    synth("bend", &seq, 3, &["--color"]);
+    let capture = |extra: &[&str]| capture(&seq, &out, extra);
     assert!(capture(&[]).status.success());
     assert!(capture(&["--resume"]).status.success());
     let o = capture(&["--resume", "--no-color"]);
@@ -209,43 +182,10 @@ fn resume_writes_the_same_per_frame_outputs_or_is_refused() {
     let seq = tmp.path().join("seq");
     let out = tmp.path().join("out");
     let frames = 60;
-    assert!(drape()
-        .args(["synth", "flat"])
-        .arg(&seq)
-        .args(["--frames", &frames.to_string()])
-        .status()
-        .unwrap()
-        .success());
-    let capture = |extra: &[&str]| {
-        drape()
-            .arg("capture")
-            .arg(&seq)
-            .arg("-o")
-            .arg(&out)
-            .arg("-q")
-            .args(extra)
-            .output()
-            .unwrap()
-    };
-    let mut child = drape()
-        .arg("capture")
-        .arg(&seq)
-        .arg("-o")
-        .arg(&out)
-        .args(["-q", "--ply"])
-        .stdout(Stdio::null())
-        .stderr(Stdio::null())
-        .spawn()
-        .unwrap();
+    synth("flat", &seq, frames, &[]);
+    let capture = |extra: &[&str]| capture(&seq, &out, extra);
+    let done = capture_killed_part_way(&seq, &out, &["--ply"], frames);
     let journal = out.join("progress.jsonl");
-    let t = Instant::now();
-    while lines(&journal) < 5 && t.elapsed() < Duration::from_secs(60) {
-        std::thread::sleep(Duration::from_millis(2));
-    }
-    child.kill().unwrap();
-    child.wait().unwrap();
-    let done = lines(&journal);
-    assert!(done >= 5 && done < frames, "killed after {done} frames");
     for (extra, needle) in [
         (&["--resume"][..], "resume with --ply too"),
         (
