@@ -76,16 +76,7 @@ pub fn sight(
     {
         return vec![Sight::Seen; x.len()];
     }
-    let parallel = n >= PARALLEL_VERTICES;
-    let normals: Vec<[f64; 3]> = if parallel {
-        (0..n)
-            .into_par_iter()
-            .with_min_len(256)
-            .map(|i| grid_normal(x, rows, cols, i))
-            .collect()
-    } else {
-        (0..n).map(|i| grid_normal(x, rows, cols, i)).collect()
-    };
+    let normals = per_vertex(n, |i| grid_normal(x, rows, cols, i));
     // The sheet's majority side: the sign of (normal . ray) over the vertices.
     let facing: f64 = normals
         .iter()
@@ -94,17 +85,11 @@ pub fn sight(
         .sum();
     let side = if facing >= 0.0 { 1.0 } else { -1.0 };
     let cos_turned = TURNED_DEGREES.to_radians().cos();
-    let in_view: Vec<bool> = if parallel {
-        x.par_iter()
-            .with_min_len(256)
-            .map(|p| is_in_view(p, camera, observed))
-            .collect()
-    } else {
-        x.iter().map(|p| is_in_view(p, camera, observed)).collect()
-    };
+    let in_view = per_vertex(n, |i| is_in_view(&x[i], camera, observed));
     let mostly_in_view = 2 * in_view.iter().filter(|&&s| s).count() > n;
-    let of = |((p, nv), &seen): ((&[f64; 3], &[f64; 3]), &bool)| -> Sight {
-        if !seen {
+    per_vertex(n, |i| {
+        let (p, nv) = (&x[i], &normals[i]);
+        if !in_view[i] {
             // Out of the field of view: the sensor cannot see it, and its closest data point
             // would be the last one inside the image, which pulls the sheet's part beyond
             // the image border back into the view.
@@ -130,16 +115,16 @@ pub fn sight(
         } else {
             Sight::Seen
         }
-    };
-    if parallel {
-        x.par_iter()
-            .zip(&normals)
-            .zip(&in_view)
-            .with_min_len(256)
-            .map(of)
-            .collect()
+    })
+}
+
+/// `f` of each vertex `0..n`, on the rayon pool from [`PARALLEL_VERTICES`] vertices on (each
+/// vertex's value its own, so the same list either way).
+fn per_vertex<T: Send>(n: usize, f: impl Fn(usize) -> T + Sync + Send) -> Vec<T> {
+    if n >= PARALLEL_VERTICES {
+        (0..n).into_par_iter().with_min_len(256).map(f).collect()
     } else {
-        x.iter().zip(&normals).zip(&in_view).map(of).collect()
+        (0..n).map(f).collect()
     }
 }
 
