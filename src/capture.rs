@@ -176,6 +176,24 @@ impl ReadSettings {
             use_color: o.use_color,
         }
     }
+
+    /// The reading options these settings record (the layout `auto`; the rest as recorded), to
+    /// read the captured sequence again as the capture did.
+    pub fn options(&self) -> ReadOptions {
+        ReadOptions {
+            layout: crate::io::sequence::Layout::Auto,
+            depth_scale: self.depth_scale,
+            stride: self.stride,
+            use_mask: self.use_mask,
+            max_depth: self.max_depth,
+            min_depth: self.min_depth,
+            roi: self.roi,
+            jump_ratio: self.jump_ratio,
+            use_color: self.use_color,
+            depth_smoothing: self.depth_smoothing,
+            min_smoothing_radius: self.min_smoothing_radius,
+        }
+    }
 }
 
 /// Runs the tracker over every frame of `seq`, pushing results to `sinks` and calling

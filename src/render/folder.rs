@@ -98,18 +98,10 @@ impl CaptureFolder {
                 ),
             ));
         }
+        // Colour images are read whatever the capture did: the texture atlas needs them.
         let read = raw.read.map_or_else(ReadOptions::default, |r| ReadOptions {
-            layout: Layout::Auto,
-            depth_scale: r.depth_scale,
-            use_mask: r.use_mask,
-            stride: r.stride,
-            max_depth: r.max_depth,
-            jump_ratio: r.jump_ratio,
-            depth_smoothing: r.depth_smoothing,
-            min_smoothing_radius: r.min_smoothing_radius,
-            min_depth: r.min_depth,
-            roi: r.roi,
-            ..ReadOptions::default()
+            use_color: true,
+            ..r.options()
         });
         Ok(CaptureFolder {
             root: root.to_path_buf(),
