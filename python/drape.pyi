@@ -138,7 +138,8 @@ def synth(
     refused unless ``force``. Options are ``drape synth``'s long options with underscores:
     seed, clean, noise_mm, depth_step_mm (disparity levels' spacing at 1 m, millimetres),
     sensor ("standard", "stereo", "light", "structured"), color, color_noise,
-    color_blur, no_background, hand, box_mask, near_box, scene_clouds, sparse_cloud, camera
+    color_blur, no_background, hand, box_mask, mask_offset ("3,-2" or (3, -2) pixels), mask_inset,
+    near_box, scene_clouds, sparse_cloud, camera
     ("320x240" or (320, 240): the image size, the focal length scaled with it), focal
     (pixels), sheet ("0.16x0.12" or (0.16, 0.12) metres), distance (metres), turn (degrees);
     and the generator's other fields by

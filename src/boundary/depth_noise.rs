@@ -86,10 +86,32 @@ pub fn smoothed_depth(c: &ContourContext<'_>, u: usize, v: usize, r: usize) -> f
 /// on a tilted surface); its own depth when fewer than 6 qualify or they are nearly collinear.
 pub fn plane_depth(c: &ContourContext<'_>, u: usize, v: usize, r: usize) -> f64 {
     let own = c.z[v * c.w + u] as f64;
+    plane_through(c, (u, v, r), own, |x, y| continuous_depth(c, x, y, own))
+}
+
+/// For a boundary point moved out of the mask to the sheet's depth edge
+/// ([`super::mask_edge`]): the depth at `(u, v)` of the same plane through the valid pixels of
+/// the window, in the mask or not, within the depth-jump ratio of `(u, v)`'s own valid depth.
+pub fn plane_depth_unmasked(c: &ContourContext<'_>, u: usize, v: usize, r: usize) -> f64 {
+    let own = c.valid[v * c.w + u] as f64;
+    plane_through(c, (u, v, r), own, |x, y| {
+        let d = c.valid[y * c.w + x] as f64;
+        (d > 0.0 && (d - own).abs() <= c.jump * d.min(own)).then_some(d)
+    })
+}
+
+/// The depth at `(u, v)` of the least-squares plane through the window's samples (`sample` of
+/// each pixel of the `(2r + 1)^2` window), or `own` when fewer than 6 or nearly collinear.
+fn plane_through(
+    c: &ContourContext<'_>,
+    (u, v, r): (usize, usize, usize),
+    own: f64,
+    sample: impl Fn(usize, usize) -> Option<f64>,
+) -> f64 {
     let mut plane = PlaneSums::default();
     for y in v.saturating_sub(r)..=(v + r).min(c.h - 1) {
         for x in u.saturating_sub(r)..=(u + r).min(c.w - 1) {
-            if let Some(d) = continuous_depth(c, x, y, own) {
+            if let Some(d) = sample(x, y) {
                 plane.add(x as f64 - u as f64, y as f64 - v as f64, d);
             }
         }

@@ -8,6 +8,7 @@ pub mod contour;
 pub mod depth_levels;
 pub mod depth_noise;
 pub(crate) mod direction_grid;
+pub mod mask_edge;
 pub mod occluder;
 pub mod range;
 #[cfg(test)]

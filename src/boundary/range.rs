@@ -41,6 +41,7 @@ use super::components::{
     candidate_depths, choose_component, depth_components, without_attached_occluders,
 };
 use super::contour::{ContourClass, ContourContext};
+use super::mask_edge::{self, InsetSides};
 use super::occluder;
 use super::region::Region;
 use super::runs::Runs;
@@ -65,6 +66,8 @@ pub struct RangeSegmentation {
     pub region: Option<Region>,
     /// Contour pixels dropped as mixed (flying) pixels ([`ContourClass::Mixed`]).
     pub mixed_pixels: usize,
+    /// Boundary points moved out of the mask to the sheet's depth edge ([`mask_edge`]).
+    pub to_depth_edge: usize,
     /// The stride the interior points were kept on ([`thinned_stride`] of the options'); 0
     /// when there was no surface.
     pub stride: usize,
@@ -150,6 +153,7 @@ pub fn range_frame(
         r.occluder = occluder_pixels;
         r.contour = contour;
         r.mixed = out.mixed_pixels;
+        r.to_depth_edge = out.to_depth_edge;
         r.depth_noise = Some(noise);
         r.depth_levels = levels.typical_spacing().map(|s| s / opts.depth_scale);
         r.smoothing_radius = radius;
@@ -240,11 +244,12 @@ pub fn view_window(opts: &ReadOptions, w: usize, h: usize) -> [usize; 4] {
 /// Step 6: the points into `out.frame`. Boundary flags are computed a row at a time
 /// (branch-free), then the rare contour pixels are classified (physical edge, occlusion,
 /// grazing) and collected with the interior pixels on the `stride`; only physical-edge pixels
-/// are boundary points. Surface pixels on the first or last row or column of `view` (the image,
-/// or the region of interest) are not boundary: the sheet may continue beyond the view. With
-/// `radius > 0` the interior points' depths are averaged over `(2 radius + 1)^2` pixels
-/// ([`depth_noise::smoothed_depth`]) and the contour pixels' taken from a plane fitted to the
-/// sheet pixels around them ([`depth_noise::plane_depth`]). Returns the contour counts per
+/// are boundary points, each moved out to the sheet's depth edge on the sides where the mask
+/// lies inside it ([`mask_edge`]). Surface pixels on the first or last row or column of `view`
+/// (the image, or the region of interest) are not boundary: the sheet may continue beyond the
+/// view. With `radius > 0` the interior points' depths are averaged over `(2 radius + 1)^2`
+/// pixels ([`depth_noise::smoothed_depth`]) and the contour pixels' taken from a plane fitted to
+/// the sheet pixels around them ([`depth_noise::plane_depth`]). Returns the contour counts per
 /// [`ContourClass`].
 fn collect_points(
     out: &mut RangeSegmentation,
@@ -254,48 +259,52 @@ fn collect_points(
     view: [usize; 4],
     radius: usize,
 ) -> [usize; 3] {
-    let [x0, y0, x1, y1] = view;
     let (w, h, k, z) = (classes.w, classes.h, classes.k, classes.z);
     let (pw, scale, surface) = (w + 2, classes.scale, classes.surface);
     out.frame
         .interior
         .reserve(out.surface_pixels / (stride * stride) + w + h);
-    let mut flags = vec![0u8; w];
-    let mut contour = [0usize; 3];
+    let contour_pixels = contour_pixels(classes, outside, view);
+    let inset = InsetSides::of(
+        contour_pixels
+            .iter()
+            .filter(|p| p.class == ContourClass::Edge)
+            .map(|p| &p.insets),
+    );
+    let mut counts = [0usize; 3];
+    let mut on_contour = vec![false; w];
+    let mut next = contour_pixels.iter().peekable();
     for v in 0..h {
         let row = (v + 1) * pw;
         let s = &surface[row + 1..row + 1 + w];
-        flags.fill(0);
-        if v > 0 && v + 1 < h {
-            let rows = &outside[row - pw..row + 2 * pw];
-            boundary_flags(
-                &mut flags,
-                s,
-                &rows[..pw],
-                &rows[pw..2 * pw],
-                &rows[2 * pw..],
-            );
-            if v == y0 || v + 1 == y1 {
-                flags.fill(0);
-            }
-            for u in [x0, x1.wrapping_sub(1)] {
-                if let Some(f) = flags.get_mut(u) {
-                    *f = 0;
-                }
-            }
-        }
         let zrow = &z[v * w..(v + 1) * w];
-        for (u, _) in flags.iter().enumerate().filter(|(_, &f)| f != 0) {
-            let class = classes.classify(u, v);
+        on_contour.fill(false);
+        while let Some(p) = next.next_if(|p| p.v == v) {
+            let (u, class) = (p.u, p.class);
+            on_contour[u] = true;
             if class == ContourClass::Mixed {
                 // A flying pixel: neither boundary nor data point.
                 out.mixed_pixels += 1;
                 continue;
             }
-            contour[class as usize] += 1;
+            counts[class as usize] += 1;
             let on_stride = u % stride == 0 && v % stride == 0;
             if class != ContourClass::Edge && !on_stride {
                 continue;
+            }
+            if class == ContourClass::Edge && inset.any() {
+                if let Some((x, y)) = inset.moved(u, v, &p.insets) {
+                    let z = match radius {
+                        0 => classes.valid[y * w + x] as f64,
+                        r => depth_noise::plane_depth_unmasked(classes, x, y, r),
+                    };
+                    out.frame
+                        .boundary
+                        .push(k.back_project(x as f64, y as f64, z / scale));
+                    out.boundary_pixels.push([x as u32, y as u32]);
+                    out.to_depth_edge += 1;
+                    continue;
+                }
             }
             let z = match radius {
                 0 => zrow[u] as f64,
@@ -314,7 +323,7 @@ fn collect_points(
             continue;
         }
         for u in (0..w).step_by(stride) {
-            if s[u] != 0 && flags[u] == 0 {
+            if s[u] != 0 && !on_contour[u] {
                 let z = match radius {
                     0 => zrow[u] as f64,
                     r => depth_noise::smoothed_depth(classes, u, v, r),
@@ -325,7 +334,63 @@ fn collect_points(
             }
         }
     }
-    contour
+    counts
+}
+
+/// A pixel of the sheet's outer contour, its class and, for the physical edge, its insets from
+/// the depth edge ([`mask_edge::insets`]; none for the other classes).
+struct ContourPixel {
+    u: usize,
+    v: usize,
+    class: ContourClass,
+    insets: mask_edge::Insets,
+}
+
+/// The contour pixels of step 6, row-major: surface pixels with a 4-neighbour in the `outside`
+/// region, but not on the first or last row or column of `view`.
+fn contour_pixels(
+    classes: &ContourContext<'_>,
+    outside: &[u8],
+    view: [usize; 4],
+) -> Vec<ContourPixel> {
+    let [x0, y0, x1, y1] = view;
+    let (w, h, pw, surface) = (classes.w, classes.h, classes.w + 2, classes.surface);
+    let mut flags = vec![0u8; w];
+    let mut pixels = Vec::new();
+    for v in 1..h.saturating_sub(1) {
+        if v == y0 || v + 1 == y1 {
+            continue;
+        }
+        let row = (v + 1) * pw;
+        let rows = &outside[row - pw..row + 2 * pw];
+        flags.fill(0);
+        boundary_flags(
+            &mut flags,
+            &surface[row + 1..row + 1 + w],
+            &rows[..pw],
+            &rows[pw..2 * pw],
+            &rows[2 * pw..],
+        );
+        for u in [x0, x1.wrapping_sub(1)] {
+            if let Some(f) = flags.get_mut(u) {
+                *f = 0;
+            }
+        }
+        for (u, _) in flags.iter().enumerate().filter(|(_, &f)| f != 0) {
+            let class = classes.classify(u, v);
+            let insets = match class {
+                ContourClass::Edge => mask_edge::insets(classes, u, v, view),
+                _ => [None; 4],
+            };
+            pixels.push(ContourPixel {
+                u,
+                v,
+                class,
+                insets,
+            });
+        }
+    }
+    pixels
 }
 
 /// A frame's interior keeps at least this many points: the stride is lowered on a frame whose

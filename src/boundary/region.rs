@@ -114,6 +114,10 @@ pub struct Region {
     /// Contour pixels dropped as mixed (flying) pixels between the sheet and the background.
     #[serde(default)]
     pub mixed: usize,
+    /// Range images: boundary points moved out of the mask to the sheet's depth edge, on sides
+    /// where the mask lies inside it (`boundary::mask_edge`).
+    #[serde(default)]
+    pub to_depth_edge: usize,
     /// Range images: pixels of objects held against the sheet (a hand) taken out of the region
     /// (`boundary::occluder`).
     #[serde(default)]
@@ -166,6 +170,7 @@ impl Region {
             runner_up: runner.map(|j| cands[j].area / cands[chosen].area),
             contour: [0; 3],
             mixed: 0,
+            to_depth_edge: 0,
             occluder: 0,
             depth_noise: None,
             depth_levels: None,
@@ -237,6 +242,7 @@ mod tests {
             runner_up: Some(0.9),
             contour: [1, 2, 3],
             mixed: 0,
+            to_depth_edge: 0,
             occluder: 0,
             depth_noise: None,
             depth_levels: None,

@@ -3,8 +3,8 @@
 //!
 //! Names: `frames`, `seed`, `clean`, `noise-mm`, `depth-step-mm`, `sensor` (a noise preset: `standard`, `stereo`,
 //! `light`, `structured`), `color`, `color-noise`, `color-blur`, `color-gain`, `color-offset`,
-//! `no-background`, the scene's `hand`, `second-hand`, `box-mask`, `near-box`, `scene-clouds`,
-//! `sparse-cloud`, the conveniences `camera` (`"WxH"` pixels or `[w, h]`: the image size, with
+//! `no-background`, the scene's `hand`, `second-hand`, `box-mask`, `mask-offset` (`"DX,DY"`
+//! pixels or `[dx, dy]`), `mask-inset`, `near-box`, `scene-clouds`, `sparse-cloud`, the conveniences `camera` (`"WxH"` pixels or `[w, h]`: the image size, with
 //! the focal length and principal point scaled from the default 640x480 at 525 px, the same
 //! field of view), `focal` (pixels, `fx` and `fy`) and `sheet` (`"WxH"` metres or `[w, h]`: the
 //! sheet's size, its truth grid keeping the default's 5 mm spacing), the view's `distance`
@@ -190,10 +190,22 @@ pub fn set(opts: &mut SynthOptions, name: &str, value: Value) -> Result<()> {
         "noise-mm" => "depth_noise_mm".to_string(),
         other => other.replace('-', "_"),
     };
+    // `mask-offset` as "DX,DY" (the command line's form) or [dx, dy].
+    let value = match (field.as_str(), &value) {
+        ("mask_offset", Value::String(text)) => offset(text).map_err(bad)?,
+        _ => value,
+    };
     let mut m = to_object(opts);
     let scene = matches!(
         field.as_str(),
-        "hand" | "second_hand" | "box_mask" | "near_box" | "scene_clouds" | "sparse_cloud"
+        "hand"
+            | "second_hand"
+            | "box_mask"
+            | "mask_offset"
+            | "mask_inset"
+            | "near_box"
+            | "scene_clouds"
+            | "sparse_cloud"
     );
     let found = if scene {
         match m.get_mut("scene") {
@@ -208,6 +220,19 @@ pub fn set(opts: &mut SynthOptions, name: &str, value: Value) -> Result<()> {
     }
     *opts = from_object(m).map_err(bad)?;
     Ok(())
+}
+
+/// A `"DX,DY"` string of two whole numbers of pixels as `[dx, dy]`.
+fn offset(text: &str) -> std::result::Result<Value, String> {
+    let (a, b) = text
+        .split_once(',')
+        .ok_or_else(|| format!("'{text}' is not DX,DY, e.g. 3,-2"))?;
+    let number = |t: &str| {
+        t.trim()
+            .parse::<i32>()
+            .map_err(|_| format!("bad whole number '{t}' in '{text}'"))
+    };
+    Ok(serde_json::json!([number(a)?, number(b)?]))
 }
 
 /// A `"WxH"` string (or `"WXH"`) or a `[w, h]` array as two numbers.
@@ -256,6 +281,17 @@ mod tests {
         let s = o.scene;
         assert!(s.hand && s.second_hand && s.near_box && s.scene_clouds);
         assert_eq!((s.box_mask, s.sparse_cloud), (Some(40), Some(1500)));
+        let o = from_pairs([("mask-offset", json!("3,-2")), ("mask_inset", json!(2))]).unwrap();
+        assert_eq!(
+            (o.scene.mask_offset, o.scene.mask_inset),
+            (Some([3, -2]), Some(2))
+        );
+        let o = from_pairs([("mask_offset", json!([-1, 4]))]).unwrap();
+        assert_eq!(o.scene.mask_offset, Some([-1, 4]));
+        for bad in ["3", "3,x", "1.5,2"] {
+            let e = from_pairs([("mask-offset", json!(bad))]).unwrap_err();
+            assert!(e.to_string().contains("mask-offset"), "{e}");
+        }
     }
 
     #[test]

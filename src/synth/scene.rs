@@ -12,6 +12,11 @@
 //!   0.68 m, left of the sheet and below the image centre, ray-cast (front and visible sides).
 //! - **Box mask** ([`Scene::box_mask`]): the mask is the silhouette's bounding box grown by the
 //!   given number of pixels, so it holds a ring of wall (or box) around the sheet.
+//! - **Mask offset** ([`Scene::mask_offset`]): the mask is misregistered by `(dx, dy)` pixels,
+//!   as one registered from a colour camera a few pixels off: it bites into the sheet on the
+//!   sides it moves away from, and spills onto the wall on the others.
+//! - **Mask inset** ([`Scene::mask_inset`]): the mask is eroded by a disk of that many pixels,
+//!   as a segmentation drawn to keep clear of the background.
 //! - **Whole-scene clouds** ([`Scene::scene_clouds`]): `clouds/` holds every valid depth pixel
 //!   (wall and objects included), without the `boundary` property.
 //! - **Sparse clouds** ([`Scene::sparse_cloud`]): `clouds/` holds a random subset of about that
@@ -26,6 +31,8 @@ use serde::{Deserialize, Serialize};
 
 /// Random stream of the sparse clouds' subsampling.
 const STREAM_SPARSE: u64 = 6;
+/// Largest mask offset and inset, pixels.
+pub const MOST_MASK_SHIFT: usize = 20;
 /// Closest depth at which an object is rendered, metres.
 const NEAR: f64 = 0.01;
 /// Edge length of the near box, metres.
@@ -46,6 +53,13 @@ pub struct Scene {
     /// The mask is the silhouette's bounding box grown by this many pixels.
     #[serde(default)]
     pub box_mask: Option<usize>,
+    /// The mask misregistered by `[dx, dy]` pixels (mask pixel `(u, v)` is the one at
+    /// `(u - dx, v - dy)`).
+    #[serde(default)]
+    pub mask_offset: Option<[i32; 2]>,
+    /// The mask eroded by a disk of this many pixels.
+    #[serde(default)]
+    pub mask_inset: Option<usize>,
     /// A 14 cm box nearer than the sheet.
     #[serde(default)]
     pub near_box: bool,
@@ -68,6 +82,22 @@ impl Scene {
         if let Some(m) = self.box_mask {
             if m > 10_000 {
                 return Err(("box-mask", format!("{m} pixels is more than 10000")));
+            }
+        }
+        if let Some([dx, dy]) = self.mask_offset {
+            if dx.abs().max(dy.abs()) > MOST_MASK_SHIFT as i32 {
+                return Err((
+                    "mask-offset",
+                    format!("{dx},{dy}: more than {MOST_MASK_SHIFT} pixels"),
+                ));
+            }
+        }
+        if let Some(r) = self.mask_inset {
+            if r > MOST_MASK_SHIFT {
+                return Err((
+                    "mask-inset",
+                    format!("{r} pixels is more than {MOST_MASK_SHIFT}"),
+                ));
             }
         }
         if let Some(n) = self.sparse_cloud {
@@ -227,11 +257,25 @@ pub fn add_objects(render: &mut Render, truth: &Grid, k: &Intrinsics, scene: &Sc
 }
 
 /// The mask of the scene: `mask` itself, or with [`Scene::box_mask`] the bounding box of
-/// `silhouette` grown by that many pixels. Row-major `w` x `h`, 0 or 255.
+/// `silhouette` grown by that many pixels; then eroded by [`Scene::mask_inset`] and moved by
+/// [`Scene::mask_offset`]. Row-major `w` x `h`, 0 or 255.
 pub fn scene_mask(mask: Vec<u8>, silhouette: &[u8], w: usize, h: usize, scene: &Scene) -> Vec<u8> {
-    let Some(margin) = scene.box_mask else {
-        return mask;
+    let mask = match scene.box_mask {
+        Some(margin) => box_mask(silhouette, w, h, margin),
+        None => mask,
     };
+    let mask = match scene.mask_inset {
+        Some(r) if r > 0 => eroded(&mask, w, h, r),
+        _ => mask,
+    };
+    match scene.mask_offset {
+        Some([dx, dy]) if (dx, dy) != (0, 0) => shifted(&mask, w, h, dx as isize, dy as isize),
+        _ => mask,
+    }
+}
+
+/// The bounding box of `silhouette` grown by `margin` pixels, as a mask.
+fn box_mask(silhouette: &[u8], w: usize, h: usize, margin: usize) -> Vec<u8> {
     let (mut u0, mut u1, mut v0, mut v1) = (w, 0, h, 0);
     for (i, _) in silhouette.iter().enumerate().filter(|(_, &s)| s != 0) {
         (u0, u1, v0, v1) = (u0.min(i % w), u1.max(i % w), v0.min(i / w), v1.max(i / w));
@@ -244,6 +288,47 @@ pub fn scene_mask(mask: Vec<u8>, silhouette: &[u8], w: usize, h: usize, scene: &
     let (u1, v1) = ((u1 + margin).min(w - 1), (v1 + margin).min(h - 1));
     for v in v0..=v1 {
         out[v * w + u0..=v * w + u1].fill(255);
+    }
+    out
+}
+
+/// `mask` eroded by a disk of radius `r` pixels: a pixel stays when every pixel within `r` of
+/// it is in the image and in the mask.
+fn eroded(mask: &[u8], w: usize, h: usize, r: usize) -> Vec<u8> {
+    let r = r as isize;
+    let offsets: Vec<(isize, isize)> = (-r..=r)
+        .flat_map(|a| (-r..=r).map(move |b| (a, b)))
+        .filter(|&(a, b)| a * a + b * b <= r * r)
+        .collect();
+    let on = |x: isize, y: isize| {
+        x >= 0
+            && y >= 0
+            && (x as usize) < w
+            && (y as usize) < h
+            && mask[y as usize * w + x as usize] != 0
+    };
+    let mut out = vec![0u8; w * h];
+    for v in 0..h {
+        for u in 0..w {
+            let (x, y) = (u as isize, v as isize);
+            if on(x, y) && offsets.iter().all(|&(a, b)| on(x + a, y + b)) {
+                out[v * w + u] = 255;
+            }
+        }
+    }
+    out
+}
+
+/// `mask` moved by `(dx, dy)` pixels; pixels moved in from beyond the image are off.
+fn shifted(mask: &[u8], w: usize, h: usize, dx: isize, dy: isize) -> Vec<u8> {
+    let mut out = vec![0u8; w * h];
+    for v in 0..h {
+        for u in 0..w {
+            let (x, y) = (u as isize - dx, v as isize - dy);
+            if x >= 0 && y >= 0 && (x as usize) < w && (y as usize) < h {
+                out[v * w + u] = mask[y as usize * w + x as usize];
+            }
+        }
     }
     out
 }
@@ -322,6 +407,51 @@ mod tests {
         let masked = nearer.iter().filter(|&&i| b.mask[i] != 0).count();
         assert!(masked * 10 < nearer.len(), "{masked} of {}", nearer.len());
         assert_eq!(a.truth, b.truth);
+    }
+
+    #[test]
+    fn mask_offset_and_inset_move_and_erode_the_mask() {
+        let plain = generate(SynthKind::Flat, &opts(Scene::default())).unwrap();
+        let moved = |scene: Scene| generate(SynthKind::Flat, &opts(scene)).unwrap().frames;
+        let shifted = moved(Scene {
+            mask_offset: Some([3, -2]),
+            ..Scene::default()
+        });
+        let (w, h) = (plain.intrinsics.width, plain.intrinsics.height);
+        let (a, b) = (&plain.frames[0].mask, &shifted[0].mask);
+        for v in 2..h {
+            for u in 0..w - 3 {
+                assert_eq!(b[(v - 2) * w + u + 3], a[v * w + u], "pixel {u}, {v}");
+            }
+        }
+        assert_eq!(plain.frames[0].depth, shifted[0].depth);
+        let inset = moved(Scene {
+            mask_inset: Some(2),
+            ..Scene::default()
+        });
+        let count = |m: &[u8]| m.iter().filter(|&&x| x != 0).count();
+        let (n0, n1) = (count(a), count(&inset[0].mask));
+        // The sheet (about 168 x 126 pixels) loses two rings of its perimeter of about 590.
+        assert!((900..1300).contains(&(n0 - n1)), "{n0} -> {n1}");
+        assert!(inset[0].mask.iter().zip(a).all(|(&i, &m)| i == 0 || m != 0));
+        for (bad, name) in [
+            (
+                Scene {
+                    mask_offset: Some([21, 0]),
+                    ..Scene::default()
+                },
+                "mask-offset",
+            ),
+            (
+                Scene {
+                    mask_inset: Some(21),
+                    ..Scene::default()
+                },
+                "mask-inset",
+            ),
+        ] {
+            assert_eq!(bad.validate().unwrap_err().0, name);
+        }
     }
 
     #[test]

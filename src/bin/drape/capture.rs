@@ -511,6 +511,18 @@ fn print_region(r: &CaptureReport) {
             if r.layout == "clouds" { "points" } else { "pixels" }
         );
     }
+    let moved: Vec<usize> = regions
+        .iter()
+        .map(|g| g.to_depth_edge)
+        .filter(|&n| n > 0)
+        .collect();
+    if let Some(most) = moved.iter().max() {
+        println!(
+            "  mask edge    inside the sheet's depth edge in {} of {} frames: up to {most} boundary points moved out to it",
+            moved.len(),
+            regions.len()
+        );
+    }
     let mut noise: Vec<f64> = regions.iter().filter_map(|g| g.depth_noise).collect();
     if !noise.is_empty() {
         noise.sort_by(f64::total_cmp);

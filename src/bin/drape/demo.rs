@@ -40,6 +40,8 @@ pub fn run(args: Args) -> Result<()> {
         hand: false,
         second_hand: false,
         box_mask: None,
+        mask_offset: None,
+        mask_inset: None,
         near_box: false,
         scene_clouds: false,
         sparse_cloud: None,

@@ -59,6 +59,14 @@ pub struct Args {
     /// The mask is the sheet's bounding box grown by this many pixels.
     #[arg(long, value_name = "PX")]
     pub box_mask: Option<usize>,
+    /// The mask misregistered by DX,DY pixels (as one registered from a colour camera a few
+    /// pixels off), e.g. 3,-2.
+    #[arg(long, value_name = "DX,DY", allow_hyphen_values = true)]
+    pub mask_offset: Option<String>,
+    /// The mask eroded by a disk of this many pixels (a segmentation kept clear of the
+    /// background).
+    #[arg(long, value_name = "PX")]
+    pub mask_inset: Option<usize>,
     /// A 14 cm box nearer than the sheet.
     #[arg(long)]
     pub near_box: bool,
@@ -157,13 +165,18 @@ impl Args {
         }
         for (name, n) in [
             ("box-mask", self.box_mask),
+            ("mask-inset", self.mask_inset),
             ("sparse-cloud", self.sparse_cloud),
         ] {
             if let Some(n) = n {
                 pairs.push((name, json!(n)));
             }
         }
-        for (name, text) in [("camera", &self.camera), ("sheet", &self.sheet)] {
+        for (name, text) in [
+            ("camera", &self.camera),
+            ("sheet", &self.sheet),
+            ("mask-offset", &self.mask_offset),
+        ] {
             if let Some(text) = text {
                 pairs.push((name, json!(text)));
             }
