@@ -203,47 +203,44 @@ fn a_hand_inside_a_rough_mask_or_without_one_is_taken_out_of_the_sheet() {
 }
 
 #[test]
-fn a_mask_inside_the_sheets_depth_edge_is_moved_out_to_it() {
-    // Measured over 60 frames (README, "A mask inside the sheet's depth edge"): the mask
-    // eroded by 2 pixels 97.4 -> 99.98 % completeness on `bend`, shifted by 3 pixels on
-    // `curl` 98.7 -> 99.999 %.
-    let cases = [
-        (
-            SynthKind::Bend,
-            Scene {
-                mask_inset: Some(2),
-                ..Scene::default()
-            },
-        ),
-        (
-            SynthKind::Curl,
-            Scene {
-                mask_offset: Some([3, 0]),
-                ..Scene::default()
-            },
-        ),
-    ];
-    for (kind, scene) in cases {
+fn a_misregistered_mask_is_moved_out_to_the_sheets_depth_edge() {
+    // README, "A mask inside the sheet's depth edge". These 12 frames: completeness 98.0 ->
+    // 99.997 % (`bend` shifted by (2, -2) pixels) and 98.5 -> 100 % (`curl`, (3, 0)).
+    for (kind, offset) in [(SynthKind::Bend, [2, -2]), (SynthKind::Curl, [3, 0])] {
         let opts = SynthOptions {
             frames: 12,
-            scene,
+            scene: Scene {
+                mask_offset: Some(offset),
+                ..Scene::default()
+            },
             ..SynthOptions::default()
         };
         let (f, report) = case_with(kind, &opts, ReadOptions::default());
-        check("mask inside the depth edge", f, 0.001, 0.995, 0.003);
+        check("misregistered mask", f, 0.001, 0.995, 0.003);
         let moved = |f: &drape::fit::FrameSummary| f.region.as_ref().unwrap().to_depth_edge;
         assert!(report.frames.iter().all(|f| moved(f) > 50));
     }
-    // The sensor's own mask, jittered about the depth edge, keeps its boundary points.
-    let opts = SynthOptions {
-        frames: 4,
-        ..SynthOptions::default()
-    };
-    let (_, report) = case_with(SynthKind::Bend, &opts, ReadOptions::default());
-    assert!(report
-        .frames
-        .iter()
-        .all(|f| f.region.as_ref().unwrap().to_depth_edge == 0));
+    // The sensor's own mask, jittered about the depth edge, keeps its boundary points, and so
+    // does a mask eroded all round (it looks like a true mask inside a depth edge that the
+    // sensor widened).
+    for scene in [
+        Scene::default(),
+        Scene {
+            mask_inset: Some(2),
+            ..Scene::default()
+        },
+    ] {
+        let opts = SynthOptions {
+            frames: 4,
+            scene,
+            ..SynthOptions::default()
+        };
+        let (_, report) = case_with(SynthKind::Bend, &opts, ReadOptions::default());
+        assert!(report
+            .frames
+            .iter()
+            .all(|f| f.region.as_ref().unwrap().to_depth_edge == 0));
+    }
 }
 
 #[test]

@@ -1,34 +1,39 @@
 //! Where the mask's contour lies inside the sheet's depth edge.
 //!
-//! A mask registered from a colour camera a few pixels off, or a segmentation eroded to keep
-//! clear of the background, bites into the sheet along whole sides: there the contour pixels
-//! have more of the sheet beyond them (valid pixels at a continuous depth, outside the mask), and
-//! the sheet's edge is where that depth ends. Outwards the depth edge already clips a mask that
-//! spills onto the background (`boundary::range`, rule 2); inwards nothing did, so the grid's
-//! border and the first frame's developed size followed the mask into the sheet (measured on
-//! generated 60-frame `bend` and `curl` with the mask shifted by 3 pixels, or eroded by 2: mean
-//! completeness 97.4-99.0 % against 99.9 % with the sensor's own mask).
+//! A mask registered from a colour camera a few pixels off bites into the sheet along the sides
+//! it moves away from: there the contour pixels have more of the sheet beyond them (valid pixels
+//! at a continuous depth, outside the mask), and the sheet's edge is where that depth ends.
+//! Outwards the depth edge already clips a mask that spills onto the background
+//! (`boundary::range`, rule 2); inwards nothing did, so the grid's border and the first frame's
+//! developed size followed the mask into the sheet (measured on generated 60-frame sequences
+//! with the mask shifted by 2-4 pixels: mean completeness 97.6-99.0 % against 99.9 % with the
+//! sensor's own mask).
 //!
 //! The rule, per frame, on the physical-edge contour pixels ([`super::contour::ContourClass::Edge`]):
 //!
 //! 1. **Inset of a contour pixel** in each of the four directions whose first neighbour is not
 //!    sheet: walking outwards over valid pixels (the mask not consulted), the number of steps
-//!    taken before the depth stops being continuous (no measurement, a jump beyond the
-//!    depth-jump ratio, or a step backwards by more than [`OCCLUSION_RATIO`] of the depth, as a
-//!    flying pixel between the sheet and the wall). A walk that leaves the view or takes
+//!    taken before the depth stops being continuous: no measurement, or a step backwards by
+//!    more than [`OCCLUSION_RATIO`] of the depth (8 mm at 1 m, where a sheet turned 60 degrees
+//!    from the ray steps 3 mm a pixel), onto the wall or a flying pixel. A walk that ends on a
+//!    step forwards by as much (a finger lying on the sheet, which the depth-jump ratio joins to
+//!    it) gives no inset: beyond is an occlusion, not the edge. A walk that leaves the view or takes
 //!    [`REACH`] steps without meeting a depth edge gives no inset: there the mask is the only
 //!    edge there is (a sheet lying on a table).
 //! 2. **Inset sides.** A side (the outward direction +u, -u, +v or -v) is inset on the frame when
-//!    at least [`MIN_SIDE`] of its contour pixels have an inset and their mean inset is at least
-//!    [`MEAN_INSET`] pixel. A mask that follows the depth edge up to its noise leaves most insets
-//!    at 0: on the generated sensor's masks (jittered by up to 2 pixels, bitten by blobs) 85 %
-//!    of the insets are 0, 12 % 1 pixel and 3 % more, and over the 60 frames of `flat`, `bend`
-//!    and `curl` no side's mean passes 0.48 pixel; so no side of theirs is inset and their
-//!    boundary points are the ones they were. A mask shifted by 3 pixels gives 1.16-2.23 on the
-//!    side it bites into, one eroded by 2 pixels 0.73-2.51 on every side, one shifted by 2
-//!    pixels 0.46-2.05 (its sides are caught on most frames only, as is an erosion by 1 pixel:
-//!    they are about as large as the jitter).
-//! 3. **Moved points.** On an inset side, a contour pixel with an inset of one pixel or more in
+//!    at least [`MIN_SIDE`] of its contour pixels have an inset, their mean inset is at least
+//!    [`MEAN_INSET`] pixel, and the opposite side is not inset too. A mask that follows the
+//!    depth edge up to its noise leaves most insets at 0: on the generated sensor's masks
+//!    (jittered by up to 2 pixels, bitten by blobs) 85 % of the insets are 0, 12 % 1 pixel and
+//!    3 % more, and over the 60 frames of `flat`, `bend` and `curl` no side's mean passes 0.48
+//!    pixel; so no side of theirs is inset and their boundary points are the ones they were. A
+//!    mask shifted by 3 pixels gives 1.16-2.23 on the side it bites into and about 0 on the
+//!    opposite side, where it spills onto the wall; one shifted by 2 pixels 0.46-2.05. Opposite
+//!    sides both inset are left as they are: a mask eroded all round (0.73-2.51 pixels on every
+//!    side at 2 pixels) looks the same as a true mask inside a depth edge that the sensor widens
+//!    onto the background (structured-light and stereo sensors fatten the foreground at depth
+//!    edges), where moving the points out would put them beyond the sheet.
+//! //! 3. **Moved points.** On an inset side, a contour pixel with an inset of one pixel or more in
 //!    that direction, and none of 0 in another, gives its boundary point at the last pixel
 //!    before the depth edge (the largest inset over its inset sides), at that pixel's depth.
 
@@ -68,10 +73,11 @@ pub fn insets(c: &ContourContext<'_>, u: usize, v: usize, view: [usize; 4]) -> I
                 break;
             }
             let d = c.valid[y as usize * c.w + x as usize] as f64;
-            let continuous = d > 0.0
-                && (d - prev).abs() <= c.jump * d.min(prev)
-                && d - prev <= OCCLUSION_RATIO * d;
-            if !continuous {
+            let limit = OCCLUSION_RATIO * d.min(prev);
+            if d > 0.0 && prev - d > limit {
+                break; // something nearer: an occlusion, not the sheet's edge
+            }
+            if d <= 0.0 || d - prev > limit {
                 *slot = Some((s - 1) as u8);
                 break;
             }
@@ -97,7 +103,17 @@ impl InsetSides {
                 }
             }
         }
-        InsetSides(sums.map(|(n, total)| n >= MIN_SIDE && total as f64 >= MEAN_INSET * n as f64))
+        let mut sides =
+            sums.map(|(n, total)| n >= MIN_SIDE && total as f64 >= MEAN_INSET * n as f64);
+        // Opposite sides both inset: an eroded mask, or a depth edge widened by the sensor
+        // around a true mask; not told apart, so neither is moved.
+        for pair in [[0, 1], [2, 3]] {
+            if sides[pair[0]] && sides[pair[1]] {
+                sides[pair[0]] = false;
+                sides[pair[1]] = false;
+            }
+        }
+        InsetSides(sides)
     }
 
     /// True when some side is inset.
@@ -184,6 +200,13 @@ mod tests {
         assert_eq!(insets(&c, 29, 10, view), [Some(0), None, None, None]);
         // Top and bottom rows: the sheet's depth goes on beyond the mask, past the reach.
         assert_eq!(insets(&c, 20, 5, view), [None, None, None, None]);
+        // Something nearer where the walk ends (a finger beyond the mask): no inset.
+        let mut f = f.clone();
+        for v in 0..30 {
+            f.0[v * 40 + 10] = 980;
+        }
+        let c = context(&f, &k);
+        assert_eq!(insets(&c, 13, 10, view), [None; 4]);
         // A view that ends before the depth edge gives no inset.
         assert_eq!(insets(&c, 13, 10, [12, 0, 40, 30]), [None; 4]);
     }
@@ -203,6 +226,15 @@ mod tests {
         );
         assert_eq!(sides.moved(13, 10, &[None, Some(2), Some(0), None]), None);
         assert_eq!(sides.moved(13, 10, &[Some(2), None, None, None]), None);
+        // Opposite sides both inset (an eroded mask, or a widened depth edge): neither moves.
+        let mut both = all.clone();
+        both.extend(vec![[Some(2), None, None, None]; 30]);
+        assert_eq!(InsetSides::of(both.iter()), InsetSides([false; 4]));
+        both.extend(vec![[None, None, Some(3), None]; 10]);
+        assert_eq!(
+            InsetSides::of(both.iter()),
+            InsetSides([false, false, true, false])
+        );
         // Too few pixels to judge a side, or too few of them inset.
         let few = vec![[None, Some(2), None, None]; MIN_SIDE - 1];
         assert!(!InsetSides::of(few.iter()).any());
