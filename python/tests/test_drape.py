@@ -259,11 +259,13 @@ def test_synth_camera_and_sheet_as_on_the_command_line(tmp_path):
 
 def test_synth_takes_the_cli_options_and_writes_the_same_files(tmp_path):
     flags = ["--sensor", "stereo", "--color", "--color-noise", "1.5", "--hand", "--box-mask",
-             "30", "--seed", "4", "--depth-step-mm", "2.9"]
+             "30", "--seed", "4", "--depth-step-mm", "2.9", "--mask-offset", "3,-2",
+             "--mask-inset", "1"]
     run = cli("synth", "bend", tmp_path / "cli", "--frames", 3, *flags)
     assert run.returncode == 0, run.stderr
     drape.synth("bend", tmp_path / "py", frames=3, sensor="stereo", color=True,
-                color_noise=1.5, hand=True, box_mask=30, seed=4, depth_step_mm=2.9)
+                color_noise=1.5, hand=True, box_mask=30, seed=4, depth_step_mm=2.9,
+                mask_offset=(3, -2), mask_inset=1)
     for sub in ["depth", "mask", "color", "truth"]:
         names = sorted(p.name for p in (tmp_path / "cli" / sub).iterdir())
         assert names == sorted(p.name for p in (tmp_path / "py" / sub).iterdir())

@@ -9,7 +9,8 @@
 //! with the mask shifted by 2-4 pixels: mean completeness 97.6-99.0 % against 99.9 % with the
 //! sensor's own mask).
 //!
-//! The rule, per frame, on the physical-edge contour pixels ([`super::contour::ContourClass::Edge`]):
+//! The rule, per frame, on the physical-edge contour pixels
+//! ([`super::contour::ContourClass::Edge`]):
 //!
 //! 1. **Inset of a contour pixel** in each of the four directions whose first neighbour is not
 //!    sheet: walking outwards over valid pixels (the mask not consulted), the number of steps
@@ -17,8 +18,8 @@
 //!    more than [`OCCLUSION_RATIO`] of the depth (8 mm at 1 m, where a sheet turned 60 degrees
 //!    from the ray steps 3 mm a pixel), onto the wall or a flying pixel. A walk that ends on a
 //!    step forwards by as much (a finger lying on the sheet, which the depth-jump ratio joins to
-//!    it) gives no inset: beyond is an occlusion, not the edge. A walk that leaves the view or takes
-//!    [`REACH`] steps without meeting a depth edge gives no inset: there the mask is the only
+//!    it) gives no inset: beyond is an occlusion, not the edge. Nor does a walk that leaves the
+//!    view or takes [`REACH`] steps without meeting a depth edge: there the mask is the only
 //!    edge there is (a sheet lying on a table).
 //! 2. **Inset sides.** A side (the outward direction +u, -u, +v or -v) is inset on the frame when
 //!    at least [`MIN_SIDE`] of its contour pixels have an inset, their mean inset is at least
@@ -33,7 +34,7 @@
 //!    side at 2 pixels) looks the same as a true mask inside a depth edge that the sensor widens
 //!    onto the background (structured-light and stereo sensors fatten the foreground at depth
 //!    edges), where moving the points out would put them beyond the sheet.
-//! //! 3. **Moved points.** On an inset side, a contour pixel with an inset of one pixel or more in
+//! 3. **Moved points.** On an inset side, a contour pixel with an inset of one pixel or more in
 //!    that direction, and none of 0 in another, gives its boundary point at the last pixel
 //!    before the depth edge (the largest inset over its inset sides), at that pixel's depth.
 
