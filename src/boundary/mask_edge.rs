@@ -22,19 +22,21 @@
 //!    view or takes [`REACH`] steps without meeting a depth edge: there the mask is the only
 //!    edge there is (a sheet lying on a table).
 //! 2. **Inset sides.** A side (the outward direction +u, -u, +v or -v) is inset on the frame when
-//!    at least [`MIN_SIDE`] of its contour pixels have an inset, their mean inset is at least
-//!    [`MEAN_INSET`] pixel, and the opposite side is not inset too. A mask that follows the
-//!    depth edge up to its noise leaves most insets at 0: on the generated sensor's masks
-//!    (jittered by up to 2 pixels, bitten by blobs) 85 % of the insets are 0, 12 % 1 pixel and
-//!    3 % more, and over the 60 frames of `flat`, `bend` and `curl` no side's mean passes 0.48
-//!    pixel; so no side of theirs is inset and their boundary points are the ones they were. A
-//!    mask shifted by 3 pixels gives 1.16-2.23 on the side it bites into and about 0 on the
-//!    opposite side, where it spills onto the wall; one shifted by 2 pixels 0.46-2.05. Opposite
-//!    sides both inset are left as they are: a mask eroded all round (0.73-2.51 pixels on every
-//!    side at 2 pixels) looks the same as a true mask inside a depth edge that the sensor widens
-//!    onto the background (structured-light and stereo sensors fatten the foreground at depth
-//!    edges), where moving the points out would put them beyond the sheet.
-//! 3. **Moved points.** On an inset side, a contour pixel with an inset of one pixel or more in
+//!    the mean inset of its contour pixels is at least [`MEAN_INSET`] pixel and the opposite
+//!    side's is under [`ON_EDGE_MEAN`] (the mask bites into the sheet on one side and spills
+//!    onto the wall on the other: it is shifted), each over at least [`MIN_SIDE`] pixels with an
+//!    inset. A mask that follows the depth edge up to its noise leaves most insets at 0: on the
+//!    generated sensor's masks (jittered by up to 2 pixels, bitten by blobs) 85 % of the insets
+//!    are 0, 12 % 1 pixel and 3 % more, and over the 60 frames of `flat`, `bend` and `curl` no
+//!    side's mean passes 0.48 pixel; so no side of theirs is inset and their boundary points
+//!    are the ones they were. A mask shifted by 3 pixels gives 1.16-2.23 on the side it bites
+//!    into and at most 0.15 on the opposite side; one shifted by 2 pixels 0.46-2.05 and at most
+//!    0.56. Nothing is moved where opposite sides are both inset: a mask eroded all round
+//!    (0.73-2.51 pixels on every side at 2 pixels) looks the same as a true mask inside a depth
+//!    edge that the sensor widens onto the background (structured-light and stereo sensors
+//!    fatten the foreground at depth edges), where moving the points out would put them beyond
+//!    the sheet; nor where the opposite side is not seen.
+//! //! 3. **Moved points.** On an inset side, a contour pixel with an inset of one pixel or more in
 //!    that direction, and none of 0 in another, gives its boundary point at the last pixel
 //!    before the depth edge (the largest inset over its inset sides), at that pixel's depth.
 
@@ -46,6 +48,8 @@ pub const REACH: usize = 6;
 pub const MIN_SIDE: usize = 10;
 /// Mean inset of a side's contour pixels from which the side is inset, pixels.
 pub const MEAN_INSET: f64 = 0.75;
+/// Mean inset of a side's contour pixels below which the side lies on the depth edge, pixels.
+pub const ON_EDGE_MEAN: f64 = 0.5;
 
 /// The four outward directions `(du, dv)`: +u, -u, +v, -v.
 pub const DIRECTIONS: [(isize, isize); 4] = [(1, 0), (-1, 0), (0, 1), (0, -1)];
@@ -104,16 +108,16 @@ impl InsetSides {
                 }
             }
         }
-        let mut sides =
-            sums.map(|(n, total)| n >= MIN_SIDE && total as f64 >= MEAN_INSET * n as f64);
-        // Opposite sides both inset: an eroded mask, or a depth edge widened by the sensor
-        // around a true mask; not told apart, so neither is moved.
-        for pair in [[0, 1], [2, 3]] {
-            if sides[pair[0]] && sides[pair[1]] {
-                sides[pair[0]] = false;
-                sides[pair[1]] = false;
-            }
-        }
+        // A side's mean inset, when it has enough pixels to tell.
+        let mean = sums.map(|(n, total)| (n >= MIN_SIDE).then(|| total as f64 / n as f64));
+        // Inset on one side and on the depth edge on the opposite one: the mask is shifted.
+        // Inset on both (an eroded mask, or a depth edge the sensor widened around a true mask,
+        // not told apart) or with the opposite side unseen, nothing is moved.
+        let opposite = [1, 0, 3, 2];
+        let sides = std::array::from_fn(|i| {
+            mean[i].is_some_and(|m| m >= MEAN_INSET)
+                && mean[opposite[i]].is_some_and(|m| m < ON_EDGE_MEAN)
+        });
         InsetSides(sides)
     }
 
@@ -213,7 +217,7 @@ mod tests {
     }
 
     #[test]
-    fn a_side_is_inset_when_its_mean_inset_is_and_points_move_out_on_it_only() {
+    fn a_side_is_inset_when_its_mean_inset_is_and_the_opposite_side_is_on_the_edge() {
         let mut all = vec![[None, Some(2), None, None]; 8];
         all.extend(vec![[None, Some(0), None, None]; 4]);
         all.extend(vec![[Some(0), None, None, None]; 12]);
@@ -231,16 +235,19 @@ mod tests {
         let mut both = all.clone();
         both.extend(vec![[Some(2), None, None, None]; 30]);
         assert_eq!(InsetSides::of(both.iter()), InsetSides([false; 4]));
-        both.extend(vec![[None, None, Some(3), None]; 10]);
-        assert_eq!(
-            InsetSides::of(both.iter()),
-            InsetSides([false, false, true, false])
-        );
+        // The opposite side in between, or too small to tell: nothing moves either.
+        let mut between = all.clone();
+        between.extend(vec![[Some(1), None, None, None]; 8]);
+        assert!(!InsetSides::of(between.iter()).any());
+        let unseen = vec![[None, Some(2), None, None]; 20];
+        assert!(!InsetSides::of(unseen.iter()).any());
         // Too few pixels to judge a side, or too few of them inset.
-        let few = vec![[None, Some(2), None, None]; MIN_SIDE - 1];
+        let mut few = vec![[None, Some(2), None, None]; MIN_SIDE - 1];
+        few.extend(vec![[Some(0), None, None, None]; 20]);
         assert!(!InsetSides::of(few.iter()).any());
         let mut under = vec![[None, Some(1), None, None]; 7];
         under.extend(vec![[None, Some(0), None, None]; 3]);
+        under.extend(vec![[Some(0), None, None, None]; 10]);
         assert!(!InsetSides::of(under.iter()).any());
         under.push([None, Some(2), None, None]);
         assert!(InsetSides::of(under.iter()).any());
