@@ -222,24 +222,22 @@ fn a_misregistered_mask_is_moved_out_to_the_sheets_depth_edge() {
     }
     // The sensor's own mask, jittered about the depth edge, keeps its boundary points, and so
     // does a mask eroded all round (it looks like a true mask inside a depth edge that the
-    // sensor widened).
-    for scene in [
-        Scene::default(),
-        Scene {
-            mask_inset: Some(2),
-            ..Scene::default()
-        },
-    ] {
+    // sensor widened), which is reported.
+    for (inset, all_round) in [(None, false), (Some(2), true)] {
         let opts = SynthOptions {
             frames: 4,
-            scene,
+            scene: Scene {
+                mask_inset: inset,
+                ..Scene::default()
+            },
             ..SynthOptions::default()
         };
         let (_, report) = case_with(SynthKind::Bend, &opts, ReadOptions::default());
-        assert!(report
-            .frames
-            .iter()
-            .all(|f| f.region.as_ref().unwrap().to_depth_edge == 0));
+        for f in &report.frames {
+            let region = f.region.as_ref().unwrap();
+            assert_eq!(region.to_depth_edge, 0);
+            assert_eq!(region.inset_all_round.is_some_and(|m| m >= 0.75), all_round);
+        }
     }
 }
 

@@ -35,8 +35,9 @@
 //!    (0.73-2.51 pixels on every side at 2 pixels) looks the same as a true mask inside a depth
 //!    edge that the sensor widens onto the background (structured-light and stereo sensors
 //!    fatten the foreground at depth edges), where moving the points out would put them beyond
-//!    the sheet; nor where the opposite side is not seen.
-//! //! 3. **Moved points.** On an inset side, a contour pixel with an inset of one pixel or more in
+//!    the sheet; nor where the opposite side is not seen. The frame's region then reports the
+//!    inset ([`inset_all_round`]), and the capture summary warns when most frames have one.
+//! 3. **Moved points.** On an inset side, a contour pixel with an inset of one pixel or more in
 //!    that direction, and none of 0 in another, gives its boundary point at the last pixel
 //!    before the depth edge (the largest inset over its inset sides), at that pixel's depth.
 
@@ -92,33 +93,51 @@ pub fn insets(c: &ContourContext<'_>, u: usize, v: usize, view: [usize; 4]) -> I
     out
 }
 
+/// The mean inset of each side's contour pixels (in the order of [`DIRECTIONS`]), pixels; `None`
+/// for a side with fewer than [`MIN_SIDE`] pixels with an inset.
+pub type SideMeans = [Option<f64>; 4];
+
+/// The side means of a frame's physical-edge pixels' insets.
+pub fn side_means<'a>(all: impl Iterator<Item = &'a Insets>) -> SideMeans {
+    // Per side: the number of insets and their sum.
+    let mut sums = [(0usize, 0usize); 4];
+    for ins in all {
+        for (sum, inset) in sums.iter_mut().zip(ins) {
+            if let Some(s) = *inset {
+                *sum = (sum.0 + 1, sum.1 + s as usize);
+            }
+        }
+    }
+    sums.map(|(n, total)| (n >= MIN_SIDE).then(|| total as f64 / n as f64))
+}
+
+/// The opposite side of each of [`DIRECTIONS`].
+const OPPOSITE: [usize; 4] = [1, 0, 3, 2];
+
+/// When opposite sides are both inset (module docs, rule 2: an eroded mask, or a depth edge the
+/// sensor widened around a true mask), the smaller of their two means, pixels (the larger over
+/// the two pairs); `None` otherwise.
+pub fn inset_all_round(means: &SideMeans) -> Option<f64> {
+    [0, 2]
+        .into_iter()
+        .filter_map(|i| Some(means[i]?.min(means[OPPOSITE[i]]?)))
+        .filter(|&m| m >= MEAN_INSET)
+        .reduce(f64::max)
+}
+
 /// Which sides of a frame are inset (module docs, rule 2).
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
 pub struct InsetSides(pub [bool; 4]);
 
 impl InsetSides {
-    /// The inset sides judged from the edge pixels' insets.
-    pub fn of<'a>(all: impl Iterator<Item = &'a Insets>) -> InsetSides {
-        // Per side: the number of insets and their sum.
-        let mut sums = [(0usize, 0usize); 4];
-        for ins in all {
-            for (sum, inset) in sums.iter_mut().zip(ins) {
-                if let Some(s) = *inset {
-                    *sum = (sum.0 + 1, sum.1 + s as usize);
-                }
-            }
-        }
-        // A side's mean inset, when it has enough pixels to tell.
-        let mean = sums.map(|(n, total)| (n >= MIN_SIDE).then(|| total as f64 / n as f64));
-        // Inset on one side and on the depth edge on the opposite one: the mask is shifted.
-        // Inset on both (an eroded mask, or a depth edge the sensor widened around a true mask,
-        // not told apart) or with the opposite side unseen, nothing is moved.
-        let opposite = [1, 0, 3, 2];
-        let sides = std::array::from_fn(|i| {
-            mean[i].is_some_and(|m| m >= MEAN_INSET)
-                && mean[opposite[i]].is_some_and(|m| m < ON_EDGE_MEAN)
-        });
-        InsetSides(sides)
+    /// The inset sides judged from the side means: inset on one side and on the depth edge on
+    /// the opposite one (the mask is shifted). Inset on both, or with the opposite side unseen,
+    /// nothing is moved.
+    pub fn of(means: &SideMeans) -> InsetSides {
+        InsetSides(std::array::from_fn(|i| {
+            means[i].is_some_and(|m| m >= MEAN_INSET)
+                && means[OPPOSITE[i]].is_some_and(|m| m < ON_EDGE_MEAN)
+        }))
     }
 
     /// True when some side is inset.
@@ -222,7 +241,7 @@ mod tests {
         all.extend(vec![[None, Some(0), None, None]; 4]);
         all.extend(vec![[Some(0), None, None, None]; 12]);
         all.extend(vec![[Some(1), None, None, None]; 4]);
-        let sides = InsetSides::of(all.iter());
+        let sides = InsetSides::of(&side_means(all.iter()));
         // -u: 16 / 12 = 1.33 pixels; +u: 4 / 16 = 0.25.
         assert_eq!(sides, InsetSides([false, true, false, false]));
         assert_eq!(
@@ -234,22 +253,29 @@ mod tests {
         // Opposite sides both inset (an eroded mask, or a widened depth edge): neither moves.
         let mut both = all.clone();
         both.extend(vec![[Some(2), None, None, None]; 30]);
-        assert_eq!(InsetSides::of(both.iter()), InsetSides([false; 4]));
+        assert_eq!(
+            InsetSides::of(&side_means(both.iter())),
+            InsetSides([false; 4])
+        );
+        // -u 1.33 pixels, +u (16 x 0.25 + 30 x 2) / 46 = 1.39.
+        let round = inset_all_round(&side_means(both.iter())).unwrap();
+        assert!((round - 16.0 / 12.0).abs() < 1e-12, "{round}");
+        assert_eq!(inset_all_round(&side_means(all.iter())), None);
         // The opposite side in between, or too small to tell: nothing moves either.
         let mut between = all.clone();
         between.extend(vec![[Some(1), None, None, None]; 8]);
-        assert!(!InsetSides::of(between.iter()).any());
-        let unseen = vec![[None, Some(2), None, None]; 20];
-        assert!(!InsetSides::of(unseen.iter()).any());
+        assert!(!InsetSides::of(&side_means(between.iter())).any());
+        let unseen = [[None, Some(2), None, None]; 20];
+        assert!(!InsetSides::of(&side_means(unseen.iter())).any());
         // Too few pixels to judge a side, or too few of them inset.
         let mut few = vec![[None, Some(2), None, None]; MIN_SIDE - 1];
         few.extend(vec![[Some(0), None, None, None]; 20]);
-        assert!(!InsetSides::of(few.iter()).any());
+        assert!(!InsetSides::of(&side_means(few.iter())).any());
         let mut under = vec![[None, Some(1), None, None]; 7];
         under.extend(vec![[None, Some(0), None, None]; 3]);
         under.extend(vec![[Some(0), None, None, None]; 10]);
-        assert!(!InsetSides::of(under.iter()).any());
+        assert!(!InsetSides::of(&side_means(under.iter())).any());
         under.push([None, Some(2), None, None]);
-        assert!(InsetSides::of(under.iter()).any());
+        assert!(InsetSides::of(&side_means(under.iter())).any());
     }
 }

@@ -68,6 +68,9 @@ pub struct RangeSegmentation {
     pub mixed_pixels: usize,
     /// Boundary points moved out of the mask to the sheet's depth edge ([`mask_edge`]).
     pub to_depth_edge: usize,
+    /// The mask's inset from the depth edge on opposite sides, pixels, when both are inset
+    /// ([`mask_edge::inset_all_round`]): left where the mask puts it.
+    pub inset_all_round: Option<f64>,
     /// The stride the interior points were kept on ([`thinned_stride`] of the options'); 0
     /// when there was no surface.
     pub stride: usize,
@@ -154,6 +157,7 @@ pub fn range_frame(
         r.contour = contour;
         r.mixed = out.mixed_pixels;
         r.to_depth_edge = out.to_depth_edge;
+        r.inset_all_round = out.inset_all_round;
         r.depth_noise = Some(noise);
         r.depth_levels = levels.typical_spacing().map(|s| s / opts.depth_scale);
         r.smoothing_radius = radius;
@@ -265,12 +269,14 @@ fn collect_points(
         .interior
         .reserve(out.surface_pixels / (stride * stride) + w + h);
     let contour_pixels = contour_pixels(classes, outside, view);
-    let inset = InsetSides::of(
+    let means = mask_edge::side_means(
         contour_pixels
             .iter()
             .filter(|p| p.class == ContourClass::Edge)
             .map(|p| &p.insets),
     );
+    let inset = InsetSides::of(&means);
+    out.inset_all_round = mask_edge::inset_all_round(&means);
     let mut counts = [0usize; 3];
     let mut on_contour = vec![false; w];
     let mut next = contour_pixels.iter().peekable();

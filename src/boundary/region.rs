@@ -118,6 +118,12 @@ pub struct Region {
     /// where the mask lies inside it (`boundary::mask_edge`).
     #[serde(default)]
     pub to_depth_edge: usize,
+    /// Range images: when the mask lies inside the sheet's depth edge on opposite sides (an
+    /// eroded mask, or a sensor that widens depth edges), the smaller of the two sides' mean
+    /// insets, pixels; those boundary points are left where the mask puts them
+    /// (`boundary::mask_edge`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub inset_all_round: Option<f64>,
     /// Range images: pixels of objects held against the sheet (a hand) taken out of the region
     /// (`boundary::occluder`).
     #[serde(default)]
@@ -171,6 +177,7 @@ impl Region {
             contour: [0; 3],
             mixed: 0,
             to_depth_edge: 0,
+            inset_all_round: None,
             occluder: 0,
             depth_noise: None,
             depth_levels: None,
@@ -243,6 +250,7 @@ mod tests {
             contour: [1, 2, 3],
             mixed: 0,
             to_depth_edge: 0,
+            inset_all_round: None,
             occluder: 0,
             depth_noise: None,
             depth_levels: None,

@@ -94,6 +94,26 @@ fn ends_turned_warning(r: &CaptureReport) -> Option<String> {
     ))
 }
 
+/// Frames whose mask lies inside the sheet's depth edge on opposite sides
+/// (`region.inset_all_round`), when they are at least half the frames with a region: their
+/// boundary points are left where the mask puts them.
+fn mask_inset_warning(r: &CaptureReport) -> Option<String> {
+    let regions: Vec<_> = r.frames.iter().filter_map(|f| f.region.as_ref()).collect();
+    let insets: Vec<f64> = regions.iter().filter_map(|g| g.inset_all_round).collect();
+    if insets.is_empty() || 2 * insets.len() < regions.len() {
+        return None;
+    }
+    let inset = median(&insets);
+    Some(format!(
+        "in {} of {} frames the mask lies inside the sheet's depth edge on opposite sides (by \
+         {inset:.1} pixels, median): an eroded mask, or a sensor that widens depth edges onto \
+         the background; the border is left where the mask puts it, so with an eroded mask the \
+         mesh stops that far short of the sheet's edge",
+        insets.len(),
+        regions.len()
+    ))
+}
+
 /// Frames placed anew that the tracking-health rule still finds lost (`still_lost`): their
 /// count, and the first with its reason.
 fn still_lost_warning(r: &CaptureReport) -> Option<String> {
@@ -172,6 +192,7 @@ pub fn warnings(r: &CaptureReport) -> Vec<String> {
     out.extend(residual_warning(r));
     out.extend(ends_turned_warning(r));
     out.extend(still_lost_warning(r));
+    out.extend(mask_inset_warning(r));
     let mut previous: Option<[f64; 2]> = None;
     for f in r.frames.iter().filter(|f| f.status == FrameStatus::Fitted) {
         let Some(q) = &f.fit_quality else { continue };
