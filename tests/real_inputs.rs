@@ -221,15 +221,21 @@ fn a_misregistered_mask_is_moved_out_to_the_sheets_depth_edge() {
         assert!(report.frames.iter().all(|f| moved(f) > 50));
     }
     // The sensor's own mask, jittered about the depth edge, keeps its boundary points, and so
-    // does a mask eroded all round (it looks like a true mask inside a depth edge that the
-    // sensor widened), which is reported.
-    for (inset, all_round) in [(None, false), (Some(2), true)] {
+    // do a mask eroded all round and a true mask inside a depth edge that the sensor widened
+    // (the two look the same), which are reported.
+    let eroded = Scene {
+        mask_inset: Some(2),
+        ..Scene::default()
+    };
+    for (scene, widening, all_round) in [
+        (Scene::default(), 0, false),
+        (eroded, 0, true),
+        (Scene::default(), 2, true),
+    ] {
         let opts = SynthOptions {
             frames: 4,
-            scene: Scene {
-                mask_inset: inset,
-                ..Scene::default()
-            },
+            scene,
+            edge_widening_px: widening,
             ..SynthOptions::default()
         };
         let (_, report) = case_with(SynthKind::Bend, &opts, ReadOptions::default());

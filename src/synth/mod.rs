@@ -156,6 +156,12 @@ pub struct SynthOptions {
     /// the square of the depth; applied after the noise. 0 (default): millimetres only.
     #[serde(default)]
     pub depth_step_mm: f64,
+    /// Foreground widening at depth edges, as structured-light and stereo sensors show: each
+    /// background pixel within this many pixels (4-connected steps) of the sheet takes the depth
+    /// of the sheet next to it, before the other artefacts; the mask stays the sheet's own. 0
+    /// (default): none.
+    #[serde(default)]
+    pub edge_widening_px: usize,
     /// A wall behind the sheet at [`WALL_DEPTH`] (default true).
     pub background: bool,
     /// Registered colour images of the printed sheet ([`color`]); `None` (default): none.
@@ -199,6 +205,7 @@ impl Default for SynthOptions {
             noise: true,
             depth_noise_mm: 1.0,
             depth_step_mm: 0.0,
+            edge_widening_px: 0,
             background: true,
             color: None,
             scene: scene::Scene::default(),
@@ -269,6 +276,16 @@ impl SynthOptions {
             return Err(invalid(
                 "depth-step-mm",
                 format!("{} mm is not in [0, 100] mm", self.depth_step_mm),
+            ));
+        }
+        if self.edge_widening_px > scene::MOST_MASK_SHIFT {
+            return Err(invalid(
+                "edge-widening",
+                format!(
+                    "{} pixels is more than {}",
+                    self.edge_widening_px,
+                    scene::MOST_MASK_SHIFT
+                ),
             ));
         }
         if !(self.distance.is_finite() && (0.3..=5.0).contains(&self.distance)) {
@@ -401,6 +418,7 @@ fn build_frame(kind: SynthKind, opts: &SynthOptions, index: usize) -> SynthFrame
         let noise = sensor::Noise {
             depth_mm: opts.depth_noise_mm,
             step_mm: opts.depth_step_mm,
+            edge_widening_px: opts.edge_widening_px,
         };
         sensor::noisy_scan(&render, &k, noise, stream_seed, index as u64)
     } else {

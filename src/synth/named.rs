@@ -1,7 +1,7 @@
 //! A generated sequence's options by the long names of `drape synth` (with `-` or `_`), one
 //! path for the command line and the Python package: [`from_pairs`] and [`set`].
 //!
-//! Names: `frames`, `seed`, `clean`, `noise-mm`, `depth-step-mm`, `sensor` (a noise preset: `standard`, `stereo`,
+//! Names: `frames`, `seed`, `clean`, `noise-mm`, `depth-step-mm`, `edge-widening` (pixels), `sensor` (a noise preset: `standard`, `stereo`,
 //! `light`, `structured`), `color`, `color-noise`, `color-blur`, `color-gain`, `color-offset`,
 //! `no-background`, the scene's `hand`, `second-hand`, `box-mask`, `mask-offset` (`"DX,DY"`
 //! pixels or `[dx, dy]`), `mask-inset`, `near-box`, `scene-clouds`, `sparse-cloud`, the conveniences `camera` (`"WxH"` pixels or `[w, h]`: the image size, with
@@ -188,6 +188,7 @@ pub fn set(opts: &mut SynthOptions, name: &str, value: Value) -> Result<()> {
     }
     let field = match cli.as_str() {
         "noise-mm" => "depth_noise_mm".to_string(),
+        "edge-widening" => "edge_widening_px".to_string(),
         other => other.replace('-', "_"),
     };
     // `mask-offset` as "DX,DY" (the command line's form) or [dx, dy].
@@ -281,6 +282,8 @@ mod tests {
         let s = o.scene;
         assert!(s.hand && s.second_hand && s.near_box && s.scene_clouds);
         assert_eq!((s.box_mask, s.sparse_cloud), (Some(40), Some(1500)));
+        let o = from_pairs([("edge-widening", json!(2))]).unwrap();
+        assert_eq!(o.edge_widening_px, 2);
         let o = from_pairs([("mask-offset", json!("3,-2")), ("mask_inset", json!(2))]).unwrap();
         assert_eq!(
             (o.scene.mask_offset, o.scene.mask_inset),

@@ -7,6 +7,7 @@
 //! with sigma = `depth_noise_mm * (z / 1 m)^2`, two to four disks of missing data on the sheet
 //! (0.6 to 1.5 cm radius), 0.5% outlier pixels with a random depth, optionally a structured-light
 //! sensor's disparity quantisation (depth levels `step_mm * (z / 1 m)^2` apart), quantisation to millimetres,
+//! optionally first the foreground widened at depth edges by a few pixels ([`widened`]),
 //! and a mask whose border is jittered by up to 2 px with an occasional blob (2 to 5 px radius)
 //! spilling out or biting in. [`exact_scan`] only quantises.
 
@@ -166,6 +167,38 @@ pub struct Noise {
     pub depth_mm: f64,
     /// Spacing of the disparity-quantised depth levels (0: none).
     pub step_mm: f64,
+    /// Foreground widening at the sheet's depth edges, pixels (0: none; [`widened`]).
+    pub edge_widening_px: usize,
+}
+
+/// The sheet's depth edges widened onto the background by `px` pixels, as structured-light and
+/// stereo sensors widen the foreground: `px` times, every pixel that sees something farther
+/// than a 4-neighbour of the sheet (or one already widened) by more than 3 %, or nothing, takes
+/// that neighbour's depth. Returns the depths and the pixels that now show the sheet's depth.
+pub fn widened(render: &Render, px: usize) -> (Vec<f64>, Vec<bool>) {
+    let (w, h) = (render.width, render.height);
+    let mut z = render.depth.clone();
+    let mut front = render.sheet.clone();
+    for _ in 0..px {
+        let before = (z.clone(), front.clone());
+        for v in 0..h {
+            for u in 0..w {
+                let i = v * w + u;
+                if before.1[i] {
+                    continue;
+                }
+                let nearer = neighbours(u, v, w, h)
+                    .filter(|&j| before.1[j])
+                    .filter(|&j| before.0[i] <= 0.0 || before.0[i] > 1.03 * before.0[j])
+                    .min_by(|&a, &b| before.0[a].total_cmp(&before.0[b]));
+                if let Some(j) = nearer {
+                    z[i] = before.0[j];
+                    front[i] = true;
+                }
+            }
+        }
+    }
+    (z, front)
 }
 
 /// `z` (metres) on the nearest level of a disparity quantisation whose levels are `step_mm`
@@ -183,8 +216,11 @@ pub fn disparity_level(z: f64, step_mm: f64) -> f64 {
 /// random streams: the same values give the same scan. `k` is the camera of `render`.
 pub fn noisy_scan(render: &Render, k: &Intrinsics, noise: Noise, seed: u64, frame: u64) -> Scan {
     let (w, h) = (render.width, render.height);
-    let exact = &render.depth;
-    let sheet = &render.sheet;
+    let (exact, sheet) = match noise.edge_widening_px {
+        0 => (render.depth.clone(), render.sheet.clone()),
+        px => widened(render, px),
+    };
+    let (exact, sheet) = (&exact, &sheet);
     let mut z = exact.clone();
 
     // Flying pixels: a depth between the two sides of the sheet's depth edge.
@@ -233,7 +269,7 @@ pub fn noisy_scan(render: &Render, k: &Intrinsics, noise: Noise, seed: u64, fram
         }
     }
 
-    let silhouette = to_mask(sheet);
+    let silhouette = to_mask(&render.sheet);
     let mask = noisy_mask(&silhouette, w, h, seed, frame);
     Scan {
         depth: z
@@ -338,7 +374,23 @@ mod tests {
     const NOISE: Noise = Noise {
         depth_mm: 1.0,
         step_mm: 0.0,
+        edge_widening_px: 0,
     };
+
+    #[test]
+    fn widened_edges_give_the_background_beside_the_sheet_its_depth() {
+        let (truth, k) = truth(SynthKind::Flat, 0);
+        let r = render(&truth, &k, Some(1.8));
+        let (z, front) = widened(&r, 2);
+        let sheet = r.sheet.iter().filter(|&&s| s).count();
+        let grown = front.iter().filter(|&&s| s).count() - sheet;
+        // Two rings round a sheet of about 168 x 126 pixels (perimeter about 590).
+        assert!((1000..1400).contains(&grown), "{grown}");
+        for i in (0..z.len()).filter(|&i| front[i] && !r.sheet[i]) {
+            assert!(z[i] > 0.5 && z[i] < 1.5, "{}", z[i]); // the sheet, not the wall at 1.8 m
+        }
+        assert!(r.sheet.iter().zip(&front).all(|(&s, &f)| !s || f));
+    }
 
     #[test]
     fn disparity_levels_are_spaced_with_the_square_of_the_depth() {

@@ -31,6 +31,7 @@ pub fn run(args: Args) -> Result<()> {
         clean: false,
         noise_mm: None,
         depth_step_mm: None,
+        edge_widening: None,
         sensor: crate::synth::SensorPreset::Standard,
         color: false,
         color_noise: None,

@@ -32,6 +32,11 @@ pub struct Args {
     /// (millimetres only).
     #[arg(long, value_name = "MM")]
     pub depth_step_mm: Option<f64>,
+    /// Foreground widening at depth edges, as structured-light and stereo sensors show: the
+    /// background within PX pixels of the sheet takes the sheet's depth (the mask stays the
+    /// sheet's own); default 0.
+    #[arg(long, value_name = "PX")]
+    pub edge_widening: Option<usize>,
     /// Noise preset: `standard` (1 mm depth noise at 1 m, colour noise 2 levels), `stereo`
     /// (3 mm, 3 levels), `light` (a low-noise sensor: 0.5 mm, 1 level) or `structured` (a
     /// Kinect v1: 1 mm on disparity levels 2.9 mm apart at 1 m, 2 levels).
@@ -166,6 +171,7 @@ impl Args {
         for (name, n) in [
             ("box-mask", self.box_mask),
             ("mask-inset", self.mask_inset),
+            ("edge-widening", self.edge_widening),
             ("sparse-cloud", self.sparse_cloud),
         ] {
             if let Some(n) = n {
