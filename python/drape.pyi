@@ -137,6 +137,7 @@ def synth(
     or "roll") with exact ground truth, as ``drape synth``. A folder holding a sequence is
     refused unless ``force``. Options are ``drape synth``'s long options with underscores:
     seed, clean, noise_mm, depth_step_mm (disparity levels' spacing at 1 m, millimetres),
+    edge_widening (pixels of foreground widening at depth edges),
     sensor ("standard", "stereo", "light", "structured"), color, color_noise,
     color_blur, no_background, hand, box_mask, mask_offset ("3,-2" or (3, -2) pixels), mask_inset,
     near_box, scene_clouds, sparse_cloud, camera

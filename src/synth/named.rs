@@ -1,10 +1,12 @@
 //! A generated sequence's options by the long names of `drape synth` (with `-` or `_`), one
 //! path for the command line and the Python package: [`from_pairs`] and [`set`].
 //!
-//! Names: `frames`, `seed`, `clean`, `noise-mm`, `depth-step-mm`, `edge-widening` (pixels), `sensor` (a noise preset: `standard`, `stereo`,
-//! `light`, `structured`), `color`, `color-noise`, `color-blur`, `color-gain`, `color-offset`,
-//! `no-background`, the scene's `hand`, `second-hand`, `box-mask`, `mask-offset` (`"DX,DY"`
-//! pixels or `[dx, dy]`), `mask-inset`, `near-box`, `scene-clouds`, `sparse-cloud`, the conveniences `camera` (`"WxH"` pixels or `[w, h]`: the image size, with
+//! Names: `frames`, `seed`, `clean`, `noise-mm`, `depth-step-mm`, `edge-widening` (pixels),
+//! `sensor` (a noise preset: `standard`, `stereo`, `light`, `structured`), `color`,
+//! `color-noise`, `color-blur`, `color-gain`, `color-offset`, `no-background`, the scene's
+//! `hand`, `second-hand`, `box-mask`, `mask-offset` (`"DX,DY"` pixels or `[dx, dy]`),
+//! `mask-inset`, `near-box`, `scene-clouds`, `sparse-cloud`, the conveniences `camera` (`"WxH"`
+//! pixels or `[w, h]`: the image size, with
 //! the focal length and principal point scaled from the default 640x480 at 525 px, the same
 //! field of view), `focal` (pixels, `fx` and `fy`) and `sheet` (`"WxH"` metres or `[w, h]`: the
 //! sheet's size, its truth grid keeping the default's 5 mm spacing), the view's `distance`

@@ -85,7 +85,7 @@ impl Scene {
             }
         }
         if let Some([dx, dy]) = self.mask_offset {
-            if dx.abs().max(dy.abs()) > MOST_MASK_SHIFT as i32 {
+            if dx.unsigned_abs().max(dy.unsigned_abs()) as usize > MOST_MASK_SHIFT {
                 return Err((
                     "mask-offset",
                     format!("{dx},{dy}: more than {MOST_MASK_SHIFT} pixels"),
