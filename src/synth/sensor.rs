@@ -216,11 +216,13 @@ pub fn disparity_level(z: f64, step_mm: f64) -> f64 {
 /// random streams: the same values give the same scan. `k` is the camera of `render`.
 pub fn noisy_scan(render: &Render, k: &Intrinsics, noise: Noise, seed: u64, frame: u64) -> Scan {
     let (w, h) = (render.width, render.height);
-    let (exact, sheet) = match noise.edge_widening_px {
-        0 => (render.depth.clone(), render.sheet.clone()),
-        px => widened(render, px),
+    // The rendering itself, or its widened copy (made only when asked for).
+    let widened_edges =
+        (noise.edge_widening_px > 0).then(|| widened(render, noise.edge_widening_px));
+    let (exact, sheet) = match &widened_edges {
+        Some((z, front)) => (z, front),
+        None => (&render.depth, &render.sheet),
     };
-    let (exact, sheet) = (&exact, &sheet);
     let mut z = exact.clone();
 
     // Flying pixels: a depth between the two sides of the sheet's depth edge.
