@@ -79,3 +79,41 @@ fn coarse_and_fine_grids_fit_the_same_surface() {
         "the two grids differ by up to {worst} m (3 x sensor noise {SENSOR_NOISE} m)"
     );
 }
+
+/// A dense grid reaches a curled edge: on a generated page curl, whose curled edge turns up to
+/// 70 degrees from the sensor at frames 20-29, the 64x64 mesh's boundary targets move out by the
+/// footprint's growth there (`cost::turned_edge`). Measured: frames 20-29 at 99.94 % mean
+/// completeness and 99.47 % at the worst (99.22 and 98.46 % with the plain boundary term), RMS
+/// 0.19 mm (0.19 before).
+#[test]
+fn a_dense_grid_reaches_a_curled_edge() {
+    let dir = tempfile::tempdir().unwrap();
+    let seq = dir.path().join("seq");
+    synth_into(&seq, SynthKind::Curl, 30);
+    let options = CaptureOptions {
+        rows: 64,
+        cols: 64,
+        ..CaptureOptions::default()
+    };
+    let out = dir.path().join("out");
+    let report = capture_into(&seq, &out, ReadOptions::default(), options);
+    assert_eq!(report.totals.fitted, 30);
+    let scores = score(&seq, &out);
+    let tight = &scores.frames[20..30];
+    let completeness: Vec<f64> = tight.iter().map(|f| f.completeness.unwrap()).collect();
+    let mean = completeness.iter().sum::<f64>() / completeness.len() as f64;
+    let worst = completeness.iter().copied().fold(1.0, f64::min);
+    let rms = tight.iter().map(|f| f.rms.unwrap()).sum::<f64>() / tight.len() as f64;
+    eprintln!(
+        "frames 20-29: completeness {:.2} % mean, {:.2} % worst; RMS {:.3} mm",
+        100.0 * mean,
+        100.0 * worst,
+        rms * 1e3
+    );
+    assert!(mean >= 0.997, "mean completeness {mean} (at least 99.7 %)");
+    assert!(
+        worst >= 0.992,
+        "worst completeness {worst} (at least 99.2 %)"
+    );
+    assert!(rms < 0.3e-3, "RMS {rms} m (under 0.3 mm)");
+}

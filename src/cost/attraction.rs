@@ -28,6 +28,9 @@ pub struct AttractionTerm {
     /// Per-vertex factor on `weight`, length R*C (each border vertex's share of the border's
     /// length, see [`super::scale`]); empty means 1 for every vertex.
     pub vertex_weights: Vec<f64>,
+    /// Per-vertex offset added to the closest data point, length R*C (the boundary targets of
+    /// an edge turned away from the sensor, [`super::turned_edge`]); empty means none.
+    pub target_offsets: Vec<[f64; 3]>,
 }
 
 impl AttractionTerm {
@@ -54,7 +57,10 @@ impl Term for AttractionTerm {
                 continue;
             }
             let v = m.vertices[k];
-            let (p, d) = (x[v], m.target[k]);
+            let (p, mut d) = (x[v], m.target[k]);
+            if let Some(o) = self.target_offsets.get(v) {
+                d = [d[0] + o[0], d[1] + o[1], d[2] + o[2]];
+            }
             let w = self.vertex_weights.get(v).copied().unwrap_or(1.0);
             sink.linear(
                 self.weight * w,

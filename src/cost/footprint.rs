@@ -106,7 +106,7 @@ pub fn grazing_factors(x: &[[f64; 3]], rows: usize, cols: usize) -> Vec<f64> {
 
 /// The weighted basis of border vertex `(r, c)`, each outward direction `o` weighted by
 /// `factor(o, x)`, or `None` where the mesh is degenerate.
-fn border_axes(
+pub(super) fn border_axes(
     x: &[[f64; 3]],
     rows: usize,
     cols: usize,
@@ -249,6 +249,7 @@ mod tests {
             kind: Attraction::Boundary,
             weight: 1.5,
             vertex_weights: weights,
+            target_offsets: Vec::new(),
         };
         let mut corr = Correspondences::new(g.inner_vertices(), g.border_vertices(), 0.0);
         let cost = |t: &dyn Term, corr: &mut Correspondences| {

@@ -24,6 +24,7 @@ pub(crate) mod inextensibility;
 pub(crate) mod scale;
 pub mod smooth_image;
 pub(crate) mod temporal;
+pub(crate) mod turned_edge;
 pub(crate) mod visibility;
 /// The X84 rule lives in [`crate::stats`], below both the cost and the geometry.
 pub(crate) use crate::stats as x84;

@@ -60,11 +60,13 @@ fn terms(grid: &Grid) -> Vec<Box<dyn Term>> {
             kind: Attraction::Global,
             weight: 1.0,
             vertex_weights: Vec::new(),
+            target_offsets: Vec::new(),
         }),
         Box::new(AttractionTerm {
             kind: Attraction::Boundary,
             weight: 1.5,
             vertex_weights: (0..grid.len()).map(|v| 0.5 + 0.1 * v as f64).collect(),
+            target_offsets: Vec::new(),
         }),
         Box::new(Bending {
             rows: grid.rows,
@@ -189,6 +191,7 @@ fn data_terms_are_zero_on_the_data() {
             kind,
             weight: 1.0,
             vertex_weights: Vec::new(),
+            target_offsets: Vec::new(),
         };
         let r = dense(&term, &g.positions, &mut corr, &data).residuals;
         assert!(!r.is_empty() && r.iter().all(|v| v.abs() < 1e-15));

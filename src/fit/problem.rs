@@ -54,11 +54,13 @@ pub(crate) fn build_cost(
             kind: Attraction::Global,
             weight: area,
             vertex_weights: Vec::new(),
+            target_offsets: Vec::new(),
         }),
         Box::new(AttractionTerm {
             kind: Attraction::Boundary,
             weight: weights.boundary,
             vertex_weights: disc.border_weights(),
+            target_offsets: Vec::new(),
         }),
         Box::new(bending_term(disc, weights)),
     ];

@@ -1,13 +1,14 @@
 //! The fits of a frame: the first frame's placement and size-measuring fits, the full fit of
-//! eq. (1) with the terms a frame needs (carried curvature, footprint boundary, free space,
-//! appearance), and what follows from a fit: whether it is lost, the last shape placed anew,
-//! the holes of a flagged cloud.
+//! eq. (1) with the terms a frame needs (carried curvature, footprint boundary, boundary targets
+//! moved out at turned edges, free space, appearance), and what follows from a fit: whether it
+//! is lost, the last shape placed anew, the holes of a flagged cloud.
 
 use super::{
     rms_of_inliers, Fit, Sheet, Tracker, Work, HOLE_REACH_SPACINGS, LOST_RESIDUAL_RATIO,
     MIN_BORDER_INLIER_SHARE, MIN_INNER_INLIER_SHARE, MIN_RESIDUAL_HISTORY,
 };
 use crate::cost::appearance::Appearance;
+use crate::cost::attraction::{Attraction, AttractionTerm};
 use crate::cost::bending::{Bending, CurvatureReference};
 use crate::cost::correspondences::Hole;
 use crate::cost::scale::Discretisation;
@@ -20,6 +21,14 @@ use crate::io::color::ColorFrame;
 use crate::solver::lm::Problem;
 use std::sync::Arc;
 use std::time::Instant;
+
+/// The boundary targets' offsets at edges of the mesh `x` turned away from the sensor
+/// (`crate::cost::turned_edge`), for range images only; `None` when nothing moves.
+fn turned_edge_offsets(x: &[[f64; 3]], sheet: &Sheet, data: &DataIndex) -> Option<Vec<[f64; 3]>> {
+    let (camera, _) = data.observed.as_ref().filter(|_| data.is_range_image())?;
+    let focal = 0.5 * (camera.fx + camera.fy);
+    crate::cost::turned_edge::target_offsets(x, sheet.disc.rows, sheet.disc.cols, focal)
+}
 
 /// The free-space term of a range image's frame (`cost::free_space`) when some vertex of the
 /// starting mesh `x` is grazing (turned past `cost::grazing::START_DEGREES`): none otherwise.
@@ -149,7 +158,8 @@ impl Tracker {
                 });
             }
         }
-        if appearance.is_some() && self.options.appearance.footprint_boundary {
+        let footprint = appearance.is_some() && self.options.appearance.footprint_boundary;
+        if footprint {
             let (rows, cols) = (sheet.disc.rows, sheet.disc.cols);
             let boundary = crate::cost::footprint::FootprintBoundary::new(
                 &x,
@@ -160,6 +170,21 @@ impl Tracker {
             );
             if let Some(t) = cost.terms.iter_mut().find(|t| t.name() == "boundary") {
                 *t = Box::new(boundary);
+            }
+        }
+        // Dense grids only, from the size that is fitted coarse-to-fine (`cost::turned_edge`).
+        let dense = sheet.disc.rows * sheet.disc.cols >= crate::fit::coarse::MIN_FINE_VERTICES;
+        let turned = (dense && !footprint)
+            .then(|| turned_edge_offsets(&x, sheet, data))
+            .flatten();
+        if let Some(offsets) = turned {
+            if let Some(t) = cost.terms.iter_mut().find(|t| t.name() == "boundary") {
+                *t = Box::new(AttractionTerm {
+                    kind: Attraction::Boundary,
+                    weight: self.weights().boundary,
+                    vertex_weights: sheet.disc.border_weights(),
+                    target_offsets: offsets,
+                });
             }
         }
         cost.terms.extend(free_space(&x, sheet, data));
