@@ -19,7 +19,8 @@
 //! `o` by `ramp(a) (z / f) (1 / cos a - 1)`: `ramp` rises linearly from 0 at [`START_DEGREES`] to
 //! 1 at [`END_DEGREES`], and `a` is taken at most [`END_DEGREES`] (near the 78 degrees where the
 //! sensor stops seeing the sheet, the contour is no longer an edge's; `super::grazing`).
-//! Below [`START_DEGREES`] nothing moves, and the term is the plain boundary attraction to the
+//! A vertex hidden at the start (`super::visibility`: under a hand, behind the sheet's front),
+//! or next to one, keeps its target. Below [`START_DEGREES`] nothing moves, and the term is the plain boundary attraction to the
 //! bit: the eval's RMS counts a border past the true edge and not one short of it, and moving
 //! every edge out by its footprint was measured worse on RMS (docs/accuracy-history.md, "Why
 //! the curled edge falls short").
@@ -60,13 +61,22 @@ pub fn outward_shift(cos_a: f64, z: f64, focal: f64) -> f64 {
 
 /// Per vertex of the `rows x cols` grid at `x` (camera coordinates, row-major), the offset of
 /// its boundary target (module docs), or `None` when no border vertex has turned past
-/// [`START_DEGREES`]. `focal` is the range image's focal length in pixels.
+/// [`START_DEGREES`]. `focal` is the range image's focal length in pixels. A vertex that is
+/// `hidden` (one flag per vertex, or empty), or next to one, keeps its target: under a hand the
+/// mesh's own turn says nothing of a footprint.
 pub fn target_offsets(
     x: &[[f64; 3]],
     rows: usize,
     cols: usize,
     focal: f64,
+    hidden: &[bool],
 ) -> Option<Vec<[f64; 3]>> {
+    let near_hidden = |r: usize, c: usize| {
+        (r.saturating_sub(1)..(r + 2).min(rows)).any(|rr| {
+            (c.saturating_sub(1)..(c + 2).min(cols))
+                .any(|cc| hidden.get(rr * cols + cc) == Some(&true))
+        })
+    };
     let mut offsets = vec![[0.0; 3]; rows * cols];
     let mut moved = false;
     for r in 0..rows {
@@ -76,6 +86,9 @@ pub fn target_offsets(
                 continue;
             }
             let i = r * cols + c;
+            if near_hidden(r, c) {
+                continue;
+            }
             let Some(axes) = super::footprint::border_axes(x, rows, cols, r, c, |_, _| 1.0) else {
                 continue;
             };
@@ -134,10 +147,10 @@ mod tests {
 
     #[test]
     fn only_an_edge_turned_away_has_its_targets_moved_outwards() {
-        assert!(target_offsets(&flap(0.0), 5, 7, 500.0).is_none());
-        assert!(target_offsets(&flap(50.0), 5, 7, 500.0).is_none());
+        assert!(target_offsets(&flap(0.0), 5, 7, 500.0, &[]).is_none());
+        assert!(target_offsets(&flap(50.0), 5, 7, 500.0, &[]).is_none());
         let x = flap(65.0);
-        let offsets = target_offsets(&x, 5, 7, 500.0).unwrap();
+        let offsets = target_offsets(&x, 5, 7, 500.0, &[]).unwrap();
         for r in 0..5 {
             for c in 0..7 {
                 let (i, o) = (r * 7 + c, offsets[r * 7 + c]);
@@ -158,6 +171,15 @@ mod tests {
                     "{o:?}"
                 );
             }
+        }
+        // A vertex hidden next to the flap's edge (under a hand): it and its neighbours keep
+        // their targets, the rest of the edge still moves.
+        let mut hidden = vec![false; 35];
+        hidden[2 * 7 + 5] = true;
+        let held = target_offsets(&x, 5, 7, 500.0, &hidden).unwrap();
+        for r in 0..5 {
+            let moved = vec3::norm(held[r * 7 + 6]) > 0.0;
+            assert_eq!(moved, !(1..=3).contains(&r), "row {r}");
         }
     }
 }

@@ -23,11 +23,18 @@ use std::sync::Arc;
 use std::time::Instant;
 
 /// The boundary targets' offsets at edges of the mesh `x` turned away from the sensor
-/// (`crate::cost::turned_edge`), for range images only; `None` when nothing moves.
+/// (`crate::cost::turned_edge`), for range images only; `None` when nothing moves. Vertices
+/// that `x` has hidden (`cost::visibility`), and their neighbours, keep their targets.
 fn turned_edge_offsets(x: &[[f64; 3]], sheet: &Sheet, data: &DataIndex) -> Option<Vec<[f64; 3]>> {
-    let (camera, _) = data.observed.as_ref().filter(|_| data.is_range_image())?;
+    use crate::cost::visibility::{sight, Sight};
+    let (camera, observed) = data.observed.as_ref().filter(|_| data.is_range_image())?;
+    let (rows, cols) = (sheet.disc.rows, sheet.disc.cols);
+    let hidden: Vec<bool> = sight(x, rows, cols, camera, observed)
+        .iter()
+        .map(|&s| s != Sight::Seen)
+        .collect();
     let focal = 0.5 * (camera.fx + camera.fy);
-    crate::cost::turned_edge::target_offsets(x, sheet.disc.rows, sheet.disc.cols, focal)
+    crate::cost::turned_edge::target_offsets(x, rows, cols, focal, &hidden)
 }
 
 /// The free-space term of a range image's frame (`cost::free_space`) when some vertex of the
