@@ -37,6 +37,12 @@ fn a_grid_denser_than_the_data_is_warned_about() {
         stderr.contains("warning: the 96x128 grid is denser than the data"),
         "{stderr}"
     );
+    // The advice is the measured one: every pixel, averaged (README, "A grid denser than the
+    // data"), not every pixel alone.
+    assert!(
+        stderr.contains("--stride 1 --min-smoothing-radius 1"),
+        "{stderr}"
+    );
     assert!(
         stdout.contains("warning") && stdout.contains("denser than the data"),
         "{stdout}"

@@ -60,7 +60,9 @@ impl Density {
                 "the {rows}x{cols} grid is denser than the data: on frame {frame}, {:.0}% of the \
                  inner vertices have no data point nearer to them than to another vertex \
                  ({:.2} points per vertex on average); detail finer than the data's spacing \
-                 cannot be recovered: use a smaller --grid, or --stride 1 for range images",
+                 cannot be recovered: use a smaller --grid, or for range images \
+                 --stride 1 --min-smoothing-radius 1 (every pixel, averaged over 3x3; \
+                 --stride 1 alone makes the fit noisier)",
                 100.0 * self.empty_share,
                 self.mean
             )
