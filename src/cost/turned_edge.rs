@@ -2,15 +2,17 @@
 //! (drape's addition, not in the paper; README, Grid size).
 //!
 //! **Why.** A range image's boundary points are the last pixels that see the sheet, inside its
-//! edge by about one pixel footprint measured along the surface: `z / (f cos a)`, with `a` the
-//! angle by which the edge has turned away from facing the sensor (the part of the outward
-//! direction across the ray is `cos a`; `super::footprint`). The grid's rest lengths take the
-//! first frame's inset. When an edge then turns away (a page curling up to 70 degrees), its
-//! boundary points move inwards on the material by `(z / f) (1 / cos a - 1)`, 4 mm at 70
-//! degrees at 1 m, and the border follows them: the mesh stops short of the curled edge. A
-//! dense border follows the points closely (its vertices one to three pixels apart): on 60
-//! `curl` frames the 64x64 and 128x128 meshes covered less of the sheet than the 15x20 one
-//! (99.87 and 99.79 % against 99.90 %).
+//! edge by about one pixel footprint measured along the surface, `z / (f cos a)`, with `a` the
+//! angle by which the edge has turned from facing the sensor (the part of the outward direction
+//! across the ray is `cos a`, whichever way along the ray it points; `super::footprint`).
+//! Measured on the generated sequences: 0.9-1.3 footprints at every turn from 0 to 70 degrees,
+//! half a footprint from sampling at pixel centres and the rest from flying pixels and the
+//! mask's bites (README, Grid size). The grid's rest lengths take the first frame's inset. When
+//! an edge then turns away (a page curling up to 70 degrees), its boundary points move inwards
+//! on the material by `(z / f) (1 / cos a - 1)`, 4 mm at 70 degrees at 1 m, and the border
+//! follows them: the mesh stops short of the curled edge. A dense border follows the points
+//! closely (its vertices one to three pixels apart): on 60 `curl` frames the 64x64 and 128x128
+//! meshes covered less of the sheet than the 15x20 one (99.87 and 99.79 % against 99.90 %).
 //!
 //! **What.** At the start of a frame's fit, each border vertex's outward direction `o` along the
 //! sheet (across each side it lies on: one at a side, two at a corner) gives its turn `a`
@@ -18,19 +20,31 @@
 //! [`START_DEGREES`] the vertex's boundary target is its closest boundary point moved out along
 //! `o` by `ramp(a) (z / f) (1 / cos a - 1)`: `ramp` rises linearly from 0 at [`START_DEGREES`] to
 //! 1 at [`END_DEGREES`], and `a` is taken at most [`END_DEGREES`] (near the 78 degrees where the
-//! sensor stops seeing the sheet, the contour is no longer an edge's; `super::grazing`).
-//! A vertex hidden at the start (`super::visibility`: under a hand, behind the sheet's front),
-//! or next to one, keeps its target. Below [`START_DEGREES`] nothing moves, and the term is the plain boundary attraction to the
-//! bit: the eval's RMS counts a border past the true edge and not one short of it, and moving
-//! every edge out by its footprint was measured worse on RMS (docs/accuracy-history.md, "Why
-//! the curled edge falls short").
+//! sensor stops seeing the sheet, the contour is no longer an edge's; `super::grazing`). `z` is
+//! the vertex's depth and `f` the mean of the camera's two focal lengths.
 //!
-//! **Where.** Range images (the footprint is a pixel's); grids of 700 vertices or more (the
-//! size from which `crate::fit::coarse` fits them coarse-to-fine; the rule holds with
-//! `--coarse-to-fine off` too); frames without the footprint-weighted boundary of colour frames
-//! (`super::footprint`, which weights the pull across such an edge down instead). At 15x20 it
-//! was measured too and left off: better on `curl` on every figure, but the roll's figures
-//! moved both ways by seed (README, Grid size).
+//! A vertex that the starting mesh hides (`super::visibility`: under a hand, behind the sheet's
+//! front, out of view), or one next to it, keeps its target: there the mesh's own turn says
+//! nothing of a footprint.
+//!
+//! Below [`START_DEGREES`] nothing moves, and the term is the plain boundary attraction to the
+//! bit. The dead zone is there because the eval's RMS counts a border past the true edge and not
+//! one short of it: moving every edge out by its footprint's growth was measured worse on RMS
+//! (docs/accuracy-history.md, "Why the curled edge falls short").
+//!
+//! **Where.** Range images (the footprint is a pixel's); grids of 700 vertices or more, the
+//! grid being fitted (the size from which `crate::fit::coarse` fits grids coarse-to-fine; the
+//! rule holds with `--coarse-to-fine off` too; the coarse grids keep the plain targets and see
+//! the moved ones through the fine gradient, as they see the free-space term); frames without
+//! the footprint-weighted boundary of colour frames (`super::footprint`, which weights the pull
+//! across such an edge down instead). At 15x20 it was measured too and left off: better on
+//! `curl` on every figure, but the roll's figures moved both ways by seed (README, Grid size).
+//!
+//! **Limits.** The growth is counted from an edge facing the sensor: a sequence whose first
+//! frame already has an edge turned past 60 degrees (a roll) has that frame's inset in its rest
+//! lengths and has the targets moved out on top of it. The closest points, X84 and the lost-fit
+//! rule measure distances to the unmoved targets (the largest move, `2.9 z / f`, is 5.5 mm at
+//! 1 m, far under the X84 floor of one 15x20 spacing).
 
 use crate::grid::vec3;
 
@@ -109,7 +123,6 @@ pub fn target_offsets(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::grid::Grid;
 
     #[test]
     fn the_shift_is_the_footprints_growth_past_the_ramp() {
