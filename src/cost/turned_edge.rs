@@ -161,7 +161,8 @@ mod tests {
     #[test]
     fn only_an_edge_turned_away_has_its_targets_moved_outwards() {
         assert!(target_offsets(&flap(0.0), 5, 7, 500.0, &[]).is_none());
-        assert!(target_offsets(&flap(50.0), 5, 7, 500.0, &[]).is_none());
+        // Folded by 40 degrees, the flap's vertices turn under 50 degrees from their rays.
+        assert!(target_offsets(&flap(40.0), 5, 7, 500.0, &[]).is_none());
         let x = flap(65.0);
         let offsets = target_offsets(&x, 5, 7, 500.0, &[]).unwrap();
         for r in 0..5 {
@@ -185,6 +186,10 @@ mod tests {
                 );
             }
         }
+        // A degenerate mesh (every vertex at one point) and one behind the camera move nothing.
+        assert!(target_offsets(&vec![[0.0, 0.0, 1.0]; 35], 5, 7, 500.0, &[]).is_none());
+        let behind: Vec<[f64; 3]> = x.iter().map(|p| [p[0], p[1], -p[2]]).collect();
+        assert!(target_offsets(&behind, 5, 7, 500.0, &[]).is_none());
         // A vertex hidden next to the flap's edge (under a hand): it and its neighbours keep
         // their targets, the rest of the edge still moves.
         let mut hidden = vec![false; 35];
