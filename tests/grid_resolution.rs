@@ -98,6 +98,14 @@ fn a_dense_grid_reaches_a_curled_edge() {
     let out = dir.path().join("out");
     let report = capture_into(&seq, &out, ReadOptions::default(), options);
     assert_eq!(report.totals.fitted, 30);
+    // The rule acts where the edge has turned, and only there (the report says where).
+    let moved: Vec<usize> = report
+        .frames
+        .iter()
+        .map(|f| f.turned_edge_vertices)
+        .collect();
+    assert!(moved[..15].iter().all(|&n| n == 0), "{moved:?}");
+    assert!(moved[20..30].iter().all(|&n| n > 0), "{moved:?}");
     let scores = score(&seq, &out);
     let tight = &scores.frames[20..30];
     let completeness: Vec<f64> = tight.iter().map(|f| f.completeness.unwrap()).collect();

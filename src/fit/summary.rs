@@ -55,6 +55,11 @@ pub struct FrameSummary {
     /// the grid is fitted alone), not counted in `iterations`.
     #[serde(default)]
     pub coarse_iterations: usize,
+    /// Border vertices whose boundary target the full fit moved out at an edge turned past 60
+    /// degrees from the sensor (`cost::turned_edge`: dense grids on range images); absent when
+    /// none was.
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub turned_edge_vertices: usize,
     /// Cost per term before the fit, in data units squared (in JSON, `[name, value]` pairs).
     pub cost_before: TermCosts,
     /// Cost per term after the fit.
@@ -89,4 +94,9 @@ pub struct FrameSummary {
     /// classes, and whether another candidate came close.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub region: Option<crate::boundary::region::Region>,
+}
+
+/// Whether a count is zero (a field left out of the report then).
+fn is_zero(n: &usize) -> bool {
+    *n == 0
 }

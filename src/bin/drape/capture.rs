@@ -471,11 +471,29 @@ fn print_summary(r: &CaptureReport, args: &Args) {
         println!("  warning      {w}");
     }
     print_region(r);
+    print_turned_edges(r);
     println!(
         "  output       {} and {}",
         args.output.join("frames").display(),
         args.output.join("report.json").display()
     );
+}
+
+/// The frames whose boundary targets were moved out at edges turned away (dense grids).
+fn print_turned_edges(r: &CaptureReport) {
+    let moved: Vec<usize> = r
+        .frames
+        .iter()
+        .map(|f| f.turned_edge_vertices)
+        .filter(|&n| n > 0)
+        .collect();
+    if let Some(most) = moved.iter().max() {
+        println!(
+            "  turned edge  boundary targets moved out in {} of {} frames (up to {most} border vertices, edges turned past 60 degrees from the sensor)",
+            moved.len(),
+            r.frames.len()
+        );
+    }
 }
 
 /// The region taken as the sheet (median frame) and the frames where the choice was close.

@@ -187,6 +187,9 @@ impl Tracker {
         let turned = (dense && !footprint)
             .then(|| turned_edge_offsets(&x, sheet, data))
             .flatten();
+        work.turned_edge_vertices = turned
+            .as_ref()
+            .map_or(0, |o| o.iter().filter(|d| **d != [0.0; 3]).count());
         if let Some(offsets) = turned {
             if let Some(t) = cost.terms.iter_mut().find(|t| t.name() == "boundary") {
                 *t = Box::new(AttractionTerm {

@@ -177,6 +177,8 @@ struct Work {
     factorizations: usize,
     cg_iterations: usize,
     coarse_iterations: usize,
+    /// Border vertices whose boundary target the last full fit moved (`cost::turned_edge`).
+    turned_edge_vertices: usize,
 }
 
 /// Fits a grid to a sequence of frames, one at a time.
@@ -648,6 +650,7 @@ impl Tracker {
             factorizations: work.factorizations,
             cg_iterations: work.cg_iterations,
             coarse_iterations: work.coarse_iterations,
+            turned_edge_vertices: work.turned_edge_vertices,
             cost_before: fit.cost_before,
             cost_after: fit.cost_after,
             inlier_share: corr.global.inlier_share(),
@@ -717,6 +720,7 @@ impl Tracker {
                 factorizations: 0,
                 cg_iterations: 0,
                 coarse_iterations: 0,
+                turned_edge_vertices: 0,
                 cost_before: TermCosts::default(),
                 cost_after: TermCosts::default(),
                 inlier_share: 0.0,
