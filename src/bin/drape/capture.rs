@@ -481,19 +481,18 @@ fn print_summary(r: &CaptureReport, args: &Args) {
 
 /// The frames whose boundary targets were moved out at edges turned away (dense grids).
 fn print_turned_edges(r: &CaptureReport) {
-    let moved: Vec<usize> = r
-        .frames
-        .iter()
-        .map(|f| f.turned_edge_vertices)
-        .filter(|&n| n > 0)
-        .collect();
-    if let Some(most) = moved.iter().max() {
+    if let Some((frames, most)) = nonzero(r.frames.iter().map(|f| f.turned_edge_vertices)) {
         println!(
-            "  turned edge  boundary targets moved out in {} of {} frames (up to {most} border vertices, edges turned past 60 degrees from the sensor)",
-            moved.len(),
+            "  turned edge  boundary targets moved out in {frames} of {} frames (up to {most} border vertices, edges turned past 60 degrees from the sensor)",
             r.frames.len()
         );
     }
+}
+
+/// How many of `counts` are above zero and the largest, or `None` when none is.
+fn nonzero(counts: impl Iterator<Item = usize>) -> Option<(usize, usize)> {
+    let above: Vec<usize> = counts.filter(|&n| n > 0).collect();
+    above.iter().max().map(|&most| (above.len(), most))
 }
 
 /// The region taken as the sheet (median frame) and the frames where the choice was close.
@@ -516,28 +515,16 @@ fn print_region(r: &CaptureReport) {
         m.contour[2],
         m.mixed
     );
-    let held: Vec<usize> = regions
-        .iter()
-        .map(|g| g.occluder)
-        .filter(|&n| n > 0)
-        .collect();
-    if let Some(most) = held.iter().max() {
+    if let Some((frames, most)) = nonzero(regions.iter().map(|g| g.occluder)) {
         println!(
-            "  held object  taken out of the sheet's region in {} of {} frames (up to {most} {}: a hand or a tool in front of the sheet)",
-            held.len(),
+            "  held object  taken out of the sheet's region in {frames} of {} frames (up to {most} {}: a hand or a tool in front of the sheet)",
             regions.len(),
             if r.layout == "clouds" { "points" } else { "pixels" }
         );
     }
-    let moved: Vec<usize> = regions
-        .iter()
-        .map(|g| g.to_depth_edge)
-        .filter(|&n| n > 0)
-        .collect();
-    if let Some(most) = moved.iter().max() {
+    if let Some((frames, most)) = nonzero(regions.iter().map(|g| g.to_depth_edge)) {
         println!(
-            "  mask edge    inside the sheet's depth edge in {} of {} frames: up to {most} boundary points moved out to it",
-            moved.len(),
+            "  mask edge    inside the sheet's depth edge in {frames} of {} frames: up to {most} boundary points moved out to it",
             regions.len()
         );
     }
