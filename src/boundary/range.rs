@@ -298,28 +298,21 @@ fn collect_points(
             if class != ContourClass::Edge && !on_stride {
                 continue;
             }
-            if class == ContourClass::Edge && inset.any() {
-                if let Some((x, y)) = inset.moved(u, v, &p.insets) {
-                    let z = match radius {
-                        0 => classes.valid[y * w + x] as f64,
-                        r => depth_noise::plane_depth_unmasked(classes, x, y, r),
-                    };
-                    out.frame
-                        .boundary
-                        .push(k.back_project(x as f64, y as f64, z / scale));
-                    out.boundary_pixels.push([x as u32, y as u32]);
-                    out.to_depth_edge += 1;
-                    continue;
-                }
-            }
-            let z = match radius {
-                0 => zrow[u] as f64,
-                r => depth_noise::plane_depth(classes, u, v, r),
+            // An edge pixel inside the depth edge gives its point at the last pixel before it.
+            let moved = (class == ContourClass::Edge && inset.any())
+                .then(|| inset.moved(u, v, &p.insets))
+                .flatten();
+            let (x, y, z) = match (moved, radius) {
+                (Some((x, y)), 0) => (x, y, classes.valid[y * w + x] as f64),
+                (Some((x, y)), r) => (x, y, depth_noise::plane_depth_unmasked(classes, x, y, r)),
+                (None, 0) => (u, v, zrow[u] as f64),
+                (None, r) => (u, v, depth_noise::plane_depth(classes, u, v, r)),
             };
-            let point = k.back_project(u as f64, v as f64, z / scale);
+            out.to_depth_edge += moved.is_some() as usize;
+            let point = k.back_project(x as f64, y as f64, z / scale);
             if class == ContourClass::Edge {
                 out.frame.boundary.push(point);
-                out.boundary_pixels.push([u as u32, v as u32]);
+                out.boundary_pixels.push([x as u32, y as u32]);
             } else {
                 // On the stride: an interior point like its neighbours.
                 out.frame.interior.push(point);
