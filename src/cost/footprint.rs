@@ -45,7 +45,7 @@ pub struct FootprintBoundary {
 
 /// `|o_perp|^2` for the unit direction `o` at point `p` (camera at the origin): 1 when `o` is
 /// perpendicular to the ray, 0 along it.
-fn across_factor(o: [f64; 3], p: [f64; 3]) -> f64 {
+pub(super) fn across_factor(o: [f64; 3], p: [f64; 3]) -> f64 {
     let along = vec3::dot(o, vec3::normalize(p));
     (1.0 - along * along).clamp(0.0, 1.0)
 }

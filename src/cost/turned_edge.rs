@@ -55,10 +55,9 @@ pub const START_DEGREES: f64 = 60.0;
 pub const END_DEGREES: f64 = 75.0;
 
 /// `cos a` for the unit outward direction `o` at `p` (camera at the origin): the part of `o`
-/// across the ray.
+/// across the ray (the square root of the footprint term's factor).
 fn across(o: [f64; 3], p: [f64; 3]) -> f64 {
-    let along = vec3::dot(o, vec3::normalize(p));
-    (1.0 - along * along).max(0.0).sqrt()
+    super::footprint::across_factor(o, p).sqrt()
 }
 
 /// How far the boundary target of a vertex at depth `z` moves out across an edge whose
@@ -75,22 +74,13 @@ pub fn outward_shift(cos_a: f64, z: f64, focal: f64) -> f64 {
 
 /// Per vertex of the `rows x cols` grid at `x` (camera coordinates, row-major), the offset of
 /// its boundary target (module docs), or `None` when no border vertex has turned past
-/// [`START_DEGREES`]. `focal` is the range image's focal length in pixels. A vertex that is
-/// `hidden` (one flag per vertex, or empty), or next to one, keeps its target: under a hand the
-/// mesh's own turn says nothing of a footprint.
+/// [`START_DEGREES`]. `focal` is the range image's focal length in pixels.
 pub fn target_offsets(
     x: &[[f64; 3]],
     rows: usize,
     cols: usize,
     focal: f64,
-    hidden: &[bool],
 ) -> Option<Vec<[f64; 3]>> {
-    let near_hidden = |r: usize, c: usize| {
-        (r.saturating_sub(1)..(r + 2).min(rows)).any(|rr| {
-            (c.saturating_sub(1)..(c + 2).min(cols))
-                .any(|cc| hidden.get(rr * cols + cc) == Some(&true))
-        })
-    };
     let mut offsets = vec![[0.0; 3]; rows * cols];
     let mut moved = false;
     for r in 0..rows {
@@ -100,9 +90,6 @@ pub fn target_offsets(
                 continue;
             }
             let i = r * cols + c;
-            if near_hidden(r, c) {
-                continue;
-            }
             let Some(axes) = super::footprint::border_axes(x, rows, cols, r, c, |_, _| 1.0) else {
                 continue;
             };
@@ -118,6 +105,24 @@ pub fn target_offsets(
         }
     }
     moved.then_some(offsets)
+}
+
+/// Clears the offsets ([`target_offsets`]) of the vertices that are `hidden` (one flag per
+/// vertex) or next to one, which keep their targets: under a hand the mesh's own turn says
+/// nothing of a footprint. Returns whether any offset is left.
+pub fn hold_hidden(offsets: &mut [[f64; 3]], rows: usize, cols: usize, hidden: &[bool]) -> bool {
+    let near_hidden = |r: usize, c: usize| {
+        (r.saturating_sub(1)..(r + 2).min(rows)).any(|rr| {
+            (c.saturating_sub(1)..(c + 2).min(cols))
+                .any(|cc| hidden.get(rr * cols + cc) == Some(&true))
+        })
+    };
+    for (i, o) in offsets.iter_mut().enumerate() {
+        if *o != [0.0; 3] && near_hidden(i / cols, i % cols) {
+            *o = [0.0; 3];
+        }
+    }
+    offsets.iter().any(|o| *o != [0.0; 3])
 }
 
 #[cfg(test)]
@@ -160,11 +165,11 @@ mod tests {
 
     #[test]
     fn only_an_edge_turned_away_has_its_targets_moved_outwards() {
-        assert!(target_offsets(&flap(0.0), 5, 7, 500.0, &[]).is_none());
+        assert!(target_offsets(&flap(0.0), 5, 7, 500.0).is_none());
         // Folded by 40 degrees, the flap's vertices turn under 50 degrees from their rays.
-        assert!(target_offsets(&flap(40.0), 5, 7, 500.0, &[]).is_none());
+        assert!(target_offsets(&flap(40.0), 5, 7, 500.0).is_none());
         let x = flap(65.0);
-        let offsets = target_offsets(&x, 5, 7, 500.0, &[]).unwrap();
+        let offsets = target_offsets(&x, 5, 7, 500.0).unwrap();
         for r in 0..5 {
             for c in 0..7 {
                 let (i, o) = (r * 7 + c, offsets[r * 7 + c]);
@@ -187,14 +192,15 @@ mod tests {
             }
         }
         // A degenerate mesh (every vertex at one point) and one behind the camera move nothing.
-        assert!(target_offsets(&vec![[0.0, 0.0, 1.0]; 35], 5, 7, 500.0, &[]).is_none());
+        assert!(target_offsets(&vec![[0.0, 0.0, 1.0]; 35], 5, 7, 500.0).is_none());
         let behind: Vec<[f64; 3]> = x.iter().map(|p| [p[0], p[1], -p[2]]).collect();
-        assert!(target_offsets(&behind, 5, 7, 500.0, &[]).is_none());
+        assert!(target_offsets(&behind, 5, 7, 500.0).is_none());
         // A vertex hidden next to the flap's edge (under a hand): it and its neighbours keep
         // their targets, the rest of the edge still moves.
         let mut hidden = vec![false; 35];
         hidden[2 * 7 + 5] = true;
-        let held = target_offsets(&x, 5, 7, 500.0, &hidden).unwrap();
+        let mut held = offsets.clone();
+        assert!(hold_hidden(&mut held, 5, 7, &hidden));
         for r in 0..5 {
             let moved = vec3::norm(held[r * 7 + 6]) > 0.0;
             assert_eq!(moved, !(1..=3).contains(&r), "row {r}");

@@ -26,18 +26,18 @@ use std::time::Instant;
 /// (`crate::cost::turned_edge`), for range images only; `None` when nothing moves. Vertices
 /// that `x` has hidden (`cost::visibility`), and their neighbours, keep their targets.
 fn turned_edge_offsets(x: &[[f64; 3]], sheet: &Sheet, data: &DataIndex) -> Option<Vec<[f64; 3]>> {
-    use crate::cost::turned_edge::target_offsets;
+    use crate::cost::turned_edge::{hold_hidden, target_offsets};
     use crate::cost::visibility::{sight, Sight};
     let (camera, observed) = data.observed.as_ref().filter(|_| data.is_range_image())?;
     let (rows, cols) = (sheet.disc.rows, sheet.disc.cols);
     let focal = 0.5 * (camera.fx + camera.fy);
     // Most frames have no edge turned that far: the visibility is found only when one has.
-    target_offsets(x, rows, cols, focal, &[])?;
+    let mut offsets = target_offsets(x, rows, cols, focal)?;
     let hidden: Vec<bool> = sight(x, rows, cols, camera, observed)
         .iter()
         .map(|&s| s != Sight::Seen)
         .collect();
-    target_offsets(x, rows, cols, focal, &hidden)
+    hold_hidden(&mut offsets, rows, cols, &hidden).then_some(offsets)
 }
 
 /// The free-space term of a range image's frame (`cost::free_space`) when some vertex of the
